@@ -1,0 +1,8 @@
+# ilcan_warnings: an INTERFACE target every ilcan target links privately.
+add_library(ilcan_warnings INTERFACE)
+add_library(ilcan::warnings ALIAS ilcan_warnings)
+target_compile_options(ilcan_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion -Wold-style-cast
+  -Wnon-virtual-dtor -Woverloaded-virtual -Wcast-align -Wnull-dereference
+  -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+install(TARGETS ilcan_warnings EXPORT ilcanTargets)
