@@ -18,7 +18,7 @@ if(ILCAN_BUILD_TESTS)
   endfunction()
 
   ilcan_add_test_dir(drivers ilcan::drivers)
-  ilcan_add_test_dir(config ilcan::config ilcan::drivers)
+  ilcan_add_test_dir(config ilcan::config)
 endif()
 
 foreach(sub vcan fuzz bench install)

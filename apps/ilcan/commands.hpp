@@ -1,0 +1,16 @@
+// The subcommands of the `ilcan` tool. Each registers itself on the CLI11 app.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace ilcan::app {
+
+void add_trace_commands(CLI::App& app);    // ilcan trace stats|cat
+void add_busload_command(CLI::App& app);   // ilcan busload
+
+//! Thrown by a subcommand for a user error: printed as "ilcan: <message>", exit code 1.
+struct UserError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace ilcan::app

@@ -1,0 +1,27 @@
+// ilcan — the offline tool: traces, bus budgets (and, as they land: sim, learn, experiment).
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "ilcan — offline tool for elastic-joint robots on CAN.\n"
+      "Reads candump traces, checks bus budgets of a robot configuration.\n"
+      "Run 'ilcan <command> --help' for the options of a command."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "ilcan 0.1.0");
+  ilcan::app::add_trace_commands(app);
+  ilcan::app::add_busload_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cout.flush();
+    std::cerr << "ilcan: " << e.what() << '\n';
+    return 1;
+  }
+  return 0;
+}

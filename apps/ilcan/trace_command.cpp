@@ -1,0 +1,136 @@
+// ilcan trace stats|cat FILE — look into a candump trace.
+#include <algorithm>
+#include <cstdio>
+#include <string>
+
+#include "commands.hpp"
+#include "ilcan/drivers/candump_log.hpp"
+#include "ilcan/drivers/error_frame.hpp"
+#include "ilcan/drivers/trace_stats.hpp"
+
+namespace ilcan::app {
+namespace {
+
+struct TraceOptions {
+  std::string file;
+  bool skip_bad = false;
+  std::uint32_t bitrate = 1'000'000;
+  std::uint32_t fd_data_bitrate = 0;
+  double gap_factor = 1.5;
+  std::size_t max_ids = 40;
+  std::string out;
+};
+
+drivers::CandumpLog read_log(const TraceOptions& o) {
+  drivers::ReadOptions ro;
+  ro.skip_bad = o.skip_bad;
+  drivers::CandumpLog log = drivers::read_candump_file(o.file, ro);
+  if (log.bad_lines > 0) {
+    std::fprintf(stderr, "ilcan: %s: skipped %zu malformed line(s)\n", o.file.c_str(),
+                 log.bad_lines);
+    for (const auto& m : log.bad_line_messages) std::fprintf(stderr, "  %s\n", m.c_str());
+  }
+  return log;
+}
+
+void print_stats(const TraceOptions& o) {
+  const drivers::CandumpLog log = read_log(o);
+  drivers::TraceStatsOptions so;
+  so.timing = {o.bitrate, o.fd_data_bitrate};
+  so.gap_factor = o.gap_factor;
+  const drivers::TraceStats s = drivers::compute_trace_stats(log, so);
+  std::printf("%s: %llu frames, %zu interface(s), %.6f s", o.file.c_str(),
+              static_cast<unsigned long long>(s.frames), s.interfaces.size(), s.duration_s);
+  if (s.duration_s > 0) std::printf(", %.1f frames/s", static_cast<double>(s.frames) / s.duration_s);
+  std::printf("\n");
+  if (s.non_monotonic > 0)
+    std::printf("warning: %llu timestamp(s) go backwards\n",
+                static_cast<unsigned long long>(s.non_monotonic));
+  std::printf("\n%-10s %9s %7s %7s %8s %8s %9s  (load at %u bit/s%s)\n", "interface", "frames",
+              "FD", "errors", "bus-off", "dropped", "load", o.bitrate,
+              o.fd_data_bitrate ? (", FD data " + std::to_string(o.fd_data_bitrate)).c_str() : "");
+  for (const auto& i : s.interfaces) {
+    std::printf("%-10s %9llu %7llu %7llu %8llu %8llu %8.1f%%\n", i.name.c_str(),
+                static_cast<unsigned long long>(i.frames),
+                static_cast<unsigned long long>(i.fd_frames),
+                static_cast<unsigned long long>(i.error_frames),
+                static_cast<unsigned long long>(i.bus_off),
+                static_cast<unsigned long long>(i.dropped), 100.0 * i.load);
+    if (i.error_frames > 0)
+      std::printf("%-10s max error counters: tx %u, rx %u; error-passive reports %llu\n", "",
+                  i.max_tx_errors, i.max_rx_errors,
+                  static_cast<unsigned long long>(i.error_passive));
+  }
+  std::printf("\n%-10s %-10s %9s %11s %11s %11s %6s\n", "interface", "id", "frames", "rate [Hz]",
+              "median [ms]", "max gap[ms]", "gaps");
+  std::size_t shown = 0;
+  std::uint64_t total_gaps = 0;
+  for (const auto& id : s.ids) total_gaps += id.gaps;
+  for (const auto& id : s.ids) {
+    if (shown++ == o.max_ids) {
+      std::printf("... %zu more id(s); use --max-ids\n", s.ids.size() - o.max_ids);
+      break;
+    }
+    char idtext[16];
+    std::snprintf(idtext, sizeof idtext, id.extended ? "%08X" : "%03X", id.id);
+    const double span = id.last_s - id.first_s;
+    const double rate = span > 0 ? static_cast<double>(id.count - 1) / span : 0.0;
+    std::printf("%-10s %-10s %9llu %11.1f %11.3f %11.3f %6llu\n",
+                log.interfaces[id.iface].c_str(), (std::string(idtext) + (id.fd ? " FD" : "")).c_str(),
+                static_cast<unsigned long long>(id.count), rate, id.median_period_s * 1e3,
+                id.max_interval_s * 1e3, static_cast<unsigned long long>(id.gaps));
+  }
+  std::printf("\ngaps (interval > %.2f x median): %llu%s\n", o.gap_factor,
+              static_cast<unsigned long long>(total_gaps), total_gaps ? "" : " — none");
+  std::printf("DROPCOUNT lines: %llu\n", static_cast<unsigned long long>(s.drop_lines));
+}
+
+void cat_log(const TraceOptions& o) {
+  const drivers::CandumpLog log = read_log(o);
+  const std::string text = drivers::format_candump(log);
+  if (o.out.empty()) {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return;
+  }
+  std::FILE* f = std::fopen(o.out.c_str(), "wb");
+  if (f == nullptr) throw UserError(o.out + ": cannot open for writing");
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  if (std::fclose(f) != 0 || !ok) throw UserError(o.out + ": write failed");
+}
+
+}  // namespace
+
+void add_trace_commands(CLI::App& app) {
+  static TraceOptions o;
+  auto* trace = app.add_subcommand("trace", "Read candump traces (candump -l format).");
+  trace->require_subcommand(1);
+
+  auto* stats = trace->add_subcommand(
+      "stats",
+      "Frames per interface and id, rates, duration, gaps, estimated bus load (worst-case bit "
+      "stuffing at the given bit rates), error frames and dropped frames of a candump log.");
+  stats->add_option("file", o.file, "candump log file")->required()->check(CLI::ExistingFile);
+  stats->add_option("--bitrate", o.bitrate, "nominal bit rate for the load estimate [bit/s]")
+      ->capture_default_str();
+  stats->add_option("--fd-data-bitrate", o.fd_data_bitrate,
+                    "CAN FD data bit rate for the load estimate [bit/s] (0: classic)")
+      ->capture_default_str();
+  stats->add_option("--gap-factor", o.gap_factor,
+                    "an interval longer than this many median periods of the same id is a gap")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  stats->add_option("--max-ids", o.max_ids, "list at most this many ids")->capture_default_str();
+  stats->add_flag("--skip-bad", o.skip_bad, "skip and count malformed lines instead of failing");
+  stats->callback([] { print_stats(o); });
+
+  auto* cat = trace->add_subcommand(
+      "cat",
+      "Re-emit a candump log in canonical candump text (what candump -l itself writes); a valid "
+      "log comes out byte for byte as it went in. With --skip-bad, malformed lines are dropped.");
+  cat->add_option("file", o.file, "candump log file")->required()->check(CLI::ExistingFile);
+  cat->add_option("-o,--output", o.out, "write here instead of standard output");
+  cat->add_flag("--skip-bad", o.skip_bad, "skip and count malformed lines instead of failing");
+  cat->callback([] { cat_log(o); });
+}
+
+}  // namespace ilcan::app

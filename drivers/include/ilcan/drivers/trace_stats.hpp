@@ -1,0 +1,66 @@
+// Statistics of a captured trace (candump log): frames per interface and id, rates,
+// duration, gaps, estimated bus load, error frames and drops. Offline code.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ilcan/drivers/bus_load.hpp"
+#include "ilcan/drivers/candump_log.hpp"
+
+namespace ilcan::drivers {
+
+//! One identifier on one interface.
+struct IdStats {
+  std::uint16_t iface = 0;       //!< interface index into CandumpLog::interfaces
+  std::uint32_t id = 0;          //!< identifier
+  bool extended = false;         //!< 29-bit id
+  bool fd = false;               //!< seen as CAN FD
+  std::uint64_t count = 0;       //!< frames
+  double first_s = 0;            //!< first timestamp [s] since the trace start
+  double last_s = 0;             //!< last timestamp [s] since the trace start
+  double median_period_s = 0;    //!< median interval between frames [s]
+  double max_interval_s = 0;     //!< longest interval between frames [s]
+  std::uint64_t gaps = 0;        //!< intervals longer than gap_factor × median
+  double first_gap_s = -1;       //!< time of the first gap [s] since start, -1 if none
+};
+
+//! One interface.
+struct IfaceStats {
+  std::string name;                //!< interface name
+  std::uint64_t frames = 0;        //!< data and remote frames
+  std::uint64_t fd_frames = 0;     //!< of which CAN FD
+  std::uint64_t error_frames = 0;  //!< error frames
+  std::uint64_t bus_off = 0;       //!< error frames reporting bus-off
+  std::uint64_t error_passive = 0; //!< error frames reporting error-passive
+  std::uint64_t dropped = 0;       //!< frames reported dropped by DROPCOUNT lines
+  double busy_s = 0;               //!< worst-case wire time of all frames [s]
+  double load = 0;                 //!< busy_s / trace duration
+  std::uint32_t max_tx_errors = 0; //!< largest TX error counter seen in error frames
+  std::uint32_t max_rx_errors = 0; //!< largest RX error counter seen in error frames
+};
+
+//! Whole-trace statistics.
+struct TraceStats {
+  std::uint64_t frames = 0;            //!< all frame lines
+  std::uint64_t drop_lines = 0;        //!< DROPCOUNT lines
+  double start_s = 0;                  //!< first timestamp [s since epoch]
+  double duration_s = 0;               //!< last − first timestamp [s]
+  std::uint64_t non_monotonic = 0;     //!< lines whose timestamp goes backwards
+  std::vector<IfaceStats> interfaces;  //!< per interface, in log order
+  std::vector<IdStats> ids;            //!< per (interface, id), sorted by interface then id
+};
+
+//! Options of the statistics.
+struct TraceStatsOptions {
+  BusTiming timing{1'000'000, 0};  //!< assumed bit rates of every interface
+  double gap_factor = 1.5;         //!< interval > gap_factor × median counts as a gap
+  std::size_t min_frames_for_gaps = 10;  //!< ids with fewer frames are not gap-checked
+};
+
+[[nodiscard]] TraceStats compute_trace_stats(const CandumpLog& log,
+                                             const TraceStatsOptions& options = {});
+
+}  // namespace ilcan::drivers
