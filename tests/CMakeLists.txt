@@ -19,6 +19,10 @@ if(ILCAN_BUILD_TESTS)
 
   ilcan_add_test_dir(drivers ilcan::drivers)
   ilcan_add_test_dir(config ilcan::config)
+  ilcan_add_test_dir(rt ilcan::rt)
+  if(TARGET ilcan::sim)
+    ilcan_add_test_dir(sim ilcan::sim)
+  endif()
 endif()
 
 foreach(sub vcan fuzz bench install)
@@ -26,3 +30,21 @@ foreach(sub vcan fuzz bench install)
     add_subdirectory(${sub})
   endif()
 endforeach()
+
+# The command line as users meet it: help, refusal of an overloaded bus, a malformed trace.
+if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
+  function(ilcan_cli_test name regex)
+    add_test(NAME cli.${name} COMMAND ilcan ${ARGN} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(cli.${name} PROPERTIES LABELS "unit;cli" PASS_REGULAR_EXPRESSION "${regex}")
+  endfunction()
+  ilcan_cli_test(help "trace.*busload" --help)
+  ilcan_cli_test(busload_default "all 3 bus\\(es\\) within their limits" busload config/default.yaml)
+  ilcan_cli_test(busload_fd "canfd0.*ok" busload config/fd.yaml)
+  ilcan_cli_test(busload_overloaded
+    "overloaded.yaml:5: buses\\[0\\] 'can0': one 1000 us cycle needs 1705.0 us"
+    busload tests/data/overloaded.yaml)
+  ilcan_cli_test(trace_stats_help "gap" trace stats --help)
+  ilcan_cli_test(trace_bad_line "bad.log:2: " trace stats tests/data/bad.log)
+  ilcan_cli_test(trace_skip_bad "skipped 1 malformed line" trace stats --skip-bad tests/data/bad.log)
+  ilcan_cli_test(trace_cat_roundtrip "\\(1700000000.000100\\) can0 123#DEADBEEF\n\\(1700000000.001100\\) can0 123#DEADBEEF\n" trace cat tests/data/bad.log --skip-bad)
+endif()

@@ -3,9 +3,9 @@
 #include <string>
 
 #include "commands.hpp"
-#include "cycle_plan.hpp"
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/bus_load.hpp"
+#include "ilcan/rt/bus_plan.hpp"
 
 namespace ilcan::app {
 namespace {
@@ -22,8 +22,7 @@ std::string rate_text(std::uint32_t bps) {
 
 int run_busload(const std::string& path, bool verbose) {
   const config::RobotConfig cfg = config::load_robot_config(path);
-  const auto plan = cycle_plan(cfg);
-  const std::int64_t period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
+  const auto plan = rt::cycle_plan(cfg);
   std::printf("robot %s, control period %u us, worst-case bit stuffing\n", cfg.robot.c_str(),
               cfg.control_period_us);
   std::printf("%-8s %-10s %-22s %6s %10s %7s %6s  %s\n", "bus", "interface", "bit rate", "frames",
@@ -31,7 +30,7 @@ int run_busload(const std::string& path, bool verbose) {
   int over = 0;
   for (std::size_t b = 0; b < cfg.buses.size(); ++b) {
     const auto& bus = cfg.buses[b];
-    const drivers::CycleLoad load = drivers::cycle_load(plan[b].frames, plan[b].timing, period_ns);
+    const drivers::CycleLoad& load = plan[b].load;
     std::string rate = rate_text(bus.bitrate);
     if (bus.fd_data_bitrate != 0) rate += " / FD " + rate_text(bus.fd_data_bitrate);
     const bool bad = load.fraction > bus.load_limit;
@@ -45,12 +44,8 @@ int run_busload(const std::string& path, bool verbose) {
                     static_cast<double>(drivers::wire_time_ns(f, plan[b].timing)) / 1000.0);
     }
   }
-  if (over > 0) {
-    std::fflush(stdout);
-    throw UserError(path + ": " + std::to_string(over) +
-                    " bus(es) over their load limit: refused (move drives to another bus, "
-                    "use CAN FD, or lengthen the control period)");
-  }
+  std::fflush(stdout);
+  if (over > 0) rt::check_bus_budget(cfg);  // throws, naming file:line of every bus over
   std::printf("all %zu bus(es) within their limits\n", cfg.buses.size());
   return 0;
 }

@@ -1,5 +1,6 @@
 #include "ilcan/config/robot_config.hpp"
 
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -17,6 +18,85 @@ std::string join_lines(const std::vector<std::string>& v) {
   std::string s;
   for (const auto& l : v) s += (s.empty() ? "" : "\n") + l;
   return s;
+}
+
+// A sub-mapping `key` of m that must exist; nullptr-like undefined node when missing.
+YAML::Node sub_map(Problems& p, const YAML::Node& m, const std::string& path, const char* key,
+                   const char* expected) {
+  const YAML::Node n = m[key];
+  if (!n.IsDefined()) {
+    p.add(m, path + "." + key, std::string("missing (expected ") + expected + ")");
+    return YAML::Node(YAML::NodeType::Undefined);
+  }
+  if (!n.IsMap()) {
+    p.add(n, path + "." + key, std::string("expected ") + expected);
+    return YAML::Node(YAML::NodeType::Undefined);
+  }
+  return n;
+}
+
+void parse_limits(Problems& p, const YAML::Node& j, const std::string& joint_path,
+                  JointConfig& jc) {
+  const std::string path = joint_path + ".limits";
+  const YAML::Node l = sub_map(p, j, joint_path, "limits",
+                               "{torque_Nm, velocity_rad_s, following_error_rad, position_rad}");
+  if (!l.IsDefined()) return;
+  detail::check_keys(p, l, path,
+                     {"torque_Nm", "velocity_rad_s", "following_error_rad", "position_rad"});
+  jc.limits.torque_Nm = detail::get_double(p, l, path, "torque_Nm", true, 1e-3, 1e4).value_or(0);
+  jc.limits.velocity_rad_s =
+      detail::get_double(p, l, path, "velocity_rad_s", true, 1e-3, 100.0).value_or(0);
+  jc.limits.following_error_rad =
+      detail::get_double(p, l, path, "following_error_rad", true, 1e-6, 1e3).value_or(0);
+  std::array<double, 2> range{};
+  if (detail::get_vec(p, l, path, "position_rad", -20.0, 20.0, range)) {
+    if (range[0] >= range[1]) {
+      p.add(l["position_rad"], path + ".position_rad",
+            "expected [lower, upper] with lower < upper");
+    } else {
+      jc.limits.position_min_rad = range[0];
+      jc.limits.position_max_rad = range[1];
+    }
+  }
+  if (jc.rated_torque_Nm > 0 && jc.limits.torque_Nm > 0 &&
+      jc.limits.torque_Nm > 32.767 * jc.rated_torque_Nm)
+    p.add(l["torque_Nm"], path + ".torque_Nm",
+          "expected at most 3276.7 % of rated_torque_Nm (the drive's 0x6072 is 0.1 % units, U16)");
+}
+
+void parse_pid(Problems& p, const YAML::Node& j, const std::string& joint_path, PidGains& g) {
+  const std::string path = joint_path + ".pid";
+  const YAML::Node n =
+      sub_map(p, j, joint_path, "pid", "{kp, ki, kd, derivative_filter_hz, integral_limit_Nm}");
+  if (!n.IsDefined()) return;
+  detail::check_keys(p, n, path, {"kp", "ki", "kd", "derivative_filter_hz", "integral_limit_Nm"});
+  g.kp = detail::get_double(p, n, path, "kp", true, 0.0, 1e6).value_or(0);
+  g.ki = detail::get_double(p, n, path, "ki", true, 0.0, 1e6).value_or(0);
+  g.kd = detail::get_double(p, n, path, "kd", true, 0.0, 1e6).value_or(0);
+  g.derivative_filter_hz =
+      detail::get_double(p, n, path, "derivative_filter_hz", true, 1.0, 1e5).value_or(0);
+  g.integral_limit_Nm =
+      detail::get_double(p, n, path, "integral_limit_Nm", true, 0.0, 1e4).value_or(0);
+}
+
+void parse_elastic(Problems& p, const YAML::Node& j, const std::string& joint_path,
+                   ElasticParams& e) {
+  const std::string path = joint_path + ".elastic";
+  const YAML::Node n = sub_map(p, j, joint_path, "elastic",
+                               "{motor_inertia, load_inertia, stiffness, joint_damping, "
+                               "load_damping, motor_damping, load_coulomb, motor_coulomb}");
+  if (!n.IsDefined()) return;
+  detail::check_keys(p, n, path,
+                     {"motor_inertia", "load_inertia", "stiffness", "joint_damping",
+                      "load_damping", "motor_damping", "load_coulomb", "motor_coulomb"});
+  e.motor_inertia = detail::get_double(p, n, path, "motor_inertia", true, 1e-9, 10.0).value_or(0);
+  e.load_inertia = detail::get_double(p, n, path, "load_inertia", true, 1e-9, 1e4).value_or(0);
+  e.stiffness = detail::get_double(p, n, path, "stiffness", true, 1e-3, 1e9).value_or(0);
+  e.joint_damping = detail::get_double(p, n, path, "joint_damping", true, 0.0, 1e7).value_or(0);
+  e.load_damping = detail::get_double(p, n, path, "load_damping", true, 0.0, 1e7).value_or(0);
+  e.motor_damping = detail::get_double(p, n, path, "motor_damping", true, 0.0, 1e3).value_or(0);
+  e.load_coulomb = detail::get_double(p, n, path, "load_coulomb", true, 0.0, 1e5).value_or(0);
+  e.motor_coulomb = detail::get_double(p, n, path, "motor_coulomb", true, 0.0, 1e3).value_or(0);
 }
 
 void parse_buses(Problems& p, const YAML::Node& root, RobotConfig& cfg) {
@@ -82,6 +162,73 @@ std::size_t RobotConfig::bus_index(std::string_view name) const noexcept {
 ConfigError::ConfigError(std::vector<std::string> problems)
     : std::runtime_error(join_lines(problems)), problems_(std::move(problems)) {}
 
+namespace {
+
+// A variant of another configuration: `base: FILE` (relative to this file) takes everything
+// from FILE; `buses` replaces its buses, `bus_map: {old: new}` moves joints and the IMU onto
+// them, `robot` and `control_period_us` override. Nothing else may be changed here, so a
+// variant cannot silently drift from its base.
+RobotConfig parse_derived(Problems& p, const YAML::Node& root, const std::string& source) {
+  detail::check_keys(p, root, "<top>", {"base", "robot", "control_period_us", "buses", "bus_map"});
+  const auto base_name = detail::get_string(p, root, "<top>", "base", true);
+  if (!base_name) throw ConfigError(p.list());
+  std::filesystem::path base_path(*base_name);
+  if (base_path.is_relative()) base_path = std::filesystem::path(source).parent_path() / base_path;
+  if (base_path.lexically_normal() == std::filesystem::path(source).lexically_normal()) {
+    p.add(root["base"], "base", "a configuration cannot be its own base");
+    throw ConfigError(p.list());
+  }
+  thread_local int depth = 0;
+  if (depth >= 8) {
+    p.add(root["base"], "base", "more than 8 nested bases (is there a cycle?)");
+    throw ConfigError(p.list());
+  }
+  ++depth;
+  RobotConfig cfg;
+  try {
+    cfg = load_robot_config(base_path.lexically_normal().string());
+  } catch (...) {
+    --depth;
+    throw;
+  }
+  --depth;
+  cfg.source = source;
+  if (auto v = detail::get_string(p, root, "<top>", "robot", false)) cfg.robot = *v;
+  if (auto v = detail::get_int(p, root, "<top>", "control_period_us", false, 100, 100'000))
+    cfg.control_period_us = static_cast<std::uint32_t>(*v);
+  if (root["buses"].IsDefined()) {
+    cfg.buses.clear();
+    parse_buses(p, root, cfg);
+  }
+  if (const YAML::Node map = root["bus_map"]; map.IsDefined()) {
+    if (!map.IsMap()) {
+      p.add(map, "bus_map", "expected a mapping {base bus: new bus}");
+    } else {
+      std::map<std::string, std::string> rename;
+      for (const auto& kv : map) rename[kv.first.Scalar()] = kv.second.Scalar();
+      for (auto& j : cfg.joints)
+        if (auto it = rename.find(j.bus); it != rename.end()) j.bus = it->second;
+      if (cfg.imu)
+        if (auto it = rename.find(cfg.imu->bus); it != rename.end()) cfg.imu->bus = it->second;
+    }
+  }
+  // Re-check what the changes can break: bus references and node ids per bus.
+  const YAML::Node at = root["bus_map"].IsDefined() ? root["bus_map"] : root["buses"];
+  std::map<std::pair<std::string, int>, std::string> owner;
+  auto check = [&](const std::string& who, const std::string& bus, int node) {
+    check_bus_ref(p, cfg, at, "bus_map (" + who + ")", bus);
+    if (auto [it, fresh] = owner.emplace(std::make_pair(bus, node), who); !fresh)
+      p.add(at, "bus_map", who + " and " + it->second + " would share node id " +
+                               std::to_string(node) + " on bus '" + bus + "'");
+  };
+  for (const auto& j : cfg.joints) check("joint " + j.name, j.bus, j.node);
+  if (cfg.imu) check("imu", cfg.imu->bus, cfg.imu->node);
+  if (!p.list().empty()) throw ConfigError(p.list());
+  return cfg;
+}
+
+}  // namespace
+
 RobotConfig parse_robot_config(std::string_view yaml, const std::string& source) {
   Problems p(source);
   YAML::Node root;
@@ -97,8 +244,19 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
     p.add_line(1, "<top>", "expected a mapping with robot, control_period_us, buses, joints");
     throw ConfigError(p.list());
   }
-  detail::check_keys(p, root, "<top>", {"robot", "control_period_us", "buses", "joints", "imu"});
+  if (root["base"].IsDefined()) return parse_derived(p, root, source);
+  detail::check_keys(p, root, "<top>",
+                     {"robot", "urdf", "control_period_us", "buses", "joints", "imu"});
   if (auto v = detail::get_string(p, root, "<top>", "robot", true)) cfg.robot = *v;
+  if (auto v = detail::get_string(p, root, "<top>", "urdf", true)) {
+    std::filesystem::path u(*v);
+    if (u.is_relative()) u = std::filesystem::path(source).parent_path() / u;
+    cfg.urdf = u.lexically_normal().string();
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(cfg.urdf, ec))
+      p.add(root["urdf"], "urdf", "URDF file '" + cfg.urdf + "' does not exist (paths are "
+                                  "relative to the configuration file's folder)");
+  }
   if (auto v = detail::get_int(p, root, "<top>", "control_period_us", true, 100, 100'000))
     cfg.control_period_us = static_cast<std::uint32_t>(*v);
   parse_buses(p, root, cfg);
@@ -127,13 +285,23 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
         p.add(j, path, "expected a mapping with name, bus, node");
         continue;
       }
-      detail::check_keys(p, j, path, {"name", "bus", "node"});
+      detail::check_keys(p, j, path,
+                         {"name", "bus", "node", "encoder_counts_per_rev", "gear_ratio",
+                          "rated_torque_Nm", "limits", "pid", "elastic"});
       JointConfig jc;
       jc.line = detail::line_of(j);
       if (auto v = detail::get_string(p, j, path, "name", true)) jc.name = *v;
       if (auto v = detail::get_string(p, j, path, "bus", true)) jc.bus = *v;
       if (auto v = detail::get_int(p, j, path, "node", true, 1, 127))
         jc.node = static_cast<std::uint8_t>(*v);
+      if (auto v = detail::get_int(p, j, path, "encoder_counts_per_rev", true, 16, 1 << 30))
+        jc.encoder_counts = static_cast<std::uint32_t>(*v);
+      jc.gear_ratio = detail::get_double(p, j, path, "gear_ratio", true, 1.0, 1000.0).value_or(0);
+      jc.rated_torque_Nm =
+          detail::get_double(p, j, path, "rated_torque_Nm", true, 1e-3, 1e4).value_or(0);
+      parse_limits(p, j, path, jc);
+      parse_pid(p, j, path, jc.pid);
+      parse_elastic(p, j, path, jc.elastic);
       check_bus_ref(p, cfg, j["bus"], path + ".bus", jc.bus);
       claim_node(j["node"], path + ".node", jc.bus, jc.node, jc.line);
       if (!jc.name.empty()) {
@@ -150,12 +318,26 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
     if (!imu.IsMap()) {
       p.add(imu, "imu", "expected a mapping with bus, node");
     } else {
-      detail::check_keys(p, imu, "imu", {"bus", "node"});
+      detail::check_keys(p, imu, "imu",
+                         {"bus", "node", "accel_lsb_mps2", "gyro_lsb_rad_s", "mounting"});
       ImuConfig ic;
       ic.line = detail::line_of(imu);
       if (auto v = detail::get_string(p, imu, "imu", "bus", true)) ic.bus = *v;
       if (auto v = detail::get_int(p, imu, "imu", "node", true, 1, 127))
         ic.node = static_cast<std::uint8_t>(*v);
+      ic.accel_lsb_mps2 =
+          detail::get_double(p, imu, "imu", "accel_lsb_mps2", true, 1e-6, 10.0).value_or(0);
+      ic.gyro_lsb_rad_s =
+          detail::get_double(p, imu, "imu", "gyro_lsb_rad_s", true, 1e-8, 1.0).value_or(0);
+      if (const YAML::Node m = imu["mounting"]; !m.IsDefined()) {
+        p.add(imu, "imu.mounting", "missing (expected {xyz: [x, y, z], rpy: [r, p, y]})");
+      } else if (!m.IsMap()) {
+        p.add(m, "imu.mounting", "expected {xyz: [x, y, z], rpy: [r, p, y]}");
+      } else {
+        detail::check_keys(p, m, "imu.mounting", {"xyz", "rpy"});
+        detail::get_vec3(p, m, "imu.mounting", "xyz", -2.0, 2.0, ic.p_ES);
+        detail::get_vec3(p, m, "imu.mounting", "rpy", -7.0, 7.0, ic.rpy_ES);
+      }
       check_bus_ref(p, cfg, imu["bus"], "imu.bus", ic.bus);
       claim_node(imu["node"], "imu.node", ic.bus, ic.node, ic.line);
       cfg.imu = ic;

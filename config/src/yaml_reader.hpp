@@ -3,6 +3,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <initializer_list>
 #include <limits>
@@ -106,6 +108,39 @@ inline std::optional<double> get_double(Problems& p, const YAML::Node& map, cons
     return std::nullopt;
   }
   return v;
+}
+
+// A list of exactly N finite numbers in [lo, hi]; true when out was filled.
+template <std::size_t N>
+bool get_vec(Problems& p, const YAML::Node& map, const std::string& path, const char* key,
+             double lo, double hi, std::array<double, N>& out) {
+  const YAML::Node n = map[key];
+  const std::string what = "expected a list of " + std::to_string(N) + " numbers in [" +
+                           std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  if (!n.IsDefined()) {
+    p.add(map, path + "." + key, "missing (" + what + ")");
+    return false;
+  }
+  if (!n.IsSequence() || n.size() != N) {
+    p.add(n, path + "." + key, what);
+    return false;
+  }
+  for (std::size_t i = 0; i < N; ++i) {
+    double v = 0;
+    if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], v) || !(v >= lo && v <= hi)) {
+      p.add(n[i], path + "." + key + "[" + std::to_string(i) + "]",
+            what + ", found '" + (n[i].IsScalar() ? n[i].Scalar() : std::string("<not a number>")) +
+                "'");
+      return false;
+    }
+    out[i] = v;
+  }
+  return true;
+}
+
+inline bool get_vec3(Problems& p, const YAML::Node& map, const std::string& path, const char* key,
+                     double lo, double hi, std::array<double, 3>& out) {
+  return get_vec<3>(p, map, path, key, lo, hi, out);
 }
 
 }  // namespace ilcan::config::detail

@@ -2,6 +2,7 @@
 // file:line, key and what was expected; unknown keys and duplicates are errors.
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <string>
 
 #include "ilcan/config/robot_config.hpp"
@@ -12,19 +13,33 @@ using ilcan::config::parse_robot_config;
 
 namespace {
 
-const char* kGood = R"(robot: r
-control_period_us: 1000
-buses:
-  - {name: can0, bitrate: 1000000}
-  - name: can1
-    interface: vcan7
-    bitrate: 500000
-    load_limit: 0.5
-joints:
-  - {name: j1, bus: can0, node: 1}
-  - {name: j2, bus: can1, node: 1}
-imu: {bus: can1, node: 20}
-)";
+// The drive parameters every joint needs, on one line (so line numbers stay simple).
+const std::string kJointRest =
+    ", encoder_counts_per_rev: 4096, gear_ratio: 100, rated_torque_Nm: 2.0, "
+    "limits: {torque_Nm: 6, velocity_rad_s: 3, following_error_rad: 1, position_rad: [-3, 3]}, "
+    "pid: {kp: 1, ki: 2, kd: 0.1, derivative_filter_hz: 200, integral_limit_Nm: 1}, "
+    "elastic: {motor_inertia: 1e-4, load_inertia: 1, stiffness: 1000, joint_damping: 1, "
+    "load_damping: 0.1, motor_damping: 1e-4, load_coulomb: 1, motor_coulomb: 0.01}";
+const std::string kUrdf = std::string(ILCAN_SOURCE_DIR) + "/config/m16ib20.urdf";
+const std::string kImuRest =
+    ", accel_lsb_mps2: 0.0327, gyro_lsb_rad_s: 0.00087, mounting: {xyz: [0, 0, 0.1], rpy: [0, 0, "
+    "0]}";
+
+std::string joint(const std::string& fields) { return "  - {" + fields + kJointRest + "}\n"; }
+
+const std::string kGood = "robot: r\n"
+                          "control_period_us: 1000\n"
+                          "buses:\n"
+                          "  - {name: can0, bitrate: 1000000}\n"
+                          "  - name: can1\n"
+                          "    interface: vcan7\n"
+                          "    bitrate: 500000\n"
+                          "    load_limit: 0.5\n"
+                          "joints:\n" +
+                          joint("name: j1, bus: can0, node: 1") +
+                          joint("name: j2, bus: can1, node: 1") +
+                          "imu: {bus: can1, node: 20" + kImuRest + "}\n"
+                          "urdf: " + kUrdf + "\n";
 
 // Parses text expected to fail; returns the message.
 std::string error_of(const std::string& yaml) {
@@ -51,6 +66,13 @@ TEST(RobotConfig, ParsesAValidFile) {
   EXPECT_EQ(cfg.joints[1].bus, "can1");
   EXPECT_EQ(cfg.joints[1].node, 1);
   EXPECT_EQ(cfg.joints[1].line, 11);
+  EXPECT_EQ(cfg.joints[1].encoder_counts, 4096U);
+  EXPECT_DOUBLE_EQ(cfg.joints[1].gear_ratio, 100.0);
+  EXPECT_DOUBLE_EQ(cfg.joints[1].limits.position_min_rad, -3.0);
+  EXPECT_DOUBLE_EQ(cfg.joints[1].pid.derivative_filter_hz, 200.0);
+  EXPECT_DOUBLE_EQ(cfg.joints[1].elastic.stiffness, 1000.0);
+  EXPECT_DOUBLE_EQ(cfg.imu->p_ES[2], 0.1);
+  EXPECT_EQ(cfg.urdf, kUrdf);
   ASSERT_TRUE(cfg.imu.has_value());
   EXPECT_EQ(cfg.imu->node, 20);
   EXPECT_EQ(cfg.bus_index("can1"), 1U);
@@ -75,7 +97,7 @@ TEST(RobotConfig, UnknownKeyIsAnErrorWithLineAndExpectedKeys) {
 
 TEST(RobotConfig, DuplicateNodeOnABusIsAnError) {
   std::string y = kGood;
-  y.replace(y.find("{name: j2, bus: can1, node: 1}"), 30, "{name: j2, bus: can0, node: 1}");
+  y.replace(y.find("name: j2, bus: can1, node: 1"), 28, "name: j2, bus: can0, node: 1");
   const std::string m = error_of(y);
   EXPECT_NE(m.find("robot.yaml:11: joints[1].node: duplicate node id 1 on bus 'can0' (first used "
                    "at line 10)"),
@@ -95,7 +117,7 @@ TEST(RobotConfig, ImuSharesTheNodeIdSpace) {
 
 TEST(RobotConfig, OutOfRangeAndWrongTypesNameTheRange) {
   std::string y = kGood;
-  y.replace(y.find("node: 1}"), 8, "node: 300}");
+  y.replace(y.find("node: 1,"), 8, "node: 300,");
   EXPECT_NE(error_of(y).find("joints[0].node: expected an integer in [1, 127], found 300"),
             std::string::npos);
   y = kGood;
@@ -106,15 +128,11 @@ TEST(RobotConfig, OutOfRangeAndWrongTypesNameTheRange) {
 }
 
 TEST(RobotConfig, MissingKeysAndUnknownBusAreAllReported) {
-  const std::string m = error_of(R"(robot: r
-buses:
-  - {name: can0, bitrate: 1000000}
-joints:
-  - {name: j1, bus: can9, node: 1}
-  - {name: j1, node: 2}
-)");
+  const std::string m = error_of("robot: r\nurdf: " + kUrdf +
+                                 "\nbuses:\n  - {name: can0, bitrate: 1000000}\njoints:\n" +
+                                 joint("name: j1, bus: can9, node: 1") + joint("name: j1, node: 2"));
   EXPECT_NE(m.find("control_period_us: missing"), std::string::npos) << m;
-  EXPECT_NE(m.find("robot.yaml:5: joints[0].bus: unknown bus 'can9' (expected one of: can0)"),
+  EXPECT_NE(m.find("robot.yaml:6: joints[0].bus: unknown bus 'can9' (expected one of: can0)"),
             std::string::npos)
       << m;
   EXPECT_NE(m.find("joints[1].bus: missing"), std::string::npos) << m;
@@ -122,21 +140,68 @@ joints:
 }
 
 TEST(RobotConfig, DuplicateBusAndBadFdRate) {
-  const std::string m = error_of(R"(robot: r
-control_period_us: 1000
-buses:
-  - {name: can0, bitrate: 1000000, fd_data_bitrate: 500000}
-  - {name: can0, bitrate: 1000000}
-joints:
-  - {name: j1, bus: can0, node: 1}
-)");
-  EXPECT_NE(m.find("robot.yaml:4: buses[0].fd_data_bitrate: expected 0 (classic) or a data bit "
+  const std::string m = error_of("robot: r\nurdf: " + kUrdf +
+                                 "\ncontrol_period_us: 1000\nbuses:\n"
+                                 "  - {name: can0, bitrate: 1000000, fd_data_bitrate: 500000}\n"
+                                 "  - {name: can0, bitrate: 1000000}\njoints:\n" +
+                                 joint("name: j1, bus: can0, node: 1"));
+  EXPECT_NE(m.find("robot.yaml:5: buses[0].fd_data_bitrate: expected 0 (classic) or a data bit "
                    "rate >= the nominal bitrate 1000000"),
             std::string::npos)
       << m;
-  EXPECT_NE(m.find("robot.yaml:5: buses[1].name: duplicate bus name 'can0' (first at line 4)"),
+  EXPECT_NE(m.find("robot.yaml:6: buses[1].name: duplicate bus name 'can0' (first at line 5)"),
             std::string::npos)
       << m;
+}
+
+TEST(RobotConfig, MissingUrdfAndBadNestedValuesAreErrors) {
+  std::string y = kGood;
+  y.replace(y.find(kUrdf), kUrdf.size(), "no-such.urdf");
+  EXPECT_NE(error_of(y).find("urdf: URDF file 'no-such.urdf' does not exist"), std::string::npos);
+  y = kGood;
+  y.replace(y.find("position_rad: [-3, 3]"), 21, "position_rad: [3, -3]");
+  EXPECT_NE(error_of(y).find("joints[0].limits.position_rad: expected [lower, upper] with lower < "
+                             "upper"),
+            std::string::npos);
+  y = kGood;
+  y.replace(y.find("stiffness: 1000"), 15, "stiffnes: 1000");
+  const std::string m = error_of(y);
+  EXPECT_NE(m.find("joints[0].elastic.stiffnes: unknown key"), std::string::npos) << m;
+  EXPECT_NE(m.find("joints[0].elastic.stiffness: missing"), std::string::npos) << m;
+  y = kGood;
+  y.replace(y.find("rpy: [0, 0, 0]"), 14, "rpy: [0, 0]");
+  EXPECT_NE(error_of(y).find("imu.mounting.rpy: expected a list of 3 numbers"), std::string::npos);
+}
+
+TEST(RobotConfig, VariantTakesItsBaseAndMovesJointsOntoNewBuses) {
+  const std::string dir = std::string(ILCAN_SOURCE_DIR) + "/config/";
+  const auto fd = load_robot_config(dir + "fd.yaml");
+  const auto base = load_robot_config(dir + "default.yaml");
+  ASSERT_EQ(fd.buses.size(), 1U);
+  EXPECT_EQ(fd.buses[0].fd_data_bitrate, 5000000U);
+  for (std::size_t i = 0; i < fd.joints.size(); ++i) {
+    EXPECT_EQ(fd.joints[i].bus, "canfd0");
+    EXPECT_DOUBLE_EQ(fd.joints[i].elastic.stiffness, base.joints[i].elastic.stiffness);
+  }
+  EXPECT_EQ(fd.imu->bus, "canfd0");
+  EXPECT_EQ(fd.urdf, base.urdf);
+  // A variant may not change joints, and a map that merges node ids is refused.
+  EXPECT_NE(error_of("base: " + dir + "default.yaml\njoints: []\n").find("<top>.joints: unknown key"),
+            std::string::npos);
+  EXPECT_NO_THROW((void)parse_robot_config("base: " + dir + "default.yaml\nbus_map: {can0: can1}\n",
+                                           "v.yaml"));  // nodes 1-3 and 4-6 differ
+  // kGood has node 1 on can0 and on can1: merging the buses merges the ids.
+  const std::string base_file = ::testing::TempDir() + "ilcan_base.yaml";
+  std::ofstream(base_file) << kGood;
+  const std::string m = error_of("base: " + base_file + "\nbus_map: {can1: can0}\n");
+  EXPECT_NE(m.find("robot.yaml:2: bus_map: joint j2 and joint j1 would share node id 1 on bus "
+                   "'can0'"),
+            std::string::npos)
+      << m;
+  const std::string m2 = error_of("base: " + dir +
+                                  "default.yaml\nbuses: [{name: x, bitrate: 1000000}]\n"
+                                  "bus_map: {can0: x, can1: x}\n");
+  EXPECT_NE(m2.find("unknown bus 'can2'"), std::string::npos) << m2;
 }
 
 TEST(RobotConfig, BrokenYamlAndMissingFile) {

@@ -3,6 +3,7 @@
 // are errors. (The Bus devices issue extends the joint and IMU entries.)
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -23,25 +24,66 @@ struct BusConfig {
   int line = 0;                      //!< line in the file (1-based), for messages
 };
 
+//! Limits of one joint.
+struct JointLimits {
+  double torque_Nm = 0;            //!< motor-side torque limit [Nm] (drive 0x6072)
+  double velocity_rad_s = 0;       //!< load-side velocity limit [rad/s]
+  double following_error_rad = 0;  //!< motor-side following-error limit [rad] (drive 0x6065)
+  double position_min_rad = 0;     //!< load-side lower position limit [rad]
+  double position_max_rad = 0;     //!< load-side upper position limit [rad]
+};
+
+//! Decentralized motor-side PID of one joint (Real-time controller issue).
+struct PidGains {
+  double kp = 0;                    //!< proportional gain [Nm/rad]
+  double ki = 0;                    //!< integral gain [Nm/(rad s)]
+  double kd = 0;                    //!< derivative gain [Nm s/rad]
+  double derivative_filter_hz = 0;  //!< first-order derivative filter cut-off [Hz]
+  double integral_limit_Nm = 0;     //!< anti-windup clamp of the integral term [Nm]
+};
+
+//! Nominal elastic-joint parameters of eq. (1)/(3), motor-side quantities before the gear.
+struct ElasticParams {
+  double motor_inertia = 0;   //!< M_m, motor + gear input inertia [kg m^2]
+  double load_inertia = 0;    //!< M_n, nominal load-side inertia at the home posture [kg m^2]
+  double stiffness = 0;       //!< K_J, joint stiffness, load side [Nm/rad]
+  double joint_damping = 0;   //!< D_J, joint damping, load side [Nm s/rad]
+  double load_damping = 0;    //!< D_l, load-side viscous friction [Nm s/rad]
+  double motor_damping = 0;   //!< D_m, motor-side viscous friction [Nm s/rad]
+  double load_coulomb = 0;    //!< F_lc, load-side Coulomb friction [Nm]
+  double motor_coulomb = 0;   //!< F_mc, motor-side Coulomb friction [Nm]
+};
+
 //! One joint's drive.
 struct JointConfig {
-  std::string name;       //!< joint name ("j1")
-  std::string bus;        //!< name of its bus
-  std::uint8_t node = 0;  //!< CANopen node id 1..127
-  int line = 0;           //!< line in the file (1-based)
+  std::string name;                  //!< joint name ("j1")
+  std::string bus;                   //!< name of its bus
+  std::uint8_t node = 0;             //!< CANopen node id 1..127
+  std::uint32_t encoder_counts = 0;  //!< motor encoder counts per motor revolution
+  double gear_ratio = 0;             //!< N: motor angle / load angle
+  double rated_torque_Nm = 0;        //!< motor rated torque [Nm] (drive 0x6076)
+  JointLimits limits;                //!< limits
+  PidGains pid;                      //!< motor-side PID gains
+  ElasticParams elastic;             //!< nominal elastic parameters
+  int line = 0;                      //!< line in the file (1-based)
 };
 
 //! The end-effector IMU node.
 struct ImuConfig {
-  std::string bus;        //!< name of its bus
-  std::uint8_t node = 0;  //!< CANopen node id 1..127
-  int line = 0;           //!< line in the file (1-based)
+  std::string bus;                     //!< name of its bus
+  std::uint8_t node = 0;               //!< CANopen node id 1..127
+  double accel_lsb_mps2 = 0;           //!< accelerometer scale [m/s^2 per LSB]
+  double gyro_lsb_rad_s = 0;           //!< gyroscope scale [rad/s per LSB]
+  std::array<double, 3> p_ES{};        //!< sensor origin in the tool frame E [m]
+  std::array<double, 3> rpy_ES{};      //!< sensor orientation in E, roll-pitch-yaw [rad]
+  int line = 0;                        //!< line in the file (1-based)
 };
 
 //! A validated robot configuration.
 struct RobotConfig {
   std::string source;                     //!< file it came from
   std::string robot;                      //!< robot name
+  std::string urdf;                       //!< URDF path (resolved against the file's folder)
   std::uint32_t control_period_us = 1000; //!< control period [µs]
   std::vector<BusConfig> buses;           //!< buses, in file order
   std::vector<JointConfig> joints;        //!< joints, in file order
