@@ -51,3 +51,13 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   ilcan_cli_test(trace_skip_bad "skipped 1 malformed line" trace stats --skip-bad tests/data/bad.log)
   ilcan_cli_test(trace_cat_roundtrip "\\(1700000000.000100\\) can0 123#DEADBEEF\n\\(1700000000.001100\\) can0 123#DEADBEEF\n" trace cat tests/data/bad.log --skip-bad)
 endif()
+
+# config/ilcan.dbc: in sync with config/default.yaml, covers every cycle frame, and decodes a
+# captured trace (python-can + canmatrix) exactly as `ilcan trace decode` does.
+if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
+  add_test(NAME dbc.canmatrix
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/dbc/check_dbc.py
+                   $<TARGET_FILE:ilcan> ${PROJECT_SOURCE_DIR}
+                   ${PROJECT_SOURCE_DIR}/examples/robot-1khz.log)
+  set_tests_properties(dbc.canmatrix PROPERTIES LABELS "unit;dbc")
+endif()

@@ -131,6 +131,8 @@ void add_trace_commands(CLI::App& app) {
   cat->add_option("-o,--output", o.out, "write here instead of standard output");
   cat->add_flag("--skip-bad", o.skip_bad, "skip and count malformed lines instead of failing");
   cat->callback([] { cat_log(o); });
+
+  add_trace_decode_command(*trace);
 }
 
 }  // namespace ilcan::app
