@@ -1,0 +1,277 @@
+// Boot of CiA 402 drives and the IMU node over SDO (canopen_boot.hpp).
+#include "ilcan/drivers/canopen_boot.hpp"
+
+#include "canopen_text.hpp"
+#include "ilcan/drivers/heartbeat.hpp"
+#include "ilcan/drivers/nmt.hpp"
+
+namespace ilcan::drivers::canopen {
+namespace {
+
+constexpr bool in_fault(std::uint16_t sw) noexcept {
+  const DriveState s = decode_statusword(sw);
+  return s == DriveState::kFault || s == DriveState::kFaultReactionActive;
+}
+
+std::string statusword_text(std::uint16_t sw) {
+  return detail::hex(sw, 4) + " (" + std::string(to_string(decode_statusword(sw))) + ")";
+}
+
+void check_node(SdoRunner& runner, std::size_t iface, std::uint8_t node, const char* who) {
+  if (!valid_node_id(node))
+    throw std::invalid_argument(std::string(who) + ": node id must be 1..127, found " +
+                                std::to_string(node));
+  if (iface >= runner.bus().interface_count())
+    throw std::invalid_argument(std::string(who) + " (node " + std::to_string(node) +
+                                "): interface " + std::to_string(iface) +
+                                " does not exist on the bus");
+}
+
+void check_timeout(std::int64_t t, const char* what, std::uint8_t node) {
+  if (t <= 0)
+    throw std::invalid_argument("node " + std::to_string(node) + ": " + what +
+                                " must be > 0 ns, found " + std::to_string(t));
+}
+
+std::uint16_t comm_index(bool transmit, std::uint16_t number) noexcept {
+  return static_cast<std::uint16_t>(unsigned{transmit ? kTpdoComm : kRpdoComm} + number - 1U);
+}
+std::uint16_t mapping_index(bool transmit, std::uint16_t number) noexcept {
+  return static_cast<std::uint16_t>(unsigned{transmit ? kTpdoMapping : kRpdoMapping} + number - 1U);
+}
+
+std::string pdo_name(bool transmit, std::uint16_t number) {
+  return (transmit ? "TPDO" : "RPDO") + std::to_string(number);
+}
+
+}  // namespace
+
+std::pair<std::uint8_t, std::int8_t> interpolation_period(std::uint32_t period_us) {
+  if (period_us == 0) throw std::invalid_argument("interpolation period must be > 0 us, found 0");
+  std::uint32_t value = period_us;
+  int exponent = -6;
+  while (value % 10U == 0 && exponent < 0) {
+    value /= 10U;
+    ++exponent;
+  }
+  if (value > 255U)
+    throw std::invalid_argument("interpolation period " + std::to_string(period_us) +
+                                " us cannot be written as U8 x 10^exponent s (0x60C2)");
+  return {static_cast<std::uint8_t>(value), static_cast<std::int8_t>(exponent)};
+}
+
+void configure_pdo(SdoRunner& runner, std::size_t iface, std::uint8_t node, const PdoConfig& pdo,
+                   std::int64_t timeout_ns) {
+  check_node(runner, iface, node, "configure_pdo");
+  const std::string name =
+      runner.node_name(iface, node) + ": " + pdo_name(pdo.transmit, pdo.number);
+  if (pdo.number < 1 || pdo.number > 512)
+    throw std::invalid_argument(name + ": PDO number must be 1..512");
+  if (!pdo.mapping.valid())
+    throw std::invalid_argument(name +
+                                ": mapping must have at most 8 entries of 1..64 bits, 64 "
+                                "bits in all; found " +
+                                std::to_string(pdo.mapping.count) + " entries, " +
+                                std::to_string(pdo.mapping.bits()) + " bits");
+  std::uint32_t cob = pdo.cob_id;
+  if (cob == 0) {
+    if (pdo.number > 4)
+      throw std::invalid_argument(name +
+                                  ": the predefined connection set has PDO 1..4 only; "
+                                  "give a COB-ID");
+    cob = pdo.transmit ? tpdo_id(pdo.number, node) : rpdo_id(pdo.number, node);
+  }
+  if (cob > kStandardIdMask)
+    throw std::invalid_argument(name + ": COB-ID must be an 11-bit id, found " +
+                                detail::hex(cob, 8));
+  const std::uint16_t comm = comm_index(pdo.transmit, pdo.number);
+  const std::uint16_t map = mapping_index(pdo.transmit, pdo.number);
+  runner.download_value<std::uint32_t>(iface, node, comm, kPdoCommCobId, cob | kPdoInvalid,
+                                       timeout_ns);
+  runner.download_value<std::uint8_t>(iface, node, map, 0, 0, timeout_ns);
+  const auto entries = pdo.mapping.view();
+  for (std::size_t i = 0; i < entries.size(); ++i)
+    runner.download_value<std::uint32_t>(iface, node, map, static_cast<std::uint8_t>(i + 1),
+                                         entries[i].mapping_value(), timeout_ns);
+  runner.download_value<std::uint8_t>(iface, node, map, 0,
+                                      static_cast<std::uint8_t>(entries.size()), timeout_ns);
+  runner.download_value<std::uint8_t>(iface, node, comm, kPdoCommTransmissionType,
+                                      pdo.transmission_type, timeout_ns);
+  runner.download_value<std::uint32_t>(iface, node, comm, kPdoCommCobId, cob, timeout_ns);
+}
+
+bool disable_pdo(SdoRunner& runner, std::size_t iface, std::uint8_t node, bool transmit,
+                 std::uint16_t number, std::int64_t timeout_ns) {
+  check_node(runner, iface, node, "disable_pdo");
+  const std::uint16_t comm = comm_index(transmit, number);
+  std::uint32_t cob = 0;
+  try {
+    cob = runner.upload_value<std::uint32_t>(iface, node, comm, kPdoCommCobId, timeout_ns);
+  } catch (const SdoTransferError& e) {
+    if (e.error() == SdoError::kServerAbort &&
+        (e.abort_code() == kAbortNoObject || e.abort_code() == kAbortNoSubindex))
+      return false;
+    throw;
+  }
+  if ((cob & kPdoInvalid) == 0)
+    runner.download_value<std::uint32_t>(iface, node, comm, kPdoCommCobId, cob | kPdoInvalid,
+                                         timeout_ns);
+  return true;
+}
+
+void enter_pre_operational(SdoRunner& runner, std::size_t iface, std::uint8_t node, BootReset reset,
+                           std::int64_t boot_up_timeout_ns) {
+  check_node(runner, iface, node, "enter_pre_operational");
+  if (reset == BootReset::kPreOperational) {
+    runner.send_nmt(iface, NmtCommand::kPreOperational, node);
+    return;
+  }
+  const NmtCommand cmd =
+      reset == BootReset::kResetNode ? NmtCommand::kResetNode : NmtCommand::kResetCommunication;
+  runner.send_nmt(iface, cmd, node);
+  const auto boot_up = [iface, node](const RxFrame& rx) {
+    std::uint8_t n = 0;
+    NmtState s = NmtState::kUnknown;
+    return !rx.tx_echo && rx.iface == iface && decode_heartbeat(rx.frame, n, s) && n == node &&
+           s == NmtState::kBootUp;
+  };
+  if (!runner.wait_for(boot_up, boot_up_timeout_ns))
+    throw BootError(iface, node,
+                    runner.node_name(iface, node) + ": no boot-up message (" +
+                        detail::hex(heartbeat_id(node), 3) + "#00) within " +
+                        detail::ms(boot_up_timeout_ns) + " after NMT " +
+                        std::string(to_string(cmd)));
+}
+
+DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
+  check_node(runner, c.iface, c.node, "boot_drive");
+  check_timeout(c.sdo_timeout_ns, "sdo_timeout_ns", c.node);
+  check_timeout(c.boot_up_timeout_ns, "boot_up_timeout_ns", c.node);
+  check_timeout(c.fault_reset_timeout_ns, "fault_reset_timeout_ns", c.node);
+  const std::string who = runner.node_name(c.iface, c.node);
+  if (c.max_torque_permille == 0)
+    throw std::invalid_argument(who + ": max_torque_permille (0x6072) must be > 0, found 0");
+  std::optional<std::pair<std::uint8_t, std::int8_t>> ip;
+  if (c.interpolation_period_us != 0) ip = interpolation_period(c.interpolation_period_us);
+  const std::size_t emcy_before = runner.emcy_log().size();
+  const std::int64_t to = c.sdo_timeout_ns;
+  const auto last_emcy = [&]() -> std::optional<Emcy> {
+    const auto& log = runner.emcy_log();
+    for (std::size_t i = log.size(); i > emcy_before; --i)
+      if (log[i - 1].first == c.iface && log[i - 1].second.node == c.node) return log[i - 1].second;
+    return std::nullopt;
+  };
+  DriveBootInfo info;
+
+  // (a) pre-operational
+  enter_pre_operational(runner, c.iface, c.node, c.reset, c.boot_up_timeout_ns);
+
+  // (g) a drive in fault: one reset attempt
+  std::uint16_t sw = runner.upload_value<std::uint16_t>(c.iface, c.node, kStatusword, 0, to);
+  if (in_fault(sw)) {
+    info.fault_statusword = sw;
+    try {
+      info.fault_error_code =
+          runner.upload_value<std::uint16_t>(c.iface, c.node, kErrorCode, 0, to);
+    } catch (const SdoTransferError&) {
+      info.fault_error_code = 0;  // optional object; the statusword and EMCY still tell
+    }
+    runner.download_value<std::uint16_t>(c.iface, c.node, kControlword, 0, kCwDisableVoltage, to);
+    runner.download_value<std::uint16_t>(c.iface, c.node, kControlword, 0, kCwFaultReset, to);
+    const std::int64_t deadline = runner.now_ns() + c.fault_reset_timeout_ns;
+    for (;;) {
+      sw = runner.upload_value<std::uint16_t>(c.iface, c.node, kStatusword, 0, to);
+      if (!in_fault(sw) || runner.now_ns() >= deadline) break;
+      runner.wait(1'000'000);
+    }
+    if (in_fault(sw)) {
+      std::string msg =
+          who + ": drive in fault at boot, statusword " + statusword_text(info.fault_statusword);
+      if (info.fault_error_code != 0)
+        msg += ", error code 0x603F = " + detail::hex(info.fault_error_code, 4) + " " +
+               std::string(emcy_code_text(info.fault_error_code));
+      msg += "; one fault reset (controlword 0x0000 then 0x0080) did not clear it within " +
+             detail::ms(c.fault_reset_timeout_ns) + ", statusword " + statusword_text(sw);
+      if (auto e = last_emcy())
+        msg += "; last EMCY: " + describe_emcy(*e);
+      else
+        msg += "; no EMCY received";
+      throw BootError(c.iface, c.node, msg);
+    }
+    runner.download_value<std::uint16_t>(c.iface, c.node, kControlword, 0, kCwDisableVoltage, to);
+    info.fault_was_reset = true;
+  }
+  info.statusword = sw;
+
+  // (b) PDO mapping
+  PdoConfig rpdo1{false, 1, kDriveRpdo1Mapping, c.transmission_type, 0};
+  PdoConfig tpdo1{true, 1, kDriveTpdo1Mapping, c.transmission_type, 0};
+  configure_pdo(runner, c.iface, c.node, rpdo1, to);
+  configure_pdo(runner, c.iface, c.node, tpdo1, to);
+  if (c.velocity_tpdo) {
+    PdoConfig tpdo2{true, 2, kDriveTpdo2Mapping, c.transmission_type, 0};
+    configure_pdo(runner, c.iface, c.node, tpdo2, to);
+  }
+  if (c.disable_unused_pdos) {
+    for (std::uint16_t n = 2; n <= 4; ++n) disable_pdo(runner, c.iface, c.node, false, n, to);
+    for (std::uint16_t n = c.velocity_tpdo ? 3 : 2; n <= 4; ++n)
+      disable_pdo(runner, c.iface, c.node, true, n, to);
+  }
+
+  // (c) heartbeat
+  runner.download_value<std::uint16_t>(c.iface, c.node, kProducerHeartbeat, 0, c.heartbeat_ms, to);
+
+  // (d) limits
+  runner.download_value<std::uint16_t>(c.iface, c.node, kMaxTorque, 0, c.max_torque_permille, to);
+  runner.download_value<std::uint32_t>(c.iface, c.node, kFollowingErrorWindow, 0,
+                                       c.following_error_window, to);
+  runner.download_value<std::int16_t>(c.iface, c.node, kQuickStopOption, 0, c.quick_stop_option,
+                                      to);
+  if (ip) {
+    runner.download_value<std::uint8_t>(c.iface, c.node, kInterpolationPeriod, 1, ip->first, to);
+    runner.download_value<std::int8_t>(c.iface, c.node, kInterpolationPeriod, 2, ip->second, to);
+  }
+
+  // (e) cyclic synchronous torque, verified
+  runner.download_value<std::int8_t>(c.iface, c.node, kModesOfOperation, 0, kModeCyclicSyncTorque,
+                                     to);
+  const std::int64_t mode_deadline = runner.now_ns() + c.mode_verify_timeout_ns;
+  for (;;) {
+    info.mode_display =
+        runner.upload_value<std::int8_t>(c.iface, c.node, kModesOfOperationDisplay, 0, to);
+    if (info.mode_display == kModeCyclicSyncTorque || runner.now_ns() >= mode_deadline) break;
+    runner.wait(1'000'000);
+  }
+  if (info.mode_display != kModeCyclicSyncTorque)
+    throw BootError(c.iface, c.node,
+                    who + ": mode of operation display 0x6061:00 is " +
+                        std::to_string(info.mode_display) + " after writing " +
+                        std::to_string(kModeCyclicSyncTorque) +
+                        " to 0x6060:00; expected 10 (cyclic synchronous torque), found " +
+                        std::to_string(info.mode_display));
+
+  // (f) rated torque
+  info.rated_torque_mNm = runner.upload_value<std::uint32_t>(c.iface, c.node, kRatedTorque, 0, to);
+  if (info.rated_torque_mNm == 0)
+    throw BootError(c.iface, c.node,
+                    who + ": rated torque 0x6076:00 is 0 mNm; expected > 0 (the torque scale)");
+  info.last_emcy = last_emcy();
+  return info;
+}
+
+void boot_imu(SdoRunner& runner, const ImuBootConfig& c) {
+  check_node(runner, c.iface, c.node, "boot_imu");
+  check_timeout(c.sdo_timeout_ns, "sdo_timeout_ns", c.node);
+  check_timeout(c.boot_up_timeout_ns, "boot_up_timeout_ns", c.node);
+  const std::int64_t to = c.sdo_timeout_ns;
+  enter_pre_operational(runner, c.iface, c.node, c.reset, c.boot_up_timeout_ns);
+  configure_pdo(runner, c.iface, c.node, {true, 1, kImuTpdo1Mapping, c.transmission_type, 0}, to);
+  if (c.gyro_tpdo)
+    configure_pdo(runner, c.iface, c.node, {true, 2, kImuTpdo2Mapping, c.transmission_type, 0}, to);
+  if (c.disable_unused_pdos)
+    for (std::uint16_t n = c.gyro_tpdo ? 3 : 2; n <= 4; ++n)
+      disable_pdo(runner, c.iface, c.node, true, n, to);
+  runner.download_value<std::uint16_t>(c.iface, c.node, kProducerHeartbeat, 0, c.heartbeat_ms, to);
+}
+
+}  // namespace ilcan::drivers::canopen
