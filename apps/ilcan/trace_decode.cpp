@@ -81,8 +81,7 @@ void run_decode(const DecodeOptions& o) {
       std::fprintf(out, "%s,%s,0x%03X,%s%s%s,%s,%.10g\n", t, log.interfaces[e.iface].c_str(),
                    e.frame.id, msg, dev.empty() ? "" : "_", dev.c_str(), sig, v);
     };
-    drivers::CanFrame f = e.frame;
-    f.flags &= static_cast<std::uint8_t>(~drivers::kFd);  // FD buses carry the same layouts
+    const drivers::CanFrame& f = e.frame;  // FD buses carry the same layouts
     bool ok = true;
     switch (k.role) {
       case rt::FrameRole::kDriveTpdo1: {

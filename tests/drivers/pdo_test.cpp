@@ -157,9 +157,13 @@ TEST(Pdo, WrongLengthAndNonDataFramesAreStatuses) {
   remote.flags = kRemote;
   remote.len = 8;
   EXPECT_EQ(decode_drive_tpdo1(remote, t), PdoStatus::kNotData);
+  // A CAN FD bus (config/fd.yaml) carries the same layouts in FD frames: they decode.
   CanFrame fd = frame("183#2706FEFFFFFF2C01");
   fd.flags = kFd;
-  EXPECT_EQ(decode_drive_tpdo1(fd, t), PdoStatus::kNotData);
+  fd.fd_flags = kBrs;
+  DriveTpdo1 from_fd;
+  EXPECT_EQ(decode_drive_tpdo1(fd, from_fd), PdoStatus::kOk);
+  EXPECT_EQ(from_fd.statusword, 0x0627);
   CanFrame err = frame("183#2706FEFFFFFF2C01");
   err.flags = kError;
   EXPECT_EQ(decode_drive_tpdo1(err, t), PdoStatus::kNotData);

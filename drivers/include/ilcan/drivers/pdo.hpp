@@ -7,8 +7,8 @@
 //
 // encode_pdo / decode_pdo are constexpr, noexcept and allocation-free; every bad input is a
 // PdoStatus, never UB: a mapping that is not valid, a value count that does not match, a value
-// that does not fit its entry, a frame whose length is not the mapped length, a remote/FD/error
-// frame. decode_pdo does not check the COB-ID (the caller dispatches by id).
+// that does not fit its entry, a frame whose length is not the mapped length, a remote/error
+// frame (FD data frames of the mapped length decode like classic ones). decode_pdo does not check the COB-ID (the caller dispatches by id).
 //
 // Default mappings (used by the master's boot and by the emulators; n = node id):
 //   drive RPDO1 0x200+n (4 bytes): controlword U16, target torque I16 [0.1 % of rated torque]
@@ -44,7 +44,7 @@ enum class PdoStatus : std::uint8_t {
   kWrongCount,   //!< encode: values.size() != entries; decode: values.size() < entries
   kOutOfRange,   //!< encode: a value does not fit its entry's bit length and signedness
   kWrongLength,  //!< decode: the frame's length is not the mapped length
-  kNotData,      //!< decode: a remote, error or FD frame
+  kNotData,      //!< decode: a remote or error frame
 };
 [[nodiscard]] constexpr std::string_view to_string(PdoStatus s) noexcept {
   switch (s) {
@@ -174,7 +174,8 @@ namespace detail {
 [[nodiscard]] constexpr PdoStatus decode_pdo(const PdoMapping& m, const CanFrame& f,
                                              std::span<std::int64_t> values) noexcept {
   if (!m.valid()) return PdoStatus::kBadMapping;
-  if (f.remote() || f.error() || f.fd()) return PdoStatus::kNotData;
+  // FD data frames pass: a CAN FD bus carries the same layouts (<= 8 bytes) with BRS.
+  if (f.remote() || f.error()) return PdoStatus::kNotData;
   if (f.len != m.length()) return PdoStatus::kWrongLength;
   if (values.size() < m.count) return PdoStatus::kWrongCount;
   std::uint64_t word = 0;
