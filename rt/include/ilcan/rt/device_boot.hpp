@@ -1,0 +1,39 @@
+// Activation of a robot's bus devices from its configuration (configure time): every drive
+// through the CiA 402 boot over SDO (PDO mapping, heartbeat, limits, mode 10 written and
+// verified), the IMU node likewise, then NMT start. Enabling operation happens afterwards in
+// the cyclic exchange (drivers::canopen::Cia402Master), as it must on a real bus.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <vector>
+
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/drivers/canopen_boot.hpp"
+#include "ilcan/drivers/sdo_runner.hpp"
+
+namespace ilcan::rt {
+
+//! How to boot.
+struct BootOptions {
+  std::uint16_t heartbeat_ms = 100;  //!< producer heartbeat every device is given [ms]
+  drivers::canopen::BootReset reset = drivers::canopen::BootReset::kResetCommunication;
+  bool velocity_tpdo = false;        //!< also map TPDO2 = velocity actual
+};
+
+//! The boot parameters of joint j's drive from the configuration (0x6072 from the torque limit
+//! and the rated torque, 0x6065 from the following-error limit and the encoder resolution).
+//! @throws config::ConfigError when a limit does not fit its object.
+[[nodiscard]] drivers::canopen::DriveBootConfig drive_boot_config(
+    const config::RobotConfig& cfg, std::size_t j, std::size_t iface, const BootOptions& o = {});
+
+//! Boots every drive and the IMU, then NMT-starts them all. bus_iface maps configured bus b to
+//! the runner's interface (identity when empty). Returns what each drive reported.
+//! @throws std::runtime_error "joint j3 (node 3 on can0): <what the boot said>" — nothing is
+//! started or enabled when any device fails.
+std::vector<drivers::canopen::DriveBootInfo> boot_devices(
+    drivers::canopen::SdoRunner& runner, const config::RobotConfig& cfg,
+    const std::vector<std::size_t>& bus_iface = {}, const BootOptions& o = {});
+
+}  // namespace ilcan::rt
