@@ -1,0 +1,392 @@
+#include "ilcan/sim/drive_emulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include "ilcan/drivers/canopen.hpp"
+#include "ilcan/sim/emcy.hpp"
+
+namespace ilcan::sim {
+namespace co = ilcan::drivers::canopen;
+
+namespace {
+
+constexpr std::uint32_t kDeviceTypeServo = 0x00020192;    //!< CiA 402, servo drive
+constexpr std::uint32_t kSupportedModesCst = 0x00000200;  //!< 0x6502 bit 9: CST
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+DeviceConfig make_device_config(const DriveConfig& c) {
+  DeviceConfig d;
+  d.node_id = c.node_id;
+  d.iface = c.iface;
+  d.device_type = kDeviceTypeServo;
+  d.device_name = c.device_name;
+  d.identity = c.identity;
+  d.heartbeat_ms = c.heartbeat_ms;
+  d.consumer_heartbeats = 1;
+  d.sdo_timeout_ns = c.sdo_timeout_ns;
+  if (c.default_pdo_mapping) {
+    using std::begin, std::end;
+    d.rpdo[0] = PdoDefault{true, 0, 1, 0, {begin(drive_pdo::kRpdo1), end(drive_pdo::kRpdo1)}};
+    d.tpdo[0] = PdoDefault{true, 0, 1, 0, {begin(drive_pdo::kTpdo1), end(drive_pdo::kTpdo1)}};
+    d.tpdo[1] = PdoDefault{false, 0, 1, 0, {begin(drive_pdo::kTpdo2), end(drive_pdo::kTpdo2)}};
+  }
+  return d;
+}
+
+[[noreturn]] void bad(const DriveConfig& c, const std::string& what) {
+  throw std::invalid_argument("DriveConfig (node " + std::to_string(c.node_id) + "): " + what);
+}
+
+//! Rounds to the nearest integer and saturates to [lo, hi].
+std::int64_t round_clamp(double v, std::int64_t lo, std::int64_t hi) noexcept {
+  if (!std::isfinite(v)) return 0;
+  if (v <= static_cast<double>(lo)) return lo;
+  if (v >= static_cast<double>(hi)) return hi;
+  return std::llround(v);
+}
+
+}  // namespace
+
+DriveEmulator::DriveEmulator(drivers::CanBus& bus, const DriveConfig& config, MotorModel* motor)
+    : config_(config),
+      own_motor_(motor == nullptr ? std::make_unique<FirstOrderMotor>(config.motor) : nullptr),
+      motor_(motor == nullptr ? own_motor_.get() : motor),
+      device_(bus, make_device_config(config), *this) {
+  const DriveConfig& c = config_;
+  if (c.counts_per_rev == 0) bad(c, "expected counts_per_rev > 0, found 0");
+  if (c.rated_torque_mNm == 0) bad(c, "expected rated_torque_mNm > 0, found 0");
+  if (c.quick_stop_option < 0 || c.quick_stop_option > 8)
+    bad(c, "expected quick_stop_option 0..8, found " + std::to_string(c.quick_stop_option));
+  if (c.abort_connection_option < 0 || c.abort_connection_option > 3) {
+    bad(c, "expected abort_connection_option 0..3, found " +
+               std::to_string(c.abort_connection_option));
+  }
+  if (c.initial_mode != 0 && c.initial_mode != co::kModeCyclicSyncTorque)
+    bad(c, "expected initial_mode 0 or 10, found " + std::to_string(c.initial_mode));
+  if (c.self_test_ns < 0 || c.fault_reaction_ns < 0)
+    bad(c, "expected self_test_ns and fault_reaction_ns >= 0");
+  if (!std::isfinite(c.standstill_rad_s) || c.standstill_rad_s <= 0.0)
+    bad(c, "expected standstill_rad_s > 0, found " + std::to_string(c.standstill_rad_s));
+
+  using A = Access;
+  using T = DataType;
+  ObjectDictionary& od = device_.od();
+  error_code_ =
+      od.add(ObjectSpec(co::kErrorCode, 0, T::kUnsigned16, A::kReadOnly, "error code").map());
+  abort_option_ =
+      od.add(ObjectSpec(0x6007, 0, T::kInteger16, A::kReadWrite, "abort connection option code")
+                 .range(0, 3)
+                 .init(c.abort_connection_option));
+  controlword_ =
+      od.add(ObjectSpec(co::kControlword, 0, T::kUnsigned16, A::kReadWrite, "controlword").map());
+  statusword_ =
+      od.add(ObjectSpec(co::kStatusword, 0, T::kUnsigned16, A::kReadOnly, "statusword").map());
+  quick_stop_option_ = od.add(
+      ObjectSpec(co::kQuickStopOption, 0, T::kInteger16, A::kReadWrite, "quick stop option code")
+          .range(0, 8)
+          .init(c.quick_stop_option));
+  mode_ =
+      od.add(ObjectSpec(co::kModesOfOperation, 0, T::kInteger8, A::kReadWrite, "modes of operation")
+                 .map()
+                 .init(c.initial_mode));
+  mode_display_ = od.add(ObjectSpec(co::kModesOfOperationDisplay, 0, T::kInteger8, A::kReadOnly,
+                                    "modes of operation display")
+                             .map()
+                             .init(c.initial_mode));
+  position_ = od.add(
+      ObjectSpec(co::kPositionActual, 0, T::kInteger32, A::kReadOnly, "position actual [counts]")
+          .map());
+  od.add(ObjectSpec(co::kFollowingErrorWindow, 0, T::kUnsigned32, A::kReadWrite,
+                    "following error window [counts]")
+             .init(c.following_error_window));
+  velocity_ = od.add(
+      ObjectSpec(co::kVelocityActual, 0, T::kInteger32, A::kReadOnly, "velocity actual [counts/s]")
+          .map());
+  target_torque_ = od.add(
+      ObjectSpec(co::kTargetTorque, 0, T::kInteger16, A::kReadWrite, "target torque [0.1 % rated]")
+          .map());
+  max_torque_ = od.add(
+      ObjectSpec(co::kMaxTorque, 0, T::kUnsigned16, A::kReadWrite, "max torque [0.1 % rated]")
+          .map()
+          .init(c.max_torque));
+  rated_torque_ = od.add(
+      ObjectSpec(co::kRatedTorque, 0, T::kUnsigned32, A::kReadOnly, "motor rated torque [mNm]")
+          .init(c.rated_torque_mNm));
+  torque_actual_ = od.add(
+      ObjectSpec(co::kTorqueActual, 0, T::kInteger16, A::kReadOnly, "torque actual [0.1 % rated]")
+          .map());
+  od.add(ObjectSpec(0x608F, 0, T::kUnsigned8, A::kConst, "position encoder resolution entries")
+             .init(2));
+  od.add(ObjectSpec(0x608F, 1, T::kUnsigned32, A::kReadOnly, "encoder increments [counts]")
+             .init(c.counts_per_rev));
+  od.add(ObjectSpec(0x608F, 2, T::kUnsigned32, A::kReadOnly, "motor revolutions").init(1));
+  // Interpolation period (the master's boot may write it; CST does not interpolate): 1·10^-3 s.
+  od.add(ObjectSpec(co::kInterpolationPeriod, 0, T::kUnsigned8, A::kConst,
+                    "interpolation period entries")
+             .init(2));
+  od.add(ObjectSpec(co::kInterpolationPeriod, 1, T::kUnsigned8, A::kReadWrite,
+                    "interpolation period value")
+             .init(1));
+  od.add(ObjectSpec(co::kInterpolationPeriod, 2, T::kInteger8, A::kReadWrite,
+                    "interpolation period exponent")
+             .init(-3));
+  od.add(ObjectSpec(0x6502, 0, T::kUnsigned32, A::kConst, "supported drive modes")
+             .init(kSupportedModesCst));
+  device_.finish_configuration();
+}
+
+DriveEmulator::~DriveEmulator() = default;
+
+// --- DeviceApplication -------------------------------------------------------------------------
+
+void DriveEmulator::reset_application(std::int64_t now_ns) noexcept {
+  if (last_ns_ < 0) last_ns_ = now_ns;  // later boots: the motor coasted while the drive was off
+  sm_.power_on();
+  self_test_end_ns_ = now_ns + config_.self_test_ns;
+  braking_ = false;
+  tau_Nm_ = 0.0;
+  if (boot_fault_code_ != 0) {
+    sm_.force(DriveState::kFault);
+    device_.od().set(error_code_, boot_fault_code_);
+    device_.set_error_register(emcy::register_for(boot_fault_code_));
+    boot_fault_pending_ = true;
+  } else if (config_.self_test_ns == 0) {
+    sm_.self_test_done();
+  }
+  update_outputs();
+}
+
+void DriveEmulator::booted(std::int64_t /*now_ns*/) noexcept {
+  if (!boot_fault_pending_) return;
+  boot_fault_pending_ = false;
+  device_.send_emcy(static_cast<std::uint16_t>(device_.od().get(error_code_)),
+                    device_.error_register());
+}
+
+void DriveEmulator::advance(std::int64_t now_ns) noexcept {
+  if (last_ns_ < 0) last_ns_ = now_ns;
+  if (now_ns > last_ns_) {
+    motor_->apply_torque(tau_Nm_, static_cast<double>(now_ns - last_ns_) * 1e-9);
+    last_ns_ = now_ns;
+  }
+  switch (sm_.state()) {
+    case DriveState::kNotReadyToSwitchOn:
+      if (now_ns >= self_test_end_ns_) sm_.self_test_done();
+      break;
+    case DriveState::kFaultReactionActive:
+      if (now_ns >= fault_reaction_end_ns_) sm_.fault_reaction_done();
+      break;
+    case DriveState::kQuickStopActive:
+      if (braking_) {
+        const double w = motor_->velocity_rad_s();
+        if (std::abs(w) <= config_.standstill_rad_s || w * brake_sign_ < 0.0) {
+          braking_ = false;
+          const auto opt = device_.od().get(quick_stop_option_);
+          if (opt >= 1 && opt <= 4) sm_.quick_stop_done();
+        }
+      }
+      break;
+    default:
+      break;
+  }
+  update_outputs();
+}
+
+std::int64_t DriveEmulator::app_wakeup_ns() const noexcept {
+  switch (sm_.state()) {
+    case DriveState::kNotReadyToSwitchOn:
+      return self_test_end_ns_;
+    case DriveState::kFaultReactionActive:
+      return fault_reaction_end_ns_;
+    default:
+      return kNever;
+  }
+}
+
+std::uint32_t DriveEmulator::check_write(ObjectId id,
+                                         std::span<const std::uint8_t> value) noexcept {
+  if (id == mode_) {
+    const std::int64_t m = decode_integer(DataType::kInteger8, value);
+    return m == co::kModeCyclicSyncTorque ? 0U : std::uint32_t{co::kAbortValueRange};
+  }
+  return 0;
+}
+
+void DriveEmulator::written(ObjectId id, std::int64_t /*now_ns*/) noexcept {
+  if (id == controlword_) {
+    const auto cw = static_cast<std::uint16_t>(device_.od().get(controlword_));
+    after_transition(sm_.on_controlword(cw, conditions()));
+  }
+  update_outputs();
+}
+
+bool DriveEmulator::before_tpdo(std::int64_t /*now_ns*/) noexcept {
+  update_outputs();
+  return true;
+}
+
+void DriveEmulator::heartbeat_lost(std::uint8_t /*node*/, std::int64_t /*now_ns*/) noexcept {
+  switch (device_.od().get(abort_option_)) {
+    case 1:
+      fault(emcy::kHeartbeat);
+      break;
+    case 2:
+      raise_emcy(emcy::kHeartbeat);
+      after_transition(sm_.disable_voltage());
+      break;
+    case 3:
+      raise_emcy(emcy::kHeartbeat);
+      after_transition(sm_.quick_stop());
+      break;
+    default:
+      raise_emcy(emcy::kHeartbeat);
+      break;
+  }
+  update_outputs();
+}
+
+// --- Internals ---------------------------------------------------------------------------------
+
+Cia402StateMachine::Conditions DriveEmulator::conditions() const noexcept {
+  Cia402StateMachine::Conditions c;
+  c.main_voltage = voltage_;
+  const auto opt = device_.od().get(quick_stop_option_);
+  c.quick_stop_holds = opt >= 5 && opt <= 8;
+  c.fault_reset_works = !sticky_fault_;
+  return c;
+}
+
+void DriveEmulator::after_transition(int transition) noexcept {
+  switch (transition) {
+    case 11: {
+      const double w = motor_->velocity_rad_s();
+      brake_sign_ = w > 0.0 ? 1.0 : (w < 0.0 ? -1.0 : 0.0);
+      braking_ = true;
+      if (device_.od().get(quick_stop_option_) == 0) {  // disable drive function: coast
+        braking_ = false;
+        sm_.quick_stop_done();
+      }
+      break;
+    }
+    case 12:
+    case 16:
+      braking_ = false;
+      break;
+    case 15:
+      device_.od().set(error_code_, 0);
+      device_.set_error_register(0);
+      device_.send_emcy(emcy::kNoError, 0);
+      break;
+    default:
+      break;
+  }
+}
+
+void DriveEmulator::fault(std::uint16_t code) noexcept {
+  if (sm_.fault() == 0) return;
+  braking_ = false;
+  device_.od().set(error_code_, code);
+  const std::uint8_t reg = emcy::register_for(code);
+  device_.set_error_register(reg);
+  device_.send_emcy(code, reg);
+  fault_reaction_end_ns_ = device_.now_ns() + config_.fault_reaction_ns;
+  if (config_.fault_reaction_ns == 0) sm_.fault_reaction_done();
+  update_outputs();
+}
+
+void DriveEmulator::inject_fault(std::uint16_t code) noexcept { fault(code); }
+
+void DriveEmulator::raise_emcy(std::uint16_t code) noexcept {
+  device_.send_emcy(code,
+                    static_cast<std::uint8_t>(emcy::register_for(code) | device_.error_register()));
+}
+
+void DriveEmulator::set_main_voltage(bool present) noexcept {
+  if (present == voltage_) return;
+  voltage_ = present;
+  if (!present) {
+    after_transition(sm_.disable_voltage());
+    raise_emcy(emcy::kUnderVoltage);
+  } else if (sm_.state() != DriveState::kFault && sm_.state() != DriveState::kFaultReactionActive) {
+    device_.send_emcy(emcy::kNoError, device_.error_register());
+  }
+  update_outputs();
+}
+
+void DriveEmulator::report_mode(std::optional<std::int8_t> mode) noexcept {
+  reported_mode_ = mode;
+  update_outputs();
+}
+
+double DriveEmulator::rated_Nm() const noexcept {
+  return static_cast<double>(device_.od().get(rated_torque_)) * 1e-3;
+}
+
+double DriveEmulator::max_Nm() const noexcept {
+  return static_cast<double>(device_.od().get(max_torque_)) * 1e-3 * rated_Nm();
+}
+
+void DriveEmulator::update_outputs() noexcept {
+  ObjectDictionary& od = device_.od();
+  const DriveState s = sm_.state();
+  const std::int64_t m = od.get(mode_);
+  od.set(mode_display_, reported_mode_ ? *reported_mode_ : m);
+  const bool cst = m == co::kModeCyclicSyncTorque;
+
+  double tau = 0.0;
+  limited_ = false;
+  if (s == DriveState::kOperationEnabled && cst) {
+    const std::int64_t target = od.get(target_torque_);
+    const std::int64_t lim = od.get(max_torque_);
+    const std::int64_t clamped = std::clamp(target, -lim, lim);
+    limited_ = clamped != target;
+    tau = static_cast<double>(clamped) * 1e-3 * rated_Nm();
+  } else if (s == DriveState::kQuickStopActive && braking_) {
+    tau = -brake_sign_ * max_Nm();
+  }
+  tau_Nm_ = tau;
+  od.set(torque_actual_, round_clamp(tau / rated_Nm() * 1000.0, -32768, 32767));
+
+  std::uint16_t sw = statusword_state_bits(s) | co::kSwRemote;
+  if (voltage_) sw |= co::kSwVoltageEnabled;
+  if (!voltage_) sw |= co::kSwWarning;
+  if (limited_) sw |= co::kSwInternalLimit;
+  if (s == DriveState::kOperationEnabled && cst) sw |= 0x1000;  // drive follows the command value
+  od.set(statusword_, sw);
+
+  const double cpr = static_cast<double>(config_.counts_per_rev);
+  const std::int64_t counts = round_clamp(motor_->position_rad() / kTwoPi * cpr,
+                                          std::numeric_limits<std::int64_t>::min() / 2,
+                                          std::numeric_limits<std::int64_t>::max() / 2);
+  // 0x6064 wraps like a 32-bit encoder counter.
+  od.set(position_, static_cast<std::int32_t>(static_cast<std::uint32_t>(
+                        static_cast<std::uint64_t>(counts) & 0xFFFFFFFFU)));
+  od.set(velocity_, round_clamp(motor_->velocity_rad_s() / kTwoPi * cpr,
+                                std::numeric_limits<std::int32_t>::min(),
+                                std::numeric_limits<std::int32_t>::max()));
+}
+
+std::uint16_t DriveEmulator::statusword() const noexcept {
+  return static_cast<std::uint16_t>(device_.od().get(statusword_));
+}
+
+std::int8_t DriveEmulator::mode() const noexcept {
+  return static_cast<std::int8_t>(device_.od().get(mode_));
+}
+
+std::int8_t DriveEmulator::mode_display() const noexcept {
+  return static_cast<std::int8_t>(device_.od().get(mode_display_));
+}
+
+std::uint16_t DriveEmulator::error_code() const noexcept {
+  return static_cast<std::uint16_t>(device_.od().get(error_code_));
+}
+
+std::int32_t DriveEmulator::position_counts() const noexcept {
+  return static_cast<std::int32_t>(device_.od().get(position_));
+}
+
+}  // namespace ilcan::sim
