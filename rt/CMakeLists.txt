@@ -7,7 +7,7 @@ set_target_properties(ilcan_rt PROPERTIES EXPORT_NAME rt POSITION_INDEPENDENT_CO
 target_include_directories(ilcan_rt PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(ilcan_rt PUBLIC ilcan::drivers ilcan::config
+target_link_libraries(ilcan_rt PUBLIC ilcan::drivers ilcan::control ilcan::config
                       PRIVATE $<BUILD_INTERFACE:ilcan_warnings>)
 install(TARGETS ilcan_rt EXPORT ilcanTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,17 @@
+# ilcan_rt_alloc_tests: proves that the real-time building blocks (PID, table player, SPSC ring,
+# clocks and periodic timer, cycle telemetry) allocate nothing per cycle. A binary of its own
+# because it replaces the global operator new/delete (as tests/drivers_alloc does).
+if(NOT TARGET ilcan_test_main)
+  return()
+endif()
+add_executable(ilcan_rt_alloc_tests rt_alloc_test.cpp)
+target_link_libraries(ilcan_rt_alloc_tests PRIVATE ilcan_test_main ilcan::rt ilcan_warnings)
+gtest_discover_tests(ilcan_rt_alloc_tests PROPERTIES LABELS "unit;rt;alloc"
+                     DISCOVERY_TIMEOUT 60)
+
+# ThreadSanitizer: in an ILCAN_TSAN=ON build, `ctest -L tsan` runs the SPSC ring tests of
+# ilcan_rt_tests (tests/rt/spsc_ring_test.cpp: two threads, millions of items).
+if(TARGET ilcan_rt_tests)
+  add_test(NAME rt.spsc_ring.tsan COMMAND ilcan_rt_tests --gtest_filter=SpscRing.*)
+  set_tests_properties(rt.spsc_ring.tsan PROPERTIES LABELS "tsan" TIMEOUT 600)
+endif()
