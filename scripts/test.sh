@@ -47,6 +47,12 @@ cmake --build build-asan -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build-asan -L unit -j "$jobs" --output-on-failure
 
+step "ThreadSanitizer build: the lock-free rings (label tsan)"
+cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DILCAN_TSAN=ON \
+  -DILCAN_BUILD_BENCHMARKS=OFF -DILCAN_BUILD_APPS=OFF >/dev/null
+cmake --build build-tsan -j "$jobs" --target ilcan_rt_tests
+TSAN_OPTIONS=halt_on_error=1 ctest --test-dir build-tsan -L tsan --output-on-failure
+
 step "fuzz build (clang, libFuzzer): short runs (label fuzz)"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DILCAN_FUZZ=ON -DILCAN_BUILD_TESTS=OFF -DILCAN_BUILD_BENCHMARKS=OFF -DILCAN_BUILD_APPS=OFF \

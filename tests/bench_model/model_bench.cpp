@@ -1,0 +1,147 @@
+// Cost of the model algorithms on the shipped 6-joint robot: FK, J, J̇q̇, M, C q̇, G, the IMU
+// pass of eq. (40)–(41), forward dynamics; and the configure-time transfer-function work.
+// Postures cycle through a fixed, seeded set inside the joint limits.
+//   ilcan_model_bench [--benchmark_filter=...] [--urdf=PATH]
+#include <benchmark/benchmark.h>
+
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ilcan/model/dynamics.hpp"
+#include "ilcan/model/elastic_joint.hpp"
+#include "ilcan/model/kinematics.hpp"
+
+namespace {
+
+using namespace ilcan::model;  // NOLINT(google-build-using-namespace)
+
+std::string g_urdf = std::string(ILCAN_SOURCE_DIR) + "/config/m16ib20.urdf";
+
+struct Setup {
+  RobotModel model;
+  ModelWorkspace ws;
+  std::vector<JointVector> q;
+  std::vector<JointVector> qd;
+  std::vector<JointVector> qdd;
+
+  Setup()
+      : model(RobotModel::from_urdf_file(g_urdf, ImuMounting{{0.05, 0, 0}, {0, 0, 0}})), ws(model) {
+    std::mt19937_64 g(7);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::uniform_real_distribution<double> v(-2, 2);
+    for (int k = 0; k < 256; ++k) {
+      JointVector a;
+      JointVector b;
+      JointVector c;
+      for (int i = 0; i < kJoints; ++i) {
+        const auto& lim = model.limits()[static_cast<std::size_t>(i)];
+        a(i) = lim.lower + u(g) * (lim.upper - lim.lower);
+        b(i) = v(g);
+        c(i) = 10 * v(g);
+      }
+      q.push_back(a);
+      qd.push_back(b);
+      qdd.push_back(c);
+    }
+  }
+};
+
+Setup& setup() {
+  static Setup s;
+  return s;
+}
+
+template <class F>
+void run(benchmark::State& state, F f) {
+  Setup& s = setup();
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const std::size_t i = k++ & 255U;
+    auto r = f(s, i);
+    benchmark::DoNotOptimize(r);
+  }
+}
+
+void BM_PoseWE(benchmark::State& st) {
+  run(st, [](Setup& s, std::size_t i) { return pose_WE(s.model, s.ws, s.q[i]); });
+}
+void BM_JacobianWE(benchmark::State& st) {
+  run(st, [](Setup& s, std::size_t i) { return jacobian_WE(s.model, s.ws, s.q[i]); });
+}
+void BM_JdotQdotWE(benchmark::State& st) {
+  run(st,
+      [](Setup& s, std::size_t i) { return jacobian_dot_qdot_WE(s.model, s.ws, s.q[i], s.qd[i]); });
+}
+void BM_MassMatrix(benchmark::State& st) {
+  run(st, [](Setup& s, std::size_t i) { return mass_matrix(s.model, s.ws, s.q[i]); });
+}
+void BM_CoriolisTorque(benchmark::State& st) {
+  run(st, [](Setup& s, std::size_t i) { return coriolis_torque(s.model, s.ws, s.q[i], s.qd[i]); });
+}
+void BM_GravityTorque(benchmark::State& st) {
+  run(st, [](Setup& s, std::size_t i) { return gravity_torque(s.model, s.ws, s.q[i]); });
+}
+void BM_ImuKinematics(benchmark::State& st) {
+  run(st, [](Setup& s, std::size_t i) { return imu_kinematics(s.model, s.ws, s.q[i], s.qd[i]); });
+}
+void BM_ForwardDynamics(benchmark::State& st) {
+  run(st, [](Setup& s, std::size_t i) {
+    return forward_dynamics(s.model, s.ws, s.q[i], s.qd[i], s.qdd[i]);
+  });
+}
+
+// Configure-time: the four transfer functions of a joint and their ZOH equivalents.
+void BM_DecoupledJointZoh(benchmark::State& st) {
+  ElasticJoint j;
+  j.gear_ratio = 120;
+  j.motor_inertia = 1.2e-3;
+  j.load_inertia = 16.88;
+  j.stiffness = 66640;
+  j.joint_damping = 106;
+  j.load_damping = 5;
+  j.motor_damping = 1e-3;
+  for (auto _ : st) {
+    auto d = discretize(decoupled_model(j), 1e-3);
+    benchmark::DoNotOptimize(d);
+  }
+}
+void BM_FrequencyResponseZoh(benchmark::State& st) {
+  ElasticJoint j;
+  j.gear_ratio = 120;
+  j.motor_inertia = 1.2e-3;
+  j.load_inertia = 16.88;
+  j.stiffness = 66640;
+  j.joint_damping = 106;
+  const auto d = discretize(P_mu(j), 1e-3);
+  double f = 0;
+  for (auto _ : st) {
+    auto r = d.frequency_response(f);
+    benchmark::DoNotOptimize(r);
+    f = f < 499 ? f + 1 : 0;
+  }
+}
+
+BENCHMARK(BM_PoseWE);
+BENCHMARK(BM_JacobianWE);
+BENCHMARK(BM_JdotQdotWE);
+BENCHMARK(BM_MassMatrix);
+BENCHMARK(BM_CoriolisTorque);
+BENCHMARK(BM_GravityTorque);
+BENCHMARK(BM_ImuKinematics);
+BENCHMARK(BM_ForwardDynamics);
+BENCHMARK(BM_DecoupledJointZoh);
+BENCHMARK(BM_FrequencyResponseZoh);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  for (int i = 1; i < argc; ++i) {
+    if (std::strncmp(argv[i], "--urdf=", 7) == 0) g_urdf = argv[i] + 7;
+  }
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
