@@ -12,7 +12,7 @@ packages=(
   libeigen3-dev liborocos-kdl-dev liburdfdom-dev libyaml-cpp-dev libsocketcan-dev
   googletest libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libfmt-dev
   # CAN tools and the VM that gives this kernel-less machine a real SocketCAN
-  can-utils iproute2 qemu-system-x86 busybox-static cpio
+  can-utils iproute2 qemu-system-x86 busybox-static cpio xz-utils
   # scripts, cross-checks and plots (Debian's /usr/bin/python3)
   python3 python3-can python3-matplotlib python3-numpy python3-scipy python3-canmatrix
   python3-yaml

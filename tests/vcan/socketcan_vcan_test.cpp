@@ -11,6 +11,8 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -128,7 +130,9 @@ TEST(Vcan, ClassicFramesBetweenTwoSocketsWithKernelTimestamps) {
     // Kernel receive timestamps (CLOCK_REALTIME) lie between send and receive, in order.
     EXPECT_GE(rx[i].t_ns, before - 1'000'000);
     EXPECT_LE(rx[i].t_ns, after);
-    if (i > 0) EXPECT_GE(rx[i].t_ns, rx[i - 1].t_ns);
+    if (i > 0) {
+      EXPECT_GE(rx[i].t_ns, rx[i - 1].t_ns);
+    }
   }
   EXPECT_EQ(a.counters(0).tx_frames, tx.size());
   EXPECT_EQ(b.counters(0).rx_frames, tx.size());
@@ -152,8 +156,8 @@ TEST(Vcan, CanFdFramesWithFlags) {
   SocketCanBus b({.interfaces = {kVcanFd}});
   ASSERT_TRUE(a.fd_capable(0)) << kVcanFd << " must have mtu 72";
   std::vector<CanFrame> tx;
-  for (std::uint8_t len : {0, 1, 8, 12, 16, 20, 24, 32, 48, 64}) {
-    CanFrame f = data_frame(0x123 + len, len, len);
+  for (std::uint8_t len : std::initializer_list<std::uint8_t>{0, 1, 8, 12, 16, 20, 24, 32, 48, 64}) {
+    CanFrame f = data_frame(0x123U + len, len, len);
     f.flags |= kFd;
     f.fd_flags = static_cast<std::uint8_t>(len % 2 ? kBrs : kBrs | kEsi);
     tx.push_back(f);
@@ -259,7 +263,7 @@ TEST(Vcan, RealCandumpCapturesOurFramesAndOurReaderParsesIt) {
   for (std::uint32_t i = 0; i < 40; ++i)
     classic.push_back(data_frame(0x180 + i % 7, i % 9, static_cast<std::uint8_t>(i * 3), i % 5 == 0));
   std::vector<CanFrame> fd;
-  for (std::uint8_t len : {0, 12, 64}) {
+  for (std::uint8_t len : std::initializer_list<std::uint8_t>{0, 12, 64}) {
     CanFrame f = data_frame(0x2AA, len, len);
     f.flags |= kFd;
     f.fd_flags = kBrs;
@@ -291,8 +295,9 @@ TEST(Vcan, RealCandumpCapturesOurFramesAndOurReaderParsesIt) {
     }
   }
   // Our re-emit is candump's own text, byte for byte.
-  std::ifstream in(file);
-  const std::string original((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::ostringstream text;
+  text << std::ifstream(file).rdbuf();
+  const std::string original = text.str();
   EXPECT_EQ(format_candump(log), original);
   fs::remove_all(dir);
 }
