@@ -1,0 +1,271 @@
+// The elastic-joint plant of eq. (1); see plant.hpp for the equations and the integrator.
+#include "ilcan/sim/plant.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "ilcan/model/dynamics.hpp"
+#include "ilcan/model/kinematics.hpp"
+
+namespace ilcan::sim {
+namespace {
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("plant: " + what);
+}
+
+std::string joint_name(int j) { return "joint " + std::to_string(j + 1); }
+
+void validate(const PlantParams& p) {
+  for (int j = 0; j < kJoints; ++j) {
+    const auto pos = [&](double v, const char* name) {
+      require(std::isfinite(v) && v > 0,
+              joint_name(j) + ": " + name + " must be > 0, found " + std::to_string(v));
+    };
+    const auto nonneg = [&](double v, const char* name) {
+      require(std::isfinite(v) && v >= 0,
+              joint_name(j) + ": " + name + " must be >= 0, found " + std::to_string(v));
+    };
+    pos(p.gear_ratio(j), "gear_ratio");
+    pos(p.motor_inertia(j), "motor_inertia");
+    pos(p.stiffness(j), "stiffness");
+    pos(p.torque_limit(j), "torque limit");
+    nonneg(p.joint_damping(j), "joint_damping");
+    nonneg(p.load_damping(j), "load_damping");
+    nonneg(p.motor_damping(j), "motor_damping");
+    nonneg(p.load_coulomb(j), "load_coulomb");
+    nonneg(p.motor_coulomb(j), "motor_coulomb");
+  }
+  require(std::isfinite(p.payload_kg) && p.payload_kg >= 0,
+          "payload must be >= 0 kg, found " + std::to_string(p.payload_kg));
+  require(
+      std::isfinite(p.friction_velocity_rad_s) && p.friction_velocity_rad_s > 0,
+      "friction velocity must be > 0 rad/s, found " + std::to_string(p.friction_velocity_rad_s));
+  require(std::isfinite(p.substep_rate_hz) && p.substep_rate_hz >= 5000.0,
+          "substep rate must be >= 5000 Hz, found " + std::to_string(p.substep_rate_hz));
+}
+
+//! Uniform in [0, 1) from the top 53 bits: identical on every platform, unlike std:: distributions.
+double unit(std::mt19937_64& g) { return static_cast<double>(g() >> 11) * 0x1.0p-53; }
+
+//! Log-uniform factor in [1/r, r].
+double log_uniform(std::mt19937_64& g, double r) {
+  return std::exp((2.0 * unit(g) - 1.0) * std::log(r));
+}
+
+}  // namespace
+
+PlantParams nominal_params(const config::RobotConfig& cfg) {
+  require(cfg.joints.size() == static_cast<std::size_t>(kJoints),
+          "expected " + std::to_string(kJoints) + " joints, found " +
+              std::to_string(cfg.joints.size()));
+  PlantParams p;
+  for (int j = 0; j < kJoints; ++j) {
+    const config::JointConfig& jc = cfg.joints[static_cast<std::size_t>(j)];
+    p.gear_ratio(j) = jc.gear_ratio;
+    p.motor_inertia(j) = jc.elastic.motor_inertia;
+    p.stiffness(j) = jc.elastic.stiffness;
+    p.joint_damping(j) = jc.elastic.joint_damping;
+    p.load_damping(j) = jc.elastic.load_damping;
+    p.motor_damping(j) = jc.elastic.motor_damping;
+    p.load_coulomb(j) = jc.elastic.load_coulomb;
+    p.motor_coulomb(j) = jc.elastic.motor_coulomb;
+    p.torque_limit(j) = jc.limits.torque_Nm;
+  }
+  validate(p);
+  return p;
+}
+
+PlantParams true_params(const config::RobotConfig& cfg, std::uint64_t seed, double mismatch_scale) {
+  require(std::isfinite(mismatch_scale) && mismatch_scale >= 0,
+          "mismatch scale must be >= 0, found " + std::to_string(mismatch_scale));
+  PlantParams p = nominal_params(cfg);
+  std::mt19937_64 g(seed);
+  const double r = 1.0 + 0.3 * mismatch_scale;
+  // Fixed draw order (joint-major, then the fields below), so a seed means one robot.
+  for (int j = 0; j < kJoints; ++j) {
+    p.stiffness(j) *= log_uniform(g, r);
+    p.joint_damping(j) *= log_uniform(g, r);
+    p.load_damping(j) *= log_uniform(g, r);
+    p.motor_damping(j) *= log_uniform(g, r);
+    p.motor_inertia(j) *= log_uniform(g, r);
+    p.load_coulomb(j) *= log_uniform(g, r);
+    p.motor_coulomb(j) *= log_uniform(g, r);
+  }
+  p.payload_kg = 20.0 * mismatch_scale * unit(g);
+  return p;
+}
+
+ElasticPlant::ElasticPlant(const model::RobotModel& model, const PlantParams& params)
+    : model_(model), ws_(model_), p_(params) {
+  validate(p_);
+  set_state(PlantState{});
+}
+
+void ElasticPlant::set_state(const PlantState& s) noexcept {
+  x_ = s;
+  derivative(x_, k_[0]);
+}
+
+void ElasticPlant::set_equilibrium(const JointVector& q_l) noexcept {
+  JointVector G = p_.gravity ? model::gravity_torque(model_, ws_, q_l) : JointVector::Zero();
+  if (p_.gravity && p_.payload_kg > 0) {
+    const model::Jacobian J = model::jacobian_WE(model_, ws_, q_l);
+    G -= p_.payload_kg * J.topRows<3>().transpose() * model::gravity_W();
+  }
+  PlantState s;
+  s.q_l = q_l;
+  s.q_m = p_.gear_ratio.cwiseProduct(q_l + G.cwiseQuotient(p_.stiffness));
+  u_cmd_ = G.cwiseQuotient(p_.gear_ratio);
+  set_state(s);
+}
+
+JointVector ElasticPlant::drive_torque() const noexcept {
+  return u_cmd_.cwiseMax(-p_.torque_limit).cwiseMin(p_.torque_limit);
+}
+
+JointVector ElasticPlant::joint_torque() const noexcept {
+  const JointVector& N = p_.gear_ratio;
+  return p_.stiffness.cwiseProduct(x_.q_m.cwiseQuotient(N) - x_.q_l) +
+         p_.joint_damping.cwiseProduct(x_.qd_m.cwiseQuotient(N) - x_.qd_l);
+}
+
+void ElasticPlant::derivative(const PlantState& x, PlantState& dx) noexcept {
+  const JointVector& N = p_.gear_ratio;
+  const double vs = p_.friction_velocity_rad_s;
+  // Joint torque through the gear (eq. 1, right-hand side of the load equation).
+  const JointVector tau_J = p_.stiffness.cwiseProduct(x.q_m.cwiseQuotient(N) - x.q_l) +
+                            p_.joint_damping.cwiseProduct(x.qd_m.cwiseQuotient(N) - x.qd_l);
+  const JointVector u = u_cmd_.cwiseMax(-p_.torque_limit).cwiseMin(p_.torque_limit);
+
+  // Motor side: M_m θ̈ = u − τ_J/N − D_m θ̇ − F_mc tanh(θ̇ / (N v_l)).
+  for (int j = 0; j < kJoints; ++j) {
+    const double w = x.qd_m(j);
+    const double fric = p_.motor_coulomb(j) * std::tanh(w / (N(j) * vs));
+    dx.qd_m(j) = (u(j) - tau_J(j) / N(j) - p_.motor_damping(j) * w - fric) / p_.motor_inertia(j);
+  }
+  dx.q_m = x.qd_m;
+
+  // Load side: M q̈ = τ_J + Jᵀ f_ext − C q̇ − G − D_l q̇ − F_lc tanh(q̇ / v_l).
+  model::JointMatrix M = model::mass_matrix(model_, ws_, x.q_l);
+  JointVector rhs = tau_J - model::coriolis_torque(model_, ws_, x.q_l, x.qd_l) -
+                    p_.load_damping.cwiseProduct(x.qd_l);
+  for (int j = 0; j < kJoints; ++j) rhs(j) -= p_.load_coulomb(j) * std::tanh(x.qd_l(j) / vs);
+  if (p_.gravity) rhs -= model::gravity_torque(model_, ws_, x.q_l);
+  const bool wrench = !f_ext_W_.isZero(0.0);
+  if (p_.payload_kg > 0 || wrench) {
+    const model::Jacobian J = model::jacobian_WE(model_, ws_, x.q_l);
+    if (wrench) rhs += J.transpose() * f_ext_W_;
+    if (p_.payload_kg > 0) {
+      // A point mass m at E's origin: M += m J̄ᵀJ̄, and m J̄ᵀ (J̄̇ q̇ − g_W) on the left.
+      const auto Jv = J.topRows<3>();
+      const model::Vector3d a_v =
+          model::jacobian_dot_qdot_WE(model_, ws_, x.q_l, x.qd_l).head<3>() -
+          (p_.gravity ? model::gravity_W() : model::Vector3d::Zero());
+      M.noalias() += p_.payload_kg * Jv.transpose() * Jv;
+      rhs.noalias() -= p_.payload_kg * Jv.transpose() * a_v;
+    }
+  }
+  const Eigen::LLT<model::JointMatrix> llt(M);
+  dx.qd_l = llt.solve(rhs);
+  dx.q_l = x.qd_l;
+  qdd_l_ = dx.qd_l;
+}
+
+void ElasticPlant::step(double dt_s) noexcept {
+  if (!(dt_s > 0) || !std::isfinite(dt_s)) return;
+  const double n_real = std::ceil(dt_s * p_.substep_rate_hz - 1e-9);
+  const int n = std::max(1, static_cast<int>(n_real));
+  const double h = dt_s / n;
+  const auto axpy = [&](const PlantState& k, double a) {
+    tmp_.q_m = x_.q_m + a * k.q_m;
+    tmp_.qd_m = x_.qd_m + a * k.qd_m;
+    tmp_.q_l = x_.q_l + a * k.q_l;
+    tmp_.qd_l = x_.qd_l + a * k.qd_l;
+  };
+  for (int i = 0; i < n; ++i) {
+    derivative(x_, k_[0]);
+    axpy(k_[0], 0.5 * h);
+    derivative(tmp_, k_[1]);
+    axpy(k_[1], 0.5 * h);
+    derivative(tmp_, k_[2]);
+    axpy(k_[2], h);
+    derivative(tmp_, k_[3]);
+    const double c = h / 6.0;
+    x_.q_m += c * (k_[0].q_m + 2.0 * k_[1].q_m + 2.0 * k_[2].q_m + k_[3].q_m);
+    x_.qd_m += c * (k_[0].qd_m + 2.0 * k_[1].qd_m + 2.0 * k_[2].qd_m + k_[3].qd_m);
+    x_.q_l += c * (k_[0].q_l + 2.0 * k_[1].q_l + 2.0 * k_[2].q_l + k_[3].q_l);
+    x_.qd_l += c * (k_[0].qd_l + 2.0 * k_[1].qd_l + 2.0 * k_[2].qd_l + k_[3].qd_l);
+  }
+  t_s_ += dt_s;
+  derivative(x_, k_[0]);  // q̈_l at the new state, for the IMU
+}
+
+double ElasticPlant::energy_J() noexcept {
+  model::JointMatrix M = model::mass_matrix(model_, ws_, x_.q_l);
+  double V = 0;
+  if (p_.payload_kg > 0) {
+    const model::Jacobian J = model::jacobian_WE(model_, ws_, x_.q_l);
+    const auto Jv = J.topRows<3>();
+    M.noalias() += p_.payload_kg * Jv.transpose() * Jv;
+    if (p_.gravity) {
+      V -=
+          p_.payload_kg * model::gravity_W().dot(model::pose_WE(model_, ws_, x_.q_l).translation());
+    }
+  }
+  if (p_.gravity) {
+    const auto& bodies = model_.bodies();
+    for (std::size_t b = 0; b < bodies.size(); ++b) {
+      const model::Vector3d p_WC = model::pose_WL(model_, ws_, x_.q_l, b) * bodies[b].p_LC;
+      V -= bodies[b].mass * model::gravity_W().dot(p_WC);
+    }
+  }
+  const JointVector stretch = x_.q_m.cwiseQuotient(p_.gear_ratio) - x_.q_l;
+  const double T_l = 0.5 * x_.qd_l.dot(M * x_.qd_l);
+  const double T_m = 0.5 * p_.motor_inertia.dot(x_.qd_m.cwiseAbs2());
+  const double U_s = 0.5 * p_.stiffness.dot(stretch.cwiseAbs2());
+  return T_l + T_m + U_s + V;
+}
+
+double ElasticPlant::highest_mode_hz() {
+  model::JointMatrix M = model::mass_matrix(model_, ws_, x_.q_l);
+  if (p_.payload_kg > 0) {
+    const model::Jacobian J = model::jacobian_WE(model_, ws_, x_.q_l);
+    M += p_.payload_kg * J.topRows<3>().transpose() * J.topRows<3>();
+  }
+  // Coordinates (q_l, θ_m/N): mass blockdiag(M, N² M_m), stiffness [K −K; −K K].
+  Eigen::MatrixXd Ms = Eigen::MatrixXd::Zero(2 * kJoints, 2 * kJoints);
+  Eigen::MatrixXd Ks = Eigen::MatrixXd::Zero(2 * kJoints, 2 * kJoints);
+  Ms.topLeftCorner(kJoints, kJoints) = M;
+  for (int j = 0; j < kJoints; ++j) {
+    Ms(kJoints + j, kJoints + j) = p_.gear_ratio(j) * p_.gear_ratio(j) * p_.motor_inertia(j);
+    const double k = p_.stiffness(j);
+    Ks(j, j) = k;
+    Ks(kJoints + j, kJoints + j) = k;
+    Ks(j, kJoints + j) = -k;
+    Ks(kJoints + j, j) = -k;
+  }
+  const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(Ks, Ms,
+                                                                     Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())) / (2.0 * std::numbers::pi);
+}
+
+model::Vector3d ElasticPlant::imu_specific_force_S() noexcept {
+  return model::specific_force_S(model_, ws_, x_.q_l, x_.qd_l, qdd_l_);
+}
+
+model::Vector3d ElasticPlant::imu_angular_velocity_S() noexcept {
+  return model::angular_velocity_S(model_, ws_, x_.q_l, x_.qd_l);
+}
+
+model::Isometry3d ElasticPlant::tcp_pose_WE() noexcept {
+  return model::pose_WE(model_, ws_, x_.q_l);
+}
+
+}  // namespace ilcan::sim
