@@ -38,7 +38,7 @@ cmake --install build --prefix "$root/build/_install" >/dev/null
 cmake -S tests/install/outside -B build/_outside -G Ninja \
   -DCMAKE_PREFIX_PATH="$root/build/_install" >/dev/null
 cmake --build build/_outside
-./build/_outside/outside_ilcan
+./build/_outside/outside_ilcan "$root/build/_install/share/ilcan/config/default.yaml"
 
 step "sanitizer build (ASan + UBSan): unit tests"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DILCAN_SANITIZE=ON \
