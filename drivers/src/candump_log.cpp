@@ -1,4 +1,4 @@
-// candump log reader: one pass over the text (a file is read in 1 MiB chunks into one reused
+// candump log reader: one pass over the text (a file is read in 256 KiB chunks into one reused
 // buffer), 16 bytes at a time with SSE2 and SWAR digit conversion, no allocation per line.
 // The grammar is candump's printf format (can-utils candump.c, lib.c), accepted strictly so
 // that re-emitting a log reproduces it byte for byte.
@@ -150,7 +150,8 @@ inline const char* fail(Failure& f, const char* at, const char* expected) noexce
 
 // <frame> at p (see the header's grammar) into f, which must be zero on entry. Returns the
 // first byte after the frame, or nullptr with `failure` set. Reads at most ~170 bytes.
-const char* scan_frame(const char* p, CanFrame& f, Failure& failure) noexcept {
+[[gnu::always_inline]] inline const char* scan_frame(const char* p, CanFrame& f,
+                                                     Failure& failure) noexcept {
   std::uint64_t bytes = 0;
   const unsigned n = run_length(Block16(p).hex_digits(bytes));
   if (n == 3 && p[3] == '#') [[likely]] {
@@ -213,16 +214,16 @@ const char* scan_frame(const char* p, CanFrame& f, Failure& failure) noexcept {
   // Data, 16 characters (8 bytes) at a time.
   const char* const data = p;
   const std::size_t max_len = fd ? kFdMaxLen : kClassicMaxLen;
+  const char* const too_many = fd ? "at most 64 data bytes in a CAN FD frame"
+                                  : "at most 8 data bytes in a classic frame (16 hex digits)";
   std::size_t len = 0;
   for (;;) {
     const unsigned r = run_length(Block16(p).hex_digits(bytes));
     if ((r & 1U) != 0) [[unlikely]]
       return fail(failure, data, "an even number of hex digits of data");
     const std::size_t nbytes = r / 2;
-    if (len + nbytes > max_len) {
-      [[unlikely]] return fail(failure, data,
-                               fd ? "at most 64 data bytes in a CAN FD frame"
-                                  : "at most 8 data bytes in a classic frame (16 hex digits)");
+    if (len + nbytes > max_len) [[unlikely]] {
+      return fail(failure, data, too_many);
     }
     if (nbytes != 0) {
       if (nbytes < 8) bytes &= (std::uint64_t{1} << (8 * nbytes)) - 1;
@@ -232,10 +233,9 @@ const char* scan_frame(const char* p, CanFrame& f, Failure& failure) noexcept {
     p += r;
     if (r < 16) break;
     if (len == max_len) {  // full (8 classic bytes, the usual case): one more digit is too many
-      if (hex(*p) <= 15) [[unlikely]]
-        return fail(failure, data,
-                    fd ? "at most 64 data bytes in a CAN FD frame"
-                       : "at most 8 data bytes in a classic frame (16 hex digits)");
+      if (hex(*p) <= 15) [[unlikely]] {
+        return fail(failure, data, too_many);
+      }
       break;
     }
   }
@@ -656,7 +656,7 @@ void reserve_entries(CandumpLog& log, std::size_t text_bytes, std::string_view s
   detail::advise_huge_pages(log.entries.data(), log.entries.capacity() * sizeof(LogEntry));
 }
 
-constexpr std::size_t kChunk = std::size_t{1} << 20U;  // read and sample size [bytes]
+constexpr std::size_t kChunk = std::size_t{1} << 18U;  // read and sample size [bytes]
 
 }  // namespace
 

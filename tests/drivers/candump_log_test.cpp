@@ -672,13 +672,13 @@ TEST(CandumpLine, LongLinesAreSkippedWhole) {
 // Files, pipes and the writer
 
 TEST(CandumpFile, ReadsAcrossChunksLikeParse) {
-  // Long ignored and bad lines that span the reader's 1 MiB chunks, and ~1.3 MiB of lines
+  // Long ignored and bad lines that span the reader's 256 KiB chunks, and ~1.3 MiB of lines
   // after them, shifted by 0..63 bytes, so that chunk ends fall into every part of a line.
   Gen gen(ilcan::test::seed());
   const CandumpLog log = gen.log(15'000);
   const std::string lines = format_candump(log);
-  const std::string head = "# " + std::string((1 << 20) + 100, 'c') + "\n(" +
-                           std::string(1 << 20, '9') + "\n";
+  const std::string head =
+      "# " + std::string((1 << 20) + 100, 'c') + "\n(" + std::string(1 << 20, '9') + "\n";
   const std::string path = temp_path("chunks");
   ReadOptions opts;
   opts.skip_bad = true;

@@ -111,7 +111,7 @@ struct ReadOptions {
 [[nodiscard]] CandumpLog parse_candump(std::string_view text, std::string_view name = "<memory>",
                                        ReadOptions opts = {});
 
-//! Reads a log file, a FIFO or a pipe (`candump -L can0 | ...` via /dev/stdin) in 1 MiB
+//! Reads a log file, a FIFO or a pipe (`candump -L can0 | ...` via /dev/stdin) in 256 KiB
 //! chunks; the file name is used in messages. (Not memory-mapped: mapping page-cache pages
 //! measured slower than read() into a reused buffer.)
 //! @throws std::runtime_error naming the path and errno when it cannot be read, CandumpError
