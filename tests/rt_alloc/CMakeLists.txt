@@ -6,6 +6,12 @@ if(NOT TARGET ilcan_test_main)
 endif()
 add_executable(ilcan_rt_alloc_tests rt_alloc_test.cpp)
 target_link_libraries(ilcan_rt_alloc_tests PRIVATE ilcan_test_main ilcan::rt ilcan_warnings)
+if(TARGET ilcan::sim)
+  # The cyclic bus exchange with the CiA 402 master, against the emulated robot.
+  target_sources(ilcan_rt_alloc_tests PRIVATE bus_exchange_alloc_test.cpp)
+  target_link_libraries(ilcan_rt_alloc_tests PRIVATE ilcan::sim)
+  target_compile_definitions(ilcan_rt_alloc_tests PRIVATE ILCAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
 gtest_discover_tests(ilcan_rt_alloc_tests PROPERTIES LABELS "unit;rt;alloc"
                      DISCOVERY_TIMEOUT 60)
 

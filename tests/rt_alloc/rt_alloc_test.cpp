@@ -44,6 +44,15 @@ void* counted_alloc_or_throw(std::size_t n, std::size_t align) {
   return p;
 }
 
+}  // namespace
+
+// For the other test files of this binary: arm the counter and read it.
+namespace ilcan::test {
+std::uint64_t allocations_so_far() noexcept { return g_news.load(); }
+void count_allocations(bool on) noexcept { g_armed.store(on); }
+}  // namespace ilcan::test
+
+namespace {
 //! Counts operator new calls between construction and destruction.
 class LimitAlloc {
  public:
