@@ -160,7 +160,8 @@ void BusExchange::receive(std::int64_t now_ns) noexcept {
   n_events_ = 0;
   for (std::size_t j = 0; j < n_joints_; ++j) joints_[j].fresh = false;
   imu_.accel_fresh = imu_.gyro_fresh = false;
-  for (;;) {
+  // Bounded: a flooding bus cannot hold the cycle; what is left waits for the next cycle.
+  for (std::size_t batch = 0; batch < kMaxRxBatches; ++batch) {
     const std::size_t n = bus_.receive(rx_);
     for (std::size_t i = 0; i < n; ++i) {
       if (observer_ != nullptr) observer_(observer_ctx_, rx_[i]);

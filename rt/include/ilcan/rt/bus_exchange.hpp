@@ -27,6 +27,7 @@ inline constexpr std::size_t kMaxJoints = 6;   //!< joints on the real-time path
 inline constexpr std::size_t kMaxBuses = 8;    //!< buses one controller drives
 inline constexpr std::size_t kMaxEvents = 64;  //!< events kept per cycle (more are counted)
 inline constexpr std::size_t kRxBatch = 64;    //!< frames moved per receive call
+inline constexpr std::size_t kMaxRxBatches = 16;  //!< receive calls per cycle at most (1024 frames)
 
 //! What came from one drive this cycle.
 struct JointFeedback {
