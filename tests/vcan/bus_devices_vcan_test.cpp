@@ -24,16 +24,17 @@
 #include "ilcan/drivers/cia402.hpp"
 #include "ilcan/drivers/sdo_runner.hpp"
 #include "ilcan/drivers/socketcan_bus.hpp"
+#include "shell.hpp"
 #include "ilcan/rt/bus_exchange.hpp"
 #include "ilcan/rt/device_boot.hpp"
 #include "ilcan/sim/drive_emulator.hpp"
 #include "ilcan/sim/imu_node.hpp"
 
-extern char** environ;
-
 using namespace ilcan;
 namespace co = drivers::canopen;
 namespace fs = std::filesystem;
+using ilcan::test::spawn_shell;
+using ilcan::test::wait_exit;
 
 namespace {
 
@@ -41,20 +42,6 @@ std::int64_t mono_ns() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-pid_t spawn_shell(const std::string& cmd) {
-  pid_t pid = 0;
-  const char* argv[] = {"/bin/sh", "-c", cmd.c_str(), nullptr};
-  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char**>(argv), environ) != 0)
-    return -1;
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  if (waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
 TEST(VcanBusDevices, BootEnableExchangeShutDownCapturedByRealCandump) {

@@ -21,11 +21,12 @@
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/error_frame.hpp"
 #include "ilcan/drivers/socketcan_bus.hpp"
-
-extern char** environ;
+#include "shell.hpp"
 
 using namespace ilcan::drivers;
 namespace fs = std::filesystem;
+using ilcan::test::spawn_shell;
+using ilcan::test::wait_exit;
 
 namespace {
 
@@ -36,23 +37,6 @@ std::string env_or(const char* name, const char* fallback) {
 const std::string kVcan0 = env_or("ILCAN_VCAN0", "vcan0");
 const std::string kVcan1 = env_or("ILCAN_VCAN1", "vcan1");
 const std::string kVcanFd = env_or("ILCAN_VCANFD0", "vcanfd0");
-
-// Runs a shell command in the background; returns its pid.
-pid_t spawn_shell(const std::string& cmd) {
-  pid_t pid = 0;
-  const char* argv[] = {"/bin/sh", "-c", cmd.c_str(), nullptr};
-  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char**>(argv), environ) != 0)
-    return -1;
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  if (waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-int run(const std::string& cmd) { return wait_exit(spawn_shell(cmd)); }
 
 // Receives until `want` frames arrived or timeout; returns them.
 std::vector<RxFrame> receive_n(SocketCanBus& bus, std::size_t want, int timeout_ms = 5000) {
@@ -242,7 +226,7 @@ TEST(Vcan, KernelDropsAreCountedWithRxqOverflow) {
 TEST(Vcan, ErrorFramesFromCansendAreReceivedAndDecoded) {
   SocketCanBus b({.interfaces = {kVcan0}});
   SocketCanBus no_errors({.interfaces = {kVcan0}, .error_mask = 0});
-  ASSERT_EQ(run("cansend " + kVcan0 + " 20000040#0000000000007F80"), 0);
+  ASSERT_EQ(ilcan::test::run_shell("cansend " + kVcan0 + " 20000040#0000000000007F80"), 0);
   const auto rx = receive_n(b, 1);
   ASSERT_EQ(rx.size(), 1U);
   ASSERT_TRUE(rx[0].frame.error());
@@ -305,8 +289,8 @@ TEST(Vcan, RealCandumpCapturesOurFramesAndOurReaderParsesIt) {
 TEST(Vcan, CangenTrafficIsReceivedByOurBus) {
   SocketCanBus b({.interfaces = {kVcan0}});
   // 40 frames with 29-bit ids and incrementing payload, then 10 remote frames, 1 ms apart.
-  ASSERT_EQ(run("cangen " + kVcan0 + " -n 40 -g 1 -e -L 8 -D i"), 0);
-  ASSERT_EQ(run("cangen " + kVcan0 + " -n 10 -g 1 -R"), 0);
+  ASSERT_EQ(ilcan::test::run_shell("cangen " + kVcan0 + " -n 40 -g 1 -e -L 8 -D i"), 0);
+  ASSERT_EQ(ilcan::test::run_shell("cangen " + kVcan0 + " -n 10 -g 1 -R"), 0);
   const auto rx = receive_n(b, 50);
   ASSERT_EQ(rx.size(), 50U);
   for (std::size_t i = 0; i < 40; ++i) {
@@ -335,7 +319,7 @@ TEST(Vcan, CanplayerAcceptsWhatWeWriteAndReplaysIt) {
   }
   SocketCanBus b({.interfaces = {kVcan1}});
   // Replay the vcan0 log onto vcan1 (canplayer's target=source mapping), without delays.
-  ASSERT_EQ(run("canplayer -t -I '" + file.string() + "' " + kVcan1 + "=vcan0"), 0);
+  ASSERT_EQ(ilcan::test::run_shell("canplayer -t -I '" + file.string() + "' " + kVcan1 + "=vcan0"), 0);
   const auto rx = receive_n(b, frames.size());
   ASSERT_EQ(rx.size(), frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(rx[i].frame, frames[i]) << i;
