@@ -148,7 +148,8 @@ void ElasticPlant::derivative(const PlantState& x, PlantState& dx) noexcept {
   for (int j = 0; j < kJoints; ++j) {
     const double w = x.qd_m(j);
     const double fric = p_.motor_coulomb(j) * std::tanh(w / (N(j) * vs));
-    dx.qd_m(j) = (u(j) - tau_J(j) / N(j) - p_.motor_damping(j) * w - fric) / p_.motor_inertia(j);
+    dx.qd_m(j) = brake_(j) != 0.0 ? 0.0
+                 : (u(j) - tau_J(j) / N(j) - p_.motor_damping(j) * w - fric) / p_.motor_inertia(j);
   }
   dx.q_m = x.qd_m;
 

@@ -98,6 +98,16 @@ class ElasticPlant {
   //! ±torque_limit when used. j < kJoints.
   void set_drive_torque(std::size_t j, double u_Nm) noexcept { u_cmd_(static_cast<int>(j)) = u_Nm; }
   void set_drive_torques(const JointVector& u_Nm) noexcept { u_cmd_ = u_Nm; }
+  //! Holding brake of joint j: engaged, the motor shaft is locked (θ̇_m = 0, θ̈_m = 0; the load
+  //! still moves on the spring), as a servo motor's brake holds an arm whose drive is not
+  //! enabled. Engaging it stops the shaft at once (the brake's own slip is not modelled).
+  void set_brake(std::size_t j, bool engaged) noexcept {
+    brake_(static_cast<int>(j)) = engaged ? 1.0 : 0.0;
+    if (engaged) x_.qd_m(static_cast<int>(j)) = 0.0;
+  }
+  [[nodiscard]] bool brake(std::size_t j) const noexcept {
+    return brake_(static_cast<int>(j)) != 0.0;
+  }
   //! External wrench on the robot at the TCP, in W [N; Nm], held until changed.
   void set_external_wrench(const model::Vector6& f_ext_W) noexcept { f_ext_W_ = f_ext_W; }
 
@@ -144,6 +154,7 @@ class ElasticPlant {
   PlantState k_[4];
   PlantState tmp_;
   JointVector u_cmd_ = JointVector::Zero();
+  JointVector brake_ = JointVector::Zero();  //!< 1 where the holding brake is engaged
   model::Vector6 f_ext_W_ = model::Vector6::Zero();
   JointVector qdd_l_ = JointVector::Zero();
   double t_s_ = 0.0;
