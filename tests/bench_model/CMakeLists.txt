@@ -12,3 +12,8 @@ endif()
 add_executable(ilcan_model_bench model_bench.cpp)
 target_link_libraries(ilcan_model_bench PRIVATE ilcan::model benchmark::benchmark ilcan_warnings)
 target_compile_definitions(ilcan_model_bench PRIVATE ILCAN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../..")
+# ElasticPlant::step next to the model calls it is made of (the simulator's speed).
+if(TARGET ilcan::sim)
+  target_link_libraries(ilcan_model_bench PRIVATE ilcan::sim)
+  target_compile_definitions(ilcan_model_bench PRIVATE ILCAN_BENCH_HAS_SIM=1)
+endif()
