@@ -103,8 +103,9 @@ PlantParams true_params(const config::RobotConfig& cfg, std::uint64_t seed, doub
 }
 
 ElasticPlant::ElasticPlant(const model::RobotModel& model, const PlantParams& params)
-    : model_(model), ws_(model_), p_(params) {
+    : model_(model), ws_(model_), rbd_(model_), p_(params) {
   validate(p_);
+  rbd_.set_payload(p_.payload_kg);
   set_state(PlantState{});
 }
 
@@ -153,26 +154,14 @@ void ElasticPlant::derivative(const PlantState& x, PlantState& dx) noexcept {
   }
   dx.q_m = x.qd_m;
 
-  // Load side: M q̈ = τ_J + Jᵀ f_ext − C q̇ − G − D_l q̇ − F_lc tanh(q̇ / v_l).
-  model::JointMatrix M = model::mass_matrix(model_, ws_, x.q_l);
-  JointVector rhs = tau_J - model::coriolis_torque(model_, ws_, x.q_l, x.qd_l) -
-                    p_.load_damping.cwiseProduct(x.qd_l);
+  // Load side: M q̈ = τ_J + Jᵀ f_ext − C q̇ − G − D_l q̇ − F_lc tanh(q̇ / v_l). The payload (a point
+  // mass m at E's origin: m J̄ᵀJ̄ in M, m J̄ᵀ (J̄̇ q̇ − g_W) in C q̇ + G) is one of rbd_'s bodies.
+  model::JointMatrix M;
+  JointVector h;  // C q̇ + G
+  rbd_.mass_matrix_and_bias(x.q_l, x.qd_l, p_.gravity, M, h);
+  JointVector rhs = tau_J - h - p_.load_damping.cwiseProduct(x.qd_l);
   for (int j = 0; j < kJoints; ++j) rhs(j) -= p_.load_coulomb(j) * std::tanh(x.qd_l(j) / vs);
-  if (p_.gravity) rhs -= model::gravity_torque(model_, ws_, x.q_l);
-  const bool wrench = !f_ext_W_.isZero(0.0);
-  if (p_.payload_kg > 0 || wrench) {
-    const model::Jacobian J = model::jacobian_WE(model_, ws_, x.q_l);
-    if (wrench) rhs += J.transpose() * f_ext_W_;
-    if (p_.payload_kg > 0) {
-      // A point mass m at E's origin: M += m J̄ᵀJ̄, and m J̄ᵀ (J̄̇ q̇ − g_W) on the left.
-      const auto Jv = J.topRows<3>();
-      const model::Vector3d a_v =
-          model::jacobian_dot_qdot_WE(model_, ws_, x.q_l, x.qd_l).head<3>() -
-          (p_.gravity ? model::gravity_W() : model::Vector3d::Zero());
-      M.noalias() += p_.payload_kg * Jv.transpose() * Jv;
-      rhs.noalias() -= p_.payload_kg * Jv.transpose() * a_v;
-    }
-  }
+  if (!f_ext_W_.isZero(0.0)) rhs += model::jacobian_WE(model_, ws_, x.q_l).transpose() * f_ext_W_;
   const Eigen::LLT<model::JointMatrix> llt(M);
   dx.qd_l = llt.solve(rhs);
   dx.q_l = x.qd_l;
@@ -209,16 +198,11 @@ void ElasticPlant::step(double dt_s) noexcept {
 }
 
 double ElasticPlant::energy_J() noexcept {
-  model::JointMatrix M = model::mass_matrix(model_, ws_, x_.q_l);
+  model::JointMatrix M;
+  rbd_.mass_matrix(x_.q_l, M);  // payload included
   double V = 0;
-  if (p_.payload_kg > 0) {
-    const model::Jacobian J = model::jacobian_WE(model_, ws_, x_.q_l);
-    const auto Jv = J.topRows<3>();
-    M.noalias() += p_.payload_kg * Jv.transpose() * Jv;
-    if (p_.gravity) {
-      V -=
-          p_.payload_kg * model::gravity_W().dot(model::pose_WE(model_, ws_, x_.q_l).translation());
-    }
+  if (p_.payload_kg > 0 && p_.gravity) {
+    V -= p_.payload_kg * model::gravity_W().dot(model::pose_WE(model_, ws_, x_.q_l).translation());
   }
   if (p_.gravity) {
     const auto& bodies = model_.bodies();

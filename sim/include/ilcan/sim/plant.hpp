@@ -20,8 +20,8 @@
 // undamped mode of the default robot with a 20 kg payload and 30 % stiffer springs is ≈ 31 Hz,
 // ωh ≈ 0.04 at 5 kHz; the tanh friction slope F_c/(v_s M) stays ≤ ~1600 1/s (joint 6 load
 // side), h·1600 ≈ 0.3, inside RK4's real-axis limit. highest_mode_hz() recomputes the mode for
-// any parameters. Cost: four rigid-body evaluations (M, C q̇, G; plus J and J̇q̇ with a payload
-// or a wrench) per substep.
+// any parameters. Cost: four rigid-body evaluations per substep: M and C q̇ + G (payload folded
+// in) by model::RigidBodyDynamics, the fast path; KDL's J_WE only while a wrench is applied.
 // Lifecycle: construct (allocates the model workspace once, throws on bad input), then
 // set_drive_torque()/PlantMotor::apply_torque() and step() cyclically: noexcept, no allocation.
 #pragma once
@@ -31,6 +31,7 @@
 #include <cstdint>
 
 #include "ilcan/config/robot_config.hpp"
+#include "ilcan/model/rigid_body_dynamics.hpp"
 #include "ilcan/model/robot_model.hpp"
 #include "ilcan/model/types.hpp"
 #include "ilcan/sim/motor_model.hpp"
@@ -149,6 +150,7 @@ class ElasticPlant {
 
   model::RobotModel model_;
   model::ModelWorkspace ws_;
+  model::RigidBodyDynamics rbd_;  //!< M, C q̇ + G of the load side with the payload folded in
   PlantParams p_;
   PlantState x_;
   PlantState k_[4];
