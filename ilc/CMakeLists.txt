@@ -3,6 +3,7 @@
 # settings, the convergence check β (eq. 16, 23, 27), the tables update with divergence guard.
 # Uses control (tables), model (nominal models, inverse dynamics) and Eigen.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)  # LearnState file (learn_state.cpp)
 file(GLOB ILCAN_ILC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(ilcan_ilc STATIC ${ILCAN_ILC_SOURCES})
 add_library(ilcan::ilc ALIAS ilcan_ilc)
@@ -13,6 +14,6 @@ target_include_directories(ilcan_ilc PUBLIC
 target_compile_features(ilcan_ilc PUBLIC cxx_std_20)
 target_link_libraries(ilcan_ilc
   PUBLIC ilcan::control ilcan::model ilcan::config Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:ilcan_warnings>)
+  PRIVATE $<BUILD_INTERFACE:ilcan_warnings> yaml-cpp)
 install(TARGETS ilcan_ilc EXPORT ilcanTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,109 @@
+// One learn step of the two-stage ILC: from the measured run k on tables T_k to the updates
+// r_q,k+1, τ_nl,k+1 (eq. 29–30), the tables T_k+1 (eq. 7–8), the new LearnState and a report.
+//
+//   e_k     = q_ld − q̂_l (load-side settings) or q_md − q_m (motor side), q_md = F1 q_ld
+//   μ_k     = commanded torque − τ_nl,k                      (learning.hpp: reading of eq. 24)
+//   e_p,k   = P̂_u μ_k − q_k                                  (24)
+//   γ_k     = eq. (31) for the hybrid settings (γ_u,0 = 1, γ_r,0 = 0.2), fixed otherwise
+//   τ_nl,k+1 = Q τ_nl,k + γ_u,k L_u Q e_p,k                  (29)
+//   r_q,k+1  = Q r_q,k  + γ_r,k L_r Q e_k                    (30)
+// with Q the joint's zero-phase filter (q_filter.hpp), cut-off LearnOptions::q_cutoff_hz or by
+// default the joint's first anti-resonance (model::anti_resonance of the nominal P_mu).
+//
+// Divergence guard: when run k's RMS tracking error of a joint exceeds divergence_factor × the
+// smallest RMS of that joint in any earlier run (kept in LearnState), learn_step throws
+// DivergenceError and returns nothing (it writes no file in any case). Switch off with
+// LearnOptions::divergence_guard = false.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/control/tables.hpp"
+#include "ilcan/ilc/convergence.hpp"
+#include "ilcan/ilc/feedforward.hpp"
+#include "ilcan/ilc/learn_state.hpp"
+#include "ilcan/ilc/learning.hpp"
+#include "ilcan/model/joint_trajectory.hpp"
+#include "ilcan/model/robot_model.hpp"
+
+namespace ilcan::ilc {
+
+//! Measured signals of run k on the tables' sample grid (kJoints × M each).
+struct Measurements {
+  JointSeries q_l;         //!< load-side position estimate q̂_l [rad]
+  JointSeries qd_l;        //!< load-side velocity estimate [rad/s]
+  JointSeries qdd_l;       //!< load-side acceleration estimate [rad/s²]
+  JointSeries q_m;         //!< motor position, encoders [rad]
+  JointSeries qd_m;        //!< motor velocity, encoders [rad/s]
+  JointSeries tau_cmd_Nm;  //!< commanded motor torque (PID + feedforward) [Nm]
+};
+
+//! Options of the learning.
+struct LearnOptions {
+  //! Cut-off f_c of each joint's Q1 [Hz]; 0 = the joint's first anti-resonance.
+  std::array<double, model::kJoints> q_cutoff_hz{};
+  bool divergence_guard = true;    //!< refuse to learn from a diverged run
+  double divergence_factor = 2.0;  //!< diverged: RMS error > factor × best RMS so far [1]
+  std::size_t inertia_stride = 10;  //!< every n-th sample for the inertia range of β [samples]
+};
+
+//! The Q filters of all joints for the options (defaults at the anti-resonances).
+//! @throws std::invalid_argument as ZeroPhaseLowPass, naming the joint.
+[[nodiscard]] std::array<ZeroPhaseLowPass, model::kJoints> q_filters(const NominalJoints& joints,
+                                                                     const LearnOptions& options,
+                                                                     double period_s);
+
+//! Report of one joint for run k.
+struct JointReport {
+  double rms_load_rad = 0;    //!< RMS of q_ld − q̂_l [rad]
+  double max_load_rad = 0;    //!< max |q_ld − q̂_l| [rad]
+  double rms_motor_rad = 0;   //!< RMS of q_md − q_m [rad]
+  double max_motor_rad = 0;   //!< max |q_md − q_m| [rad]
+  double ep_norm2 = 0;        //!< ‖e_p,k‖₂ [rad/s² load side, rad/s motor side]
+  double ep_rms = 0;          //!< RMS of e_p,k (same unit)
+  Gains gains;                //!< γ_r,k, γ_u,k used for this update
+  double q_cutoff_hz = 0;     //!< Q1 cut-off [Hz]
+};
+
+//! Report of one learn step.
+struct LearnReport {
+  std::uint32_t iteration = 0;  //!< run k learned from
+  Setting setting = Setting::kHybridLoad;  //!< the setting
+  std::array<JointReport, model::kJoints> joints{};  //!< per joint
+  ConvergenceReport convergence;  //!< β_r, β_u, S_p and the warnings
+};
+
+//! Everything a learn step produces.
+struct LearnResult {
+  JointSeries r_q;        //!< r_q,k+1 [rad], motor side
+  JointSeries tau_nl;     //!< τ_nl,k+1 [Nm]
+  control::Tables tables;  //!< T_k+1 (iteration k+1)
+  LearnState state;       //!< state after this step (iteration k+1)
+  LearnReport report;     //!< report of run k
+};
+
+//! The guard refused: what() names every diverged joint with its RMS error, the best RMS and
+//! the run it was seen in, and the factor.
+class DivergenceError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+//! One learn step (file comment).
+//! @throws std::invalid_argument when sizes differ (naming the signal), the tables are not of
+//!         iteration state.iteration or of another sample count, the setting differs from the
+//!         state's, or a measured value is not finite (naming signal, joint and sample);
+//! @throws DivergenceError (guard); LimitError when T_k+1 leaves the limits.
+[[nodiscard]] LearnResult learn_step(const config::RobotConfig& cfg,
+                                     const model::RobotModel& robot,
+                                     const model::JointTrajectory& traj,
+                                     const control::Tables& tables_k, const LearnState& state,
+                                     Setting setting, const Measurements& measured,
+                                     const LearnOptions& options = {});
+
+}  // namespace ilcan::ilc

@@ -1,0 +1,172 @@
+// The learn step: errors, gains (31), updates (29–30), tables, state, report, guard.
+#include "ilcan/ilc/learn.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace ilcan::ilc {
+namespace {
+
+using model::kJoints;
+
+void check_series(const JointSeries& s, Eigen::Index samples, const char* name) {
+  if (s.cols() != samples) {
+    std::ostringstream m;
+    m << "learn_step: measured " << name << " has " << s.cols() << " samples, expected "
+      << samples;
+    throw std::invalid_argument(m.str());
+  }
+  for (Eigen::Index c = 0; c < samples; ++c) {
+    for (int i = 0; i < kJoints; ++i) {
+      if (!std::isfinite(s(i, c))) {
+        std::ostringstream m;
+        m << "learn_step: measured " << name << " of joint " << i + 1 << " at sample " << c
+          << " is not finite";
+        throw std::invalid_argument(m.str());
+      }
+    }
+  }
+}
+
+double rms(const Signal& x) {
+  return x.size() ? std::sqrt(x.squaredNorm() / static_cast<double>(x.size())) : 0.0;
+}
+
+}  // namespace
+
+std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
+                                                const LearnOptions& options, double period_s) {
+  auto make = [&](std::size_t i) {
+    double fc = options.q_cutoff_hz[i];
+    if (fc == 0) fc = model::anti_resonance(model::P_mu(joints[i])).frequency_hz;
+    try {
+      return ZeroPhaseLowPass(fc, period_s);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("Q filter of joint " + std::to_string(i + 1) + ": " + e.what());
+    }
+  };
+  return {make(0), make(1), make(2), make(3), make(4), make(5)};
+}
+
+LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& robot,
+                       const model::JointTrajectory& traj, const control::Tables& tables_k,
+                       const LearnState& state, Setting setting, const Measurements& measured,
+                       const LearnOptions& options) {
+  if (setting != state.setting) {
+    throw std::invalid_argument("learn_step: setting " + std::string(to_string(setting)) +
+                                " differs from the learn state's " +
+                                std::string(to_string(state.setting)));
+  }
+  if (tables_k.header.iteration != state.iteration) {
+    std::ostringstream m;
+    m << "learn_step: tables are of iteration " << tables_k.header.iteration
+      << ", the learn state expects run " << state.iteration;
+    throw std::invalid_argument(m.str());
+  }
+  const Eigen::Index n = traj.q().cols();
+  if (tables_k.header.samples != static_cast<std::size_t>(n)) {
+    std::ostringstream m;
+    m << "learn_step: tables have " << tables_k.header.samples << " samples, the trajectory '"
+      << traj.name << "' " << n;
+    throw std::invalid_argument(m.str());
+  }
+  if (!(options.divergence_factor > 1.0) || !std::isfinite(options.divergence_factor)) {
+    std::ostringstream m;
+    m << "learn_step: divergence_factor must be finite and > 1, got " << options.divergence_factor;
+    throw std::invalid_argument(m.str());
+  }
+  check_series(measured.q_l, n, "q_l");
+  check_series(measured.qd_l, n, "qd_l");
+  check_series(measured.qdd_l, n, "qdd_l");
+  check_series(measured.q_m, n, "q_m");
+  check_series(measured.qd_m, n, "qd_m");
+  check_series(measured.tau_cmd_Nm, n, "tau_cmd_Nm");
+
+  const double T = traj.period_s;
+  const NominalJoints joints = model::elastic_joints(cfg);
+  const MotorFeedforward ff = motor_feedforward(joints, traj);
+  const std::array<ZeroPhaseLowPass, kJoints> q = q_filters(joints, options, T);
+  const JointSeries r_k = series_from_column(tables_k.r_q_rad, static_cast<std::size_t>(n));
+  const JointSeries tau_k = series_from_column(tables_k.tau_nl_Nm, static_cast<std::size_t>(n));
+  const bool load = learns_load_side(setting);
+  const std::uint32_t k = state.iteration;
+
+  LearnResult out{JointSeries(kJoints, n), JointSeries(kJoints, n), {}, state, {}};
+  out.report.iteration = k;
+  out.report.setting = setting;
+  std::ostringstream diverged;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(kJoints); ++i) {
+    const auto r = static_cast<Eigen::Index>(i);
+    const model::ElasticJoint& j = joints[i];
+    const Signal e_load = (traj.q().row(r) - measured.q_l.row(r)).transpose();
+    const Signal e_motor = (ff.q_md.row(r) - measured.q_m.row(r)).transpose();
+    const Signal& e = load ? e_load : e_motor;
+    const Signal mu = (measured.tau_cmd_Nm.row(r) - tau_k.row(r)).transpose();
+    const Signal velocity = load ? Signal(measured.qd_l.row(r).transpose())
+                                 : Signal(measured.qd_m.row(r).transpose());
+    const Signal accel = measured.qdd_l.row(r).transpose();
+    const Signal e_p = model_following_error(j, load, mu, load ? accel : velocity, T);
+
+    JointReport& jr = out.report.joints[i];
+    jr.rms_load_rad = rms(e_load);
+    jr.max_load_rad = e_load.cwiseAbs().maxCoeff();
+    jr.rms_motor_rad = rms(e_motor);
+    jr.max_motor_rad = e_motor.cwiseAbs().maxCoeff();
+    jr.ep_norm2 = e_p.norm();
+    jr.ep_rms = rms(e_p);
+    jr.q_cutoff_hz = q[i].cutoff_hz();
+    const double e_rms = load ? jr.rms_load_rad : jr.rms_motor_rad;
+    const double e_inf = load ? jr.max_load_rad : jr.max_motor_rad;
+
+    const JointLearnState& prev = state.joints[i];
+    if (!uses_hybrid_gains(setting)) {
+      jr.gains = fixed_gains(setting);
+    } else if (k == 0) {
+      jr.gains = kInitialGains;
+    } else {
+      jr.gains.gamma_u = gamma_u(prev.gamma_u, jr.ep_norm2, prev.ep_norm2);
+      jr.gains.gamma_r = gamma_r(jr.gains.gamma_u, e_inf, prev.e0_inf);
+    }
+    if (options.divergence_guard && k > 0 && std::isfinite(prev.best_rms) &&
+        e_rms > options.divergence_factor * prev.best_rms) {
+      diverged << "\n  joint " << cfg.joints[i].name << ": RMS " << (load ? "load" : "motor")
+               << "-side error " << e_rms << " rad in run " << k << " > "
+               << options.divergence_factor << " × the best " << prev.best_rms
+               << " rad (run " << prev.best_iteration << ")";
+    }
+
+    // Eq. (29) and (30).
+    const Signal tau_next =
+        q[i].apply(tau_k.row(r).transpose()) +
+        jr.gains.gamma_u * torque_increment(j, load, q[i], mu, velocity, accel, T);
+    const Signal r_next = q[i].apply(r_k.row(r).transpose()) +
+                          jr.gains.gamma_r * reference_increment(j, load, q[i], e, T);
+    out.tau_nl.row(r) = tau_next.transpose();
+    out.r_q.row(r) = r_next.transpose();
+
+    JointLearnState& next = out.state.joints[i];
+    next.gamma_u = jr.gains.gamma_u > 0 ? jr.gains.gamma_u : prev.gamma_u;
+    next.gamma_r = jr.gains.gamma_r;
+    next.ep_norm2 = jr.ep_norm2;
+    if (k == 0) next.e0_inf = e_inf;
+    if (!(e_rms >= prev.best_rms)) {
+      next.best_rms = e_rms;
+      next.best_iteration = k;
+    }
+  }
+  if (!diverged.str().empty()) {
+    throw DivergenceError("learn_step refused run " + std::to_string(k) + " (" +
+                          std::string(to_string(setting)) + "): the tracking error grew" +
+                          diverged.str() +
+                          "\nnothing was learned; rerun the best tables, lower the Q cut-off, or "
+                          "switch the guard off");
+  }
+  out.state.iteration = k + 1;
+  out.tables = make_tables(cfg, joints, traj, out.r_q, out.tau_nl, k + 1);
+  out.report.convergence = check_convergence(
+      cfg, joints, q, load, load_inertia_range(robot, traj, options.inertia_stride));
+  return out;
+}
+
+}  // namespace ilcan::ilc
