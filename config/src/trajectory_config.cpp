@@ -33,16 +33,16 @@ std::optional<Plane> parse_plane(Problems& p, const YAML::Node& m, const std::st
 }
 
 // A list of 3 numbers, only when the key is present.
-bool get_optional_vec3(Problems& p, const YAML::Node& m, const std::string& path,
-                       const char* key, double lo, double hi, std::array<double, 3>& out) {
+bool get_optional_vec3(Problems& p, const YAML::Node& m, const std::string& path, const char* key,
+                       double lo, double hi, std::array<double, 3>& out) {
   if (!m[key].IsDefined()) return false;
   return detail::get_vec3(p, m, path, key, lo, hi, out);
 }
 
 SquarePath parse_square(Problems& p, const YAML::Node& n, const std::string& path) {
-  detail::check_keys(p, n, path,
-                     {"type", "centre_m", "side_m", "plane", "start_corner", "direction",
-                      "corner_rest_s"});
+  detail::check_keys(
+      p, n, path,
+      {"type", "centre_m", "side_m", "plane", "start_corner", "direction", "corner_rest_s"});
   SquarePath s;
   get_optional_vec3(p, n, path, "centre_m", -kMaxCoordinate_m, kMaxCoordinate_m, s.centre_m);
   s.side_m = detail::get_double(p, n, path, "side_m", false, kMinLength_m, 3.0).value_or(s.side_m);
@@ -73,13 +73,12 @@ SquarePath parse_square(Problems& p, const YAML::Node& n, const std::string& pat
 LinePath parse_line(Problems& p, const YAML::Node& n, const std::string& path) {
   detail::check_keys(p, n, path, {"type", "from_m", "to_m"});
   LinePath l;
-  const bool a = detail::get_vec3(p, n, path, "from_m", -kMaxCoordinate_m, kMaxCoordinate_m,
-                                  l.from_m);
-  const bool b =
-      detail::get_vec3(p, n, path, "to_m", -kMaxCoordinate_m, kMaxCoordinate_m, l.to_m);
+  const bool a =
+      detail::get_vec3(p, n, path, "from_m", -kMaxCoordinate_m, kMaxCoordinate_m, l.from_m);
+  const bool b = detail::get_vec3(p, n, path, "to_m", -kMaxCoordinate_m, kMaxCoordinate_m, l.to_m);
   if (a && b) {
-    const double d = std::hypot(l.to_m[0] - l.from_m[0], l.to_m[1] - l.from_m[1],
-                                l.to_m[2] - l.from_m[2]);
+    const double d =
+        std::hypot(l.to_m[0] - l.from_m[0], l.to_m[1] - l.from_m[1], l.to_m[2] - l.from_m[2]);
     if (d < kMinLength_m)
       p.add(n["to_m"], path + ".to_m", "expected a point at least 1 µm away from from_m");
   }
@@ -93,10 +92,9 @@ CirclePath parse_circle(Problems& p, const YAML::Node& n, const std::string& pat
   detail::get_vec3(p, n, path, "centre_m", -kMaxCoordinate_m, kMaxCoordinate_m, c.centre_m);
   c.radius_m = detail::get_double(p, n, path, "radius_m", true, kMinLength_m, 3.0).value_or(0);
   c.plane = parse_plane(p, n, path).value_or(c.plane);
-  c.start_angle_rad =
-      detail::get_double(p, n, path, "start_angle_rad", false, -2 * std::numbers::pi,
-                         2 * std::numbers::pi)
-          .value_or(0);
+  c.start_angle_rad = detail::get_double(p, n, path, "start_angle_rad", false,
+                                         -2 * std::numbers::pi, 2 * std::numbers::pi)
+                          .value_or(0);
   const auto sweep = detail::get_double(p, n, path, "sweep_rad", true, -20 * std::numbers::pi,
                                         20 * std::numbers::pi);
   if (sweep && *sweep == 0.0)
@@ -158,8 +156,8 @@ void parse_limits(Problems& p, const YAML::Node& root, MotionLimits& l) {
     return;
   }
   detail::check_keys(p, n, "limits", {"velocity_m_s", "acceleration_m_s2", "jerk_m_s3"});
-  l.velocity_m_s =
-      detail::get_double(p, n, "limits", "velocity_m_s", false, 1e-3, 10.0).value_or(l.velocity_m_s);
+  l.velocity_m_s = detail::get_double(p, n, "limits", "velocity_m_s", false, 1e-3, 10.0)
+                       .value_or(l.velocity_m_s);
   l.acceleration_m_s2 = detail::get_double(p, n, "limits", "acceleration_m_s2", false, 1e-3, 1e3)
                             .value_or(l.acceleration_m_s2);
   l.jerk_m_s3 =
@@ -239,8 +237,7 @@ TrajectorySpec parse_trajectory(std::string_view yaml, const std::string& source
                        spec.seed_posture_rad);
   std::array<double, 3> rpy{};
   if (get_optional_vec3(p, root, "<top>", "rpy_WE_rad", -7.0, 7.0, rpy)) spec.rpy_WE_rad = rpy;
-  spec.rest_before_s = detail::get_double(p, root, "<top>", "rest_before_s", false, 0.0,
-                                          kMaxRest_s)
+  spec.rest_before_s = detail::get_double(p, root, "<top>", "rest_before_s", false, 0.0, kMaxRest_s)
                            .value_or(spec.rest_before_s);
   spec.rest_after_s = detail::get_double(p, root, "<top>", "rest_after_s", false, 0.0, kMaxRest_s)
                           .value_or(spec.rest_after_s);

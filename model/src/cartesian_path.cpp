@@ -35,8 +35,7 @@ void require_positive(double v, const char* what) {
 Vector3d vec(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
 
 void require_finite(const Vector3d& p, const std::string& what) {
-  if (!p.allFinite())
-    throw std::invalid_argument("trajectory path: " + what + " is not finite");
+  if (!p.allFinite()) throw std::invalid_argument("trajectory path: " + what + " is not finite");
 }
 
 // The in-plane axes (u, v) of a plane.
@@ -130,8 +129,8 @@ std::array<double, 5> MotionProfile::at(double t) const noexcept {
   const double T = duration_s();
   if (t >= T) return {distance_, 0, 0, 0, 0};
   if (t <= t_acc_) return accelerating(t);
-  if (t <= t_acc_ + t_cruise_) return {0.5 * v_peak_ * t_acc_ + v_peak_ * (t - t_acc_), v_peak_,
-                                       0, 0, 0};
+  if (t <= t_acc_ + t_cruise_)
+    return {0.5 * v_peak_ * t_acc_ + v_peak_ * (t - t_acc_), v_peak_, 0, 0, 0};
   const auto m = accelerating(T - t);  // braking mirrors accelerating in time
   return {distance_ - m[0], m[1], -m[2], m[3], -m[4]};
 }
@@ -139,12 +138,11 @@ std::array<double, 5> MotionProfile::at(double t) const noexcept {
 // --- CartesianMove ----------------------------------------------------------------------------
 
 CartesianJet CartesianMove::curve(double s) const noexcept {
-  if (!arc) return {p_start_W + s * u_W, u_W, Vector3d::Zero(), Vector3d::Zero(),
-                    Vector3d::Zero()};
+  if (!arc) return {p_start_W + s * u_W, u_W, Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero()};
   const double r = radius_m;
   const double c = std::cos(s / r);
   const double n = std::sin(s / r);
-  const Vector3d radial = c * u_W + n * w_W;   // centre → point
+  const Vector3d radial = c * u_W + n * w_W;    // centre → point
   const Vector3d tangent = -n * u_W + c * w_W;  // d radial / dφ
   return {centre_W + r * radial, tangent, -radial / r, -tangent / (r * r), radial / (r * r * r)};
 }
@@ -161,8 +159,8 @@ CartesianMove line_move(const Vector3d& from, const Vector3d& to, const config::
   const double L = d.norm();
   if (!(L > 1e-9))
     throw std::invalid_argument("trajectory path: a straight move from (" +
-                                std::to_string(from.x()) + ", " + std::to_string(from.y()) +
-                                ", " + std::to_string(from.z()) +
+                                std::to_string(from.x()) + ", " + std::to_string(from.y()) + ", " +
+                                std::to_string(from.z()) +
                                 ") m ends where it starts (expected a length > 1 nm)");
   m.profile = MotionProfile(L, l.velocity_m_s, l.acceleration_m_s2, l.jerk_m_s3);
   m.p_start_W = from;
@@ -207,8 +205,9 @@ CartesianPath CartesianPath::from_spec(const config::TrajectorySpec& spec) {
           const Vector3d c = vec(p.centre_m);
           require_finite(c, "the square's centre");
           if (!(std::isfinite(p.side_m) && p.side_m > 0))
-            throw std::invalid_argument("trajectory path: expected the square's side_m > 0, found " +
-                                        std::to_string(p.side_m));
+            throw std::invalid_argument(
+                "trajectory path: expected the square's side_m > 0, found " +
+                std::to_string(p.side_m));
           for (int s : p.start_corner)
             if (s != 1 && s != -1)
               throw std::invalid_argument(
@@ -232,9 +231,8 @@ CartesianPath CartesianPath::from_spec(const config::TrajectorySpec& spec) {
           through({vec(p.from_m), vec(p.to_m)}, 0.0);
         } else if constexpr (std::is_same_v<T, config::PointsPath>) {
           if (p.points_m.size() < 2)
-            throw std::invalid_argument(
-                "trajectory path: expected at least 2 waypoints, found " +
-                std::to_string(p.points_m.size()));
+            throw std::invalid_argument("trajectory path: expected at least 2 waypoints, found " +
+                                        std::to_string(p.points_m.size()));
           std::vector<Vector3d> pts;
           for (const auto& q : p.points_m) {
             pts.push_back(vec(q));
@@ -281,8 +279,8 @@ CartesianPath CartesianPath::from_spec(const config::TrajectorySpec& spec) {
 }
 
 CartesianJet CartesianPath::at(double t) const noexcept {
-  const CartesianJet rest_at_start{p_start_W_, Vector3d::Zero(), Vector3d::Zero(),
-                                   Vector3d::Zero(), Vector3d::Zero()};
+  const CartesianJet rest_at_start{p_start_W_, Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero(),
+                                   Vector3d::Zero()};
   if (moves_.empty() || t <= moves_.front().t_start_s) return rest_at_start;
   // The last move that has started (paths have a handful of moves).
   std::size_t k = 0;
@@ -293,10 +291,7 @@ CartesianJet CartesianPath::at(double t) const noexcept {
   const auto s = m.profile.at(t - m.t_start_s);
   const CartesianJet c = m.curve(s[0]);
   const double v = s[1], a = s[2], j = s[3], n = s[4];
-  return {c[0],
-          c[1] * v,
-          c[2] * v * v + c[1] * a,
-          c[3] * v * v * v + 3 * c[2] * v * a + c[1] * j,
+  return {c[0], c[1] * v, c[2] * v * v + c[1] * a, c[3] * v * v * v + 3 * c[2] * v * a + c[1] * j,
           c[4] * v * v * v * v + 6 * c[3] * v * v * a + c[2] * (3 * a * a + 4 * v * j) + c[1] * n};
 }
 

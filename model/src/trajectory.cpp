@@ -36,7 +36,12 @@ class Generator {
  public:
   Generator(const RobotModel& model, const CartesianPath& path, const Matrix3d& R_WE,
             const std::string& name, double period_s, const TrajectoryOptions& options)
-      : model_(model), ws_(model), path_(path), R_WE_(R_WE), name_(name), T_(period_s),
+      : model_(model),
+        ws_(model),
+        path_(path),
+        R_WE_(R_WE),
+        name_(name),
+        T_(period_s),
         options_(options) {}
 
   [[noreturn]] void fail(double t, std::size_t j, const std::string& what) const {
@@ -56,14 +61,14 @@ class Generator {
     X.translation() = x[0];
     const IkResult ik = solve_ik(model_, ws_, X, q_warm, options_.ik);
     if (!ik.converged)
-      fail(t, j, "the TCP target (" + fixed(x[0].x(), 4) + ", " + fixed(x[0].y(), 4) +
-                     ", " + fixed(x[0].z(), 4) +
-                     ") m with the held orientation is out of reach: the inverse kinematics "
-                     "did not converge (residual " +
-                     general(ik.position_error_m, 3) + " m, " +
-                     general(ik.orientation_error_rad, 3) + " rad after " +
-                     std::to_string(ik.iterations) + " iterations; expected <= " +
-                     general(options_.ik.tolerance_m, 1) + ")");
+      fail(t, j,
+           "the TCP target (" + fixed(x[0].x(), 4) + ", " + fixed(x[0].y(), 4) + ", " +
+               fixed(x[0].z(), 4) +
+               ") m with the held orientation is out of reach: the inverse kinematics "
+               "did not converge (residual " +
+               general(ik.position_error_m, 3) + " m, " + general(ik.orientation_error_rad, 3) +
+               " rad after " + std::to_string(ik.iterations) +
+               " iterations; expected <= " + general(options_.ik.tolerance_m, 1) + " m)");
     JointState s;
     s.q = ik.q;
     const Jacobian J = jacobian_WE(model_, ws_, s.q);
@@ -100,24 +105,29 @@ class Generator {
       for (int i = 0; i < kJoints; ++i) {
         const auto& l = lim[static_cast<std::size_t>(i)];
         if (s.q(i) < l.lower || s.q(i) > l.upper)
-          fail(t, j, joint(i) + " at " + fixed(s.q(i), 4) + " rad is outside its position "
-                     "limits [" + fixed(l.lower, 4) + ", " + fixed(l.upper, 4) +
-                     "] rad (URDF)");
+          fail(t, j,
+               joint(i) + " at " + fixed(s.q(i), 4) +
+                   " rad is outside its position "
+                   "limits [" +
+                   fixed(l.lower, 4) + ", " + fixed(l.upper, 4) + "] rad (URDF)");
       }
       if (s.sigma_min < options_.min_singular_value)
-        fail(t, j, "the posture is near a singularity: smallest singular value of J_WE " +
-                       general(s.sigma_min, 3) + ", expected >= " +
-                       general(options_.min_singular_value, 3));
+        fail(t, j,
+             "the posture is near a singularity: smallest singular value of J_WE " +
+                 general(s.sigma_min, 3) +
+                 ", expected >= " + general(options_.min_singular_value, 3));
       for (int i = 0; i < kJoints; ++i) {
         const double vl = lim[static_cast<std::size_t>(i)].velocity;
         if (std::abs(s.qd(i)) > vl)
-          fail(t, j, joint(i) + " velocity " + fixed(s.qd(i), 4) +
-                         " rad/s exceeds its limit " + fixed(vl, 4) + " rad/s (URDF)");
+          fail(t, j,
+               joint(i) + " velocity " + fixed(s.qd(i), 4) + " rad/s exceeds its limit " +
+                   fixed(vl, 4) + " rad/s (URDF)");
         if (j > 0 && std::abs(s.q(i) - prev.q(i)) > vl * T_)
-          fail(t, j, joint(i) + " moves " + general(s.q(i) - prev.q(i), 4) +
-                         " rad in one period, more than its velocity limit " +
-                         fixed(vl, 4) + " rad/s allows (" + general(vl * T_, 4) +
-                         " rad): the inverse kinematics changed branch");
+          fail(t, j,
+               joint(i) + " moves " + general(s.q(i) - prev.q(i), 4) +
+                   " rad in one period, more than its velocity limit " + fixed(vl, 4) +
+                   " rad/s allows (" + general(vl * T_, 4) +
+                   " rad): the inverse kinematics changed branch");
       }
       // q⃛ and q⁗: 5-point central differences of q̈ off the grid (see the header).
       std::array<JointVector, 5> qdd;  // at t − 2h, t − h, t, t + h, t + 2h
@@ -156,11 +166,10 @@ JointTrajectory make_trajectory(const RobotModel& model, const CartesianPath& pa
                                 const Matrix3d& R_WE, const JointVector& q_seed, double period_s,
                                 const std::string& name, const TrajectoryOptions& options) {
   if (!(std::isfinite(period_s) && period_s > 0 && period_s <= 1.0))
-    throw TrajectoryError("trajectory '" + name + "': expected a sample period in (0, 1] s, found " +
-                          general(period_s));
-  if (!(std::isfinite(options.derivative_step_s) && options.derivative_step_s > 0))
     throw TrajectoryError("trajectory '" + name +
-                          "': expected a derivative step > 0 s, found " +
+                          "': expected a sample period in (0, 1] s, found " + general(period_s));
+  if (!(std::isfinite(options.derivative_step_s) && options.derivative_step_s > 0))
+    throw TrajectoryError("trajectory '" + name + "': expected a derivative step > 0 s, found " +
                           general(options.derivative_step_s));
   if (!q_seed.allFinite() || !R_WE.allFinite() ||
       !(R_WE * R_WE.transpose()).isApprox(Matrix3d::Identity(), 1e-9))
@@ -172,8 +181,8 @@ JointTrajectory make_trajectory(const RobotModel& model, const CartesianPath& pa
 
 JointTrajectory make_trajectory(const RobotModel& model, const config::TrajectorySpec& spec,
                                 double period_s) {
-  const std::string where = "trajectory '" + spec.name + "'" +
-                            (spec.source.empty() ? "" : " (" + spec.source + ")");
+  const std::string where =
+      "trajectory '" + spec.name + "'" + (spec.source.empty() ? "" : " (" + spec.source + ")");
   CartesianPath path = [&] {
     try {
       return CartesianPath::from_spec(spec);
@@ -187,8 +196,8 @@ JointTrajectory make_trajectory(const RobotModel& model, const config::Trajector
   Matrix3d R_WE;
   if (spec.rpy_WE_rad) {
     const auto& r = *spec.rpy_WE_rad;
-    R_WE = (Eigen::AngleAxisd(r[2], Vector3d::UnitZ()) * Eigen::AngleAxisd(r[1], Vector3d::UnitY()) *
-            Eigen::AngleAxisd(r[0], Vector3d::UnitX()))
+    R_WE = (Eigen::AngleAxisd(r[2], Vector3d::UnitZ()) *
+            Eigen::AngleAxisd(r[1], Vector3d::UnitY()) * Eigen::AngleAxisd(r[0], Vector3d::UnitX()))
                .toRotationMatrix();
   } else {
     ModelWorkspace ws(model);

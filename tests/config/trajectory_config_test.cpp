@@ -135,8 +135,9 @@ TEST(TrajectoryConfig, ParsesEveryKey) {
 TEST(TrajectoryConfig, UnknownKeysAreErrorsWithLineAndExpectedKeys) {
   const std::string m = error_of_file("tests/data/trajectories/unknown_key.yaml");
   expect_has(m, "unknown_key.yaml:6: path.centre: unknown key (expected one of: type, centre_m");
-  const std::string t = error_of_text("name: x\nspeed: 3\npath: {type: line, from_m: [0.9, 0, 1], "
-                                      "to_m: [0.9, 0.1, 1]}\n");
+  const std::string t = error_of_text(
+      "name: x\nspeed: 3\npath: {type: line, from_m: [0.9, 0, 1], "
+      "to_m: [0.9, 0.1, 1]}\n");
   expect_has(t, "traj.yaml:2: <top>.speed: unknown key (expected one of: name, seed_posture_rad");
   const std::string l = error_of_text("limits: {velocity: 1}\npath: {type: square}\n");
   expect_has(l, "traj.yaml:1: limits.velocity: unknown key");
@@ -145,24 +146,27 @@ TEST(TrajectoryConfig, UnknownKeysAreErrorsWithLineAndExpectedKeys) {
 TEST(TrajectoryConfig, BadWaypointsNameTheirIndexAndLine) {
   const std::string m = error_of_file("tests/data/trajectories/bad_points.yaml");
   expect_has(m, "bad_points.yaml:9: path.points_m[2]: expected a point [x, y, z] in m");
-  expect_has(m, "bad_points.yaml:11: path.points_m[4]: expected a point at least 1 µm away from "
-                "the previous one");
+  expect_has(m,
+             "bad_points.yaml:11: path.points_m[4]: expected a point at least 1 µm away from "
+             "the previous one");
   expect_has(error_of_text("path: {type: points, points_m: [[0.9, 0, 1]]}\n"),
              "traj.yaml:1: path.points_m: expected a list of at least 2 points");
 }
 
 TEST(TrajectoryConfig, OutOfRangeValuesAreEachReported) {
   const std::string m = error_of_file("tests/data/trajectories/bad_limits.yaml");
-  expect_has(m, "bad_limits.yaml:3: <top>.rest_after_s: expected a number in [0.000000, "
-                "60.000000], found '-0.3'");
+  expect_has(m,
+             "bad_limits.yaml:3: <top>.rest_after_s: expected a number in [0.000000, "
+             "60.000000], found '-0.3'");
   expect_has(m, "bad_limits.yaml:5: limits.velocity_m_s: expected a number in");
   expect_has(m, "bad_limits.yaml:10: path.to_m[0]: expected a list of 3 numbers in");
   expect_has(m, "found '890'");
 }
 
 TEST(TrajectoryConfig, PathTypeAndFieldsAreChecked) {
-  expect_has(error_of_text("name: x\n"), "traj.yaml:1: path: missing (expected a mapping with "
-                                         "type: square | line | circle | points)");
+  expect_has(error_of_text("name: x\n"),
+             "traj.yaml:1: path: missing (expected a mapping with "
+             "type: square | line | circle | points)");
   expect_has(error_of_text("path: {type: spiral}\n"),
              "traj.yaml:1: path.type: expected one of: square, line, circle, points, found "
              "'spiral'");

@@ -58,16 +58,16 @@ TEST(InverseKinematics, RoundTripFromPerturbedSeeds) {
     ++tried;
     const Isometry3d X = pose_WE(m, ws, q);
     const IkResult r = solve_ik(m, ws, X, seed);
-    ASSERT_TRUE(r.converged) << "case " << c << " q = " << q.transpose()
-                             << " residual " << r.position_error_m << " m";
+    ASSERT_TRUE(r.converged) << "case " << c << " q = " << q.transpose() << " residual "
+                             << r.position_error_m << " m";
     // The oracle: forward kinematics of the answer, recomputed here.
     const Vector6 e = pose_error(X, pose_WE(m, ws, r.q));
     worst_p = std::max(worst_p, e.head<3>().norm());
     worst_r = std::max(worst_r, e.tail<3>().norm());
     worst_iterations = std::max(worst_iterations, r.iterations);
   }
-  std::cout << "IK round trip over " << tried << " postures: worst " << worst_p << " m, "
-            << worst_r << " rad, " << worst_iterations << " iterations\n";
+  std::cout << "IK round trip over " << tried << " postures: worst " << worst_p << " m, " << worst_r
+            << " rad, " << worst_iterations << " iterations\n";
   EXPECT_GT(tried, testing::cases() / 2);
   EXPECT_LE(worst_p, 1e-10);
   EXPECT_LE(worst_r, 1e-10);

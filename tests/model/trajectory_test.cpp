@@ -62,8 +62,8 @@ TEST(TrajectoryProfile, SeededProfilesRespectLimitsAndDifferentiateConsistently)
   for (std::uint64_t c = 0; c < n; ++c) {
     const double L = logu(1e-4, 2.0), v = logu(0.05, 3.0), a = logu(0.5, 50), j = logu(50, 1e4);
     const MotionProfile p(L, v, a, j);
-    SCOPED_TRACE("L " + std::to_string(L) + " v " + std::to_string(v) + " a " +
-                 std::to_string(a) + " j " + std::to_string(j));
+    SCOPED_TRACE("L " + std::to_string(L) + " v " + std::to_string(v) + " a " + std::to_string(a) +
+                 " j " + std::to_string(j));
     const double T = p.duration_s();
     ASSERT_GT(T, 0);
     EXPECT_NEAR(p.at(T)[0], L, 1e-12 * L);
@@ -102,8 +102,10 @@ TEST(TrajectoryPath, SquareCornersRestsAndLimits) {
   const config::TrajectorySpec spec = config::default_square();
   const CartesianPath path = CartesianPath::from_spec(spec);
   // Start at the (−y, −z) corner, counter-clockwise in (y, z): +y, +z, −y, −z.
-  const std::vector<Vector3d> expected{{0.89, -0.05, 1.245}, {0.89, 0.05, 1.245},
-                                       {0.89, 0.05, 1.345},  {0.89, -0.05, 1.345},
+  const std::vector<Vector3d> expected{{0.89, -0.05, 1.245},
+                                       {0.89, 0.05, 1.245},
+                                       {0.89, 0.05, 1.345},
+                                       {0.89, -0.05, 1.345},
                                        {0.89, -0.05, 1.245}};
   const auto w = path.waypoints();
   ASSERT_EQ(w.size(), expected.size());
@@ -239,9 +241,8 @@ TEST(Trajectory, SquareMatchesForwardKinematicsAndTheGrid) {
     v_max = std::max(v_max, V.head<3>().norm());
     a_max = std::max(a_max, A.head<3>().norm());
   }
-  std::cout << "square at 1 kHz: " << tr.samples() << " samples, FK error " << worst_p
-            << " m, " << worst_r << " rad; TCP peak v " << v_max << " m/s, a " << a_max
-            << " m/s^2\n";
+  std::cout << "square at 1 kHz: " << tr.samples() << " samples, FK error " << worst_p << " m, "
+            << worst_r << " rad; TCP peak v " << v_max << " m/s, a " << a_max << " m/s^2\n";
   EXPECT_LE(worst_p, 1e-10);
   EXPECT_LE(worst_r, 1e-10);
   EXPECT_LE(v_max, 1.0 + 1e-9);
@@ -254,8 +255,8 @@ TEST(Trajectory, SquareIsAtRestAtStartAndEndAndWithinJointLimits) {
   const auto last = static_cast<Eigen::Index>(tr.samples() - 1);
   for (int d = 1; d <= 4; ++d) {
     // The first and last 0.2 s are rest (the 0.3 s after, too): every derivative is 0.
-    EXPECT_LE(tr.derivative[static_cast<std::size_t>(d)].leftCols(150).cwiseAbs().maxCoeff(),
-              1e-9) << "derivative " << d;
+    EXPECT_LE(tr.derivative[static_cast<std::size_t>(d)].leftCols(150).cwiseAbs().maxCoeff(), 1e-9)
+        << "derivative " << d;
     EXPECT_LE(tr.derivative[static_cast<std::size_t>(d)].col(last).cwiseAbs().maxCoeff(), 1e-9);
   }
   EXPECT_LE((tr.q().col(0) - tr.q().col(last)).norm(), 1e-10);  // the square closes
@@ -307,8 +308,8 @@ TEST(Trajectory, DerivativesAgreeWithFiniteDifferencesOfQ) {
   const auto& q = tr.derivative;
   std::array<double, 5> peak{};
   for (std::size_t d = 0; d < 5; ++d) peak[d] = q[d].cwiseAbs().maxCoeff();
-  std::cout << "joint derivative peaks: q̇ " << peak[1] << " rad/s, q̈ " << peak[2]
-            << " rad/s², q⃛ " << peak[3] << " rad/s³, q⁗ " << peak[4] << " rad/s⁴\n";
+  std::cout << "joint derivative peaks: q̇ " << peak[1] << " rad/s, q̈ " << peak[2] << " rad/s², q⃛ "
+            << peak[3] << " rad/s³, q⁗ " << peak[4] << " rad/s⁴\n";
   std::array<double, 7> worst{};  // relative to the peak
   const auto M = static_cast<Eigen::Index>(tr.samples());
   for (Eigen::Index c = 8; c < M - 8; ++c) {
@@ -324,8 +325,8 @@ TEST(Trajectory, DerivativesAgreeWithFiniteDifferencesOfQ) {
     worst[6] = std::max(worst[6], rel(diff1(q[3], c, 1, T), 4));
   }
   std::cout << "worst relative differences: q̇ " << worst[0] << ", q̈ " << worst[1] << ", q⃛ "
-            << worst[2] << ", q⁗ " << worst[3] << " (from q); q⃛ " << worst[4] << ", q⁗ "
-            << worst[5] << " (from q̈); q⁗ " << worst[6] << " (from q⃛)\n";
+            << worst[2] << ", q⁗ " << worst[3] << " (from q); q⃛ " << worst[4] << ", q⁗ " << worst[5]
+            << " (from q̈); q⁗ " << worst[6] << " (from q⃛)\n";
   EXPECT_LE(worst[0], 1e-2);
   EXPECT_LE(worst[1], 1e-2);
   EXPECT_LE(worst[2], 5e-2);
@@ -333,6 +334,31 @@ TEST(Trajectory, DerivativesAgreeWithFiniteDifferencesOfQ) {
   EXPECT_LE(worst[4], 1e-2);
   EXPECT_LE(worst[5], 1e-2);
   EXPECT_LE(worst[6], 1e-2);
+}
+
+TEST(Trajectory, HigherDerivativesDoNotDependOnTheStencilStep) {
+  // q⃛, q⁗ come from a 5-point stencil of q̈ with step h (20 µs); its truncation error is
+  // O(h⁴), so halving h changes them by ≈ 15/16 of that error: the difference bounds it.
+  const RobotModel& m = m16ib20();
+  ModelWorkspace ws(m);
+  const config::TrajectorySpec spec = config::default_square();
+  const CartesianPath path = CartesianPath::from_spec(spec);
+  JointVector seed;
+  for (int i = 0; i < kJoints; ++i) seed(i) = spec.seed_posture_rad[static_cast<std::size_t>(i)];
+  const Matrix3d R_WE = pose_WE(m, ws, seed).linear();
+  TrajectoryOptions fine;
+  fine.derivative_step_s = 1e-5;
+  const JointTrajectory b = make_trajectory(m, path, R_WE, seed, 1e-3, "fine", fine);
+  const JointTrajectory& a = square_1khz();
+  for (std::size_t d : {3u, 4u}) {
+    const double peak = a.derivative[d].cwiseAbs().maxCoeff();
+    const double diff = (a.derivative[d] - b.derivative[d]).cwiseAbs().maxCoeff();
+    std::cout << "derivative " << d << ": h = 20 us vs 10 us differ by " << diff / peak
+              << " of the peak\n";
+    EXPECT_LE(diff, 1e-5 * peak) << "derivative " << d;
+  }
+  // q, q̇, q̈ do not use the stencil.
+  for (std::size_t d : {0u, 1u, 2u}) EXPECT_EQ((a.derivative[d] - b.derivative[d]).norm(), 0.0);
 }
 
 TEST(Trajectory, ShippedFilesProduceTrajectories) {
@@ -346,9 +372,8 @@ TEST(Trajectory, ShippedFilesProduceTrajectories) {
     for (const auto& d : tr.derivative) EXPECT_TRUE(d.allFinite()) << file;
   }
   // square.yaml is the built-in default, sample for sample.
-  const JointTrajectory a =
-      make_trajectory(m, config::load_trajectory(
-                             testing::source_path("config/trajectories/square.yaml")), 1e-3);
+  const JointTrajectory a = make_trajectory(
+      m, config::load_trajectory(testing::source_path("config/trajectories/square.yaml")), 1e-3);
   const JointTrajectory& b = square_1khz();
   ASSERT_EQ(a.samples(), b.samples());
   for (std::size_t d = 0; d < 5; ++d)
@@ -361,6 +386,7 @@ std::string refusal(const config::TrajectorySpec& spec, double period_s = 1e-3) 
   try {
     (void)make_trajectory(m16ib20(), spec, period_s);
   } catch (const TrajectoryError& e) {
+    std::cout << "refused: " << e.what() << "\n";
     return e.what();
   }
   return "(no error)";

@@ -53,8 +53,8 @@ enum class Plane {
 //! A square traversed corner to corner, at rest at each corner.
 struct SquarePath {
   std::array<double, 3> centre_m{0.89, 0.0, 1.295};  //!< centre in W [m] (home TCP)
-  double side_m = 0.1;                                 //!< side length [m]
-  Plane plane = Plane::kYZ;                            //!< plane of the square
+  double side_m = 0.1;                               //!< side length [m]
+  Plane plane = Plane::kYZ;                          //!< plane of the square
   //! Start corner as signs (±1) along (u, v): {-1, -1} is the corner with the smallest u and v.
   std::array<int, 2> start_corner{-1, -1};
   bool counter_clockwise = true;  //!< turn from u towards v (first move along ±u)
@@ -95,9 +95,9 @@ struct TrajectorySpec {
   //! Held orientation of E in W, roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r)) [rad]; absent: the
   //! orientation at seed_posture_rad.
   std::optional<std::array<double, 3>> rpy_WE_rad;
-  double rest_before_s = 0.2;  //!< at rest at the start point before the motion [s]
-  double rest_after_s = 0.3;   //!< at rest at the end point after the motion [s]
-  MotionLimits limits;         //!< TCP motion limits
+  double rest_before_s = 0.2;    //!< at rest at the start point before the motion [s]
+  double rest_after_s = 0.3;     //!< at rest at the end point after the motion [s]
+  MotionLimits limits;           //!< TCP motion limits
   PathSpec path = SquarePath{};  //!< the geometry
 };
 

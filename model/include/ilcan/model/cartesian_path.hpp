@@ -47,7 +47,7 @@ class MotionProfile {
   //! distance) outside [0, duration].
   [[nodiscard]] std::array<double, 5> at(double t_s) const noexcept;
 
-  [[nodiscard]] double distance_m() const noexcept { return distance_; }  //!< L [m]
+  [[nodiscard]] double distance_m() const noexcept { return distance_; }               //!< L [m]
   [[nodiscard]] double duration_s() const noexcept { return 2 * t_acc_ + t_cruise_; }  //!< [s]
   [[nodiscard]] double peak_velocity() const noexcept { return v_peak_; }      //!< v_p [m/s]
   [[nodiscard]] double peak_acceleration() const noexcept { return a_peak_; }  //!< a_p [m/s²]
@@ -57,7 +57,7 @@ class MotionProfile {
   [[nodiscard]] double peak_snap() const noexcept;
   [[nodiscard]] double ramp_s() const noexcept { return t_ramp_; }  //!< T_j, one ramp [s]
   [[nodiscard]] double acceleration_phase_s() const noexcept { return t_acc_; }  //!< T_a [s]
-  [[nodiscard]] double cruise_s() const noexcept { return t_cruise_; }  //!< at v_p [s]
+  [[nodiscard]] double cruise_s() const noexcept { return t_cruise_; }           //!< at v_p [s]
 
  private:
   // The acceleration phase on [0, T_a].
@@ -77,12 +77,12 @@ using CartesianJet = std::array<Vector3d, 5>;
 
 //! One rest-to-rest move along a line or a circular arc.
 struct CartesianMove {
-  double t_start_s = 0;  //!< start time on the path's clock [s]
-  MotionProfile profile;  //!< timing along the curve
-  bool arc = false;       //!< false: line, true: circular arc
+  double t_start_s = 0;         //!< start time on the path's clock [s]
+  MotionProfile profile;        //!< timing along the curve
+  bool arc = false;             //!< false: line, true: circular arc
   Vector3d p_start_W{0, 0, 0};  //!< start point [m]
   Vector3d p_end_W{0, 0, 0};    //!< end point [m]
-  Vector3d u_W{0, 0, 0};  //!< line: unit direction; arc: unit vector centre → start
+  Vector3d u_W{0, 0, 0};        //!< line: unit direction; arc: unit vector centre → start
   Vector3d w_W{0, 0, 0};  //!< arc: unit vector in the plane, 90° ahead of u_W along the motion
   Vector3d centre_W{0, 0, 0};  //!< arc: centre [m]
   double radius_m = 0;         //!< arc: radius [m]

@@ -5,10 +5,10 @@
 // [m] over the rotation vector [rad], both in W), so that ė = −J_WE q̇ to first order. Step:
 //   Δq = J_WEᵀ (J_WE J_WEᵀ + λ² I)⁻¹ e,
 // accepted when ‖e‖ decreases (then λ shrinks ×0.1, down to pure Newton), else retried with λ
-// ×10. Near the solution it is Newton's method and converges quadratically: from a warm start
-// 1 ms along a 1 m/s path it needs 2–3 iterations to reach 1e-12 m / rad. No joint limits are
-// imposed here (the trajectory generator checks them and names the joint); the branch is the
-// one the seed lies on.
+// ×10. Near the solution it is Newton's method and converges quadratically: seeded with the
+// previous 1 ms sample of the 1 m/s square it needs 2.2 error evaluations on average (at most
+// 5) to reach 1e-12 m / rad. No joint limits are imposed here (the trajectory generator checks
+// them and names the joint); the branch is the one the seed lies on.
 // Offline code; allocation-free per call (fixed-size Eigen), never throws.
 #pragma once
 
@@ -19,9 +19,9 @@ namespace ilcan::model {
 
 //! Settings of solve_ik().
 struct IkOptions {
-  double tolerance_m = 1e-12;    //!< converged when ‖p* − p‖ <= this [m]
-  double tolerance_rad = 1e-12;  //!< … and the rotation error angle <= this [rad]
-  int max_iterations = 100;      //!< evaluations of the error (accepted or not)
+  double tolerance_m = 1e-12;     //!< converged when ‖p* − p‖ <= this [m]
+  double tolerance_rad = 1e-12;   //!< … and the rotation error angle <= this [rad]
+  int max_iterations = 100;       //!< evaluations of the error (accepted or not)
   double initial_damping = 1e-3;  //!< λ of the first step [m] (λ² regularizes J Jᵀ)
 };
 

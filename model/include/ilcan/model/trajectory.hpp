@@ -7,8 +7,9 @@
 //   q̈(t)  = J_WE⁻¹ ([p̈; 0] − J̇_WE q̇)             (J̇q̇ of eq. 33, KDL)
 //   q⃛, q⁗ by 5-point central differences of q̈(·) at t ± h, t ± 2h off the grid (h = 20 µs,
 //          q̈ there computed exactly as above): error O(h⁴ q⁽⁷⁾) for q⃛ and O(h⁴ q⁽⁸⁾) for q⁗
-//          where smooth, O(h ⋅ jump of q⁽⁶⁾) next to a ramp boundary; ≈ 1e-6 of the peaks here
-//          (tests/model/trajectory_test.cpp compares them with differences of q and q̈).
+//          where smooth, O(h · jump of q⁽⁶⁾) next to a ramp end. Measured on the square:
+//          halving h changes q⃛ by 1e-8 and q⁗ by 4e-7 of their peaks; both agree with
+//          central differences of q and q̈ (tests/model/trajectory_test.cpp).
 // and the checks that refuse a path (TrajectoryError naming the sample time [s], the sample
 // index and, where a joint is at fault, "joint i" 1-based with its URDF name and the limit):
 //   - the inverse kinematics does not converge (the target is out of the workspace);
@@ -38,8 +39,8 @@ class TrajectoryError : public std::invalid_argument {
 
 //! Settings of make_trajectory().
 struct TrajectoryOptions {
-  IkOptions ik;                     //!< inverse kinematics (tolerances 1e-12 m / rad)
-  double derivative_step_s = 2e-5;  //!< h of the q⃛, q⁗ stencil [s]
+  IkOptions ik;                      //!< inverse kinematics (tolerances 1e-12 m / rad)
+  double derivative_step_s = 2e-5;   //!< h of the q⃛, q⁗ stencil [s]
   double min_singular_value = 1e-4;  //!< smallest singular value of J_WE accepted [m or rad/rad]
 };
 
@@ -49,8 +50,7 @@ struct TrajectoryOptions {
 //! @throws TrajectoryError (a std::invalid_argument) for an invalid spec or period, or when the
 //!         path is refused (see the file comment).
 [[nodiscard]] JointTrajectory make_trajectory(const RobotModel& model,
-                                              const config::TrajectorySpec& spec,
-                                              double period_s);
+                                              const config::TrajectorySpec& spec, double period_s);
 
 //! Same from an already built path, held orientation R_WE, IK seed and options.
 //! @throws TrajectoryError as above.
