@@ -3,12 +3,14 @@
 // second places every PDO in its sample through a per-bus table of the 2048 11-bit ids.
 #include "ilcan/estimation/trace_samples.hpp"
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cerrno>
 #include <cstring>
 #include <limits>
 #include <numbers>
@@ -199,15 +201,15 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       if (!bus_found[b]) missing.push_back("'" + names[b] + "' (bus " + cfg.buses[b].name + ")");
     if (!missing.empty()) {
       const bool none = missing.size() == nb;
-      throw TraceError(std::string("trace: ") +
-                       (none ? "none of the interfaces of configuration "
-                             : "interface(s) of configuration ") +
-                       cfg.source + " " + join(missing) + (none ? " is" : " not") +
-                       " in the trace, which has " + join(log.interfaces) +
-                       (none ? " — a trace of another robot, or name the trace interface of "
-                               "each configured bus (TraceOptions::bus_interfaces, --bus "
-                               "vcan0,vcan1,...)"
-                             : ""));
+      throw TraceError(
+          std::string("trace: ") +
+          (none ? "none of the interfaces of configuration " : "interface(s) of configuration ") +
+          cfg.source + " " + join(missing) + (none ? " is" : " not") + " in the trace, which has " +
+          join(log.interfaces) +
+          (none ? " — a trace of another robot, or name the trace interface of "
+                  "each configured bus (TraceOptions::bus_interfaces, --bus "
+                  "vcan0,vcan1,...)"
+                : ""));
     }
   }
   r.buses.resize(nb);
@@ -283,11 +285,11 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     for (int d = 0; d < kDevices; ++d)
       if (dev_bus[static_cast<std::size_t>(d)] == b && (d < kJ || cfg.imu))
         here.push_back(std::to_string(r.devices[static_cast<std::size_t>(d)].node));
-    std::string what = at(e) + ": frame " + hex_id(f.id) + " on " + cfg.buses[b].name +
-                       " ('" + names[b] + "') is from node " + std::to_string(n) + ", which ";
+    std::string what = at(e) + ": frame " + hex_id(f.id) + " on " + cfg.buses[b].name + " ('" +
+                       names[b] + "') is from node " + std::to_string(n) + ", which ";
     if (sl.role == Role::kWrongBus)
-      what += "configuration " + cfg.source + " puts on bus " +
-              r.devices[sl.dev].bus + " (" + device_text(r, sl.dev) + ")";
+      what += "configuration " + cfg.source + " puts on bus " + r.devices[sl.dev].bus + " (" +
+              device_text(r, sl.dev) + ")";
     else
       what += "configuration " + cfg.source + " does not have";
     what += "; nodes on " + cfg.buses[b].name + ": " + join(here) +
@@ -455,7 +457,7 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     const int d = sl.dev;
     DeviceCounts& dc = r.devices[static_cast<std::size_t>(d)];
     std::uint8_t& h = have(d, ji);
-    const std::uint8_t bit = command                                             ? kHaveRpdo1
+    const std::uint8_t bit = command                                               ? kHaveRpdo1
                              : (sl.role == Role::kTpdo2 || sl.role == Role::kImu2) ? kHaveTpdo2
                                                                                    : kHaveTpdo1;
     auto malformed = [&] {
@@ -513,8 +515,7 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
         const bool acc = sl.role == Role::kImu1;
         model::PointSeries& out = acc ? s.f_S : s.w_S;
         const double lsb = acc ? a_lsb : g_lsb;
-        for (Eigen::Index i = 0; i < 3; ++i)
-          out(i, ji) = p.xyz[static_cast<std::size_t>(i)] * lsb;
+        for (Eigen::Index i = 0; i < 3; ++i) out(i, ji) = p.xyz[static_cast<std::size_t>(i)] * lsb;
         (acc ? s.imu_counter : gyro_counter)[j] = p.counter;
         ++(acc ? dc.feedback_frames : dc.velocity_frames);
         break;
@@ -532,8 +533,8 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       if (d == kImuRow && !cfg.imu) continue;
       const DeviceCounts& dc = r.devices[static_cast<std::size_t>(d)];
       if (dc.feedback_frames == 0)
-        silent.push_back(device_text(r, d) + ": no TPDO1 (" +
-                         hex_id(co::tpdo_id(1, dc.node)) + ")");
+        silent.push_back(device_text(r, d) + ": no TPDO1 (" + hex_id(co::tpdo_id(1, dc.node)) +
+                         ")");
     }
     if (!silent.empty())
       throw TraceError("trace: configured device(s) never sent their feedback in " +
@@ -556,11 +557,11 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       if (d == kImuRow && !cfg.imu) continue;
       // Expected: what the cycle before had (a device silent then is not expected now).
       const std::uint8_t expect =
-          m >= 2 ? static_cast<std::uint8_t>(have(d, last - 1) & kFeedback)
-                 : static_cast<std::uint8_t>(
-                       kHaveTpdo1 |
-                       (r.devices[static_cast<std::size_t>(d)].velocity_frames > 0 ? kHaveTpdo2
-                                                                                    : 0));
+          m >= 2
+              ? static_cast<std::uint8_t>(have(d, last - 1) & kFeedback)
+              : static_cast<std::uint8_t>(
+                    kHaveTpdo1 |
+                    (r.devices[static_cast<std::size_t>(d)].velocity_frames > 0 ? kHaveTpdo2 : 0));
       if ((have(d, last) & expect) != expect) {
         partial = true;
         lacking += (lacking.empty() ? "" : ", ") + device_text(r, d);
@@ -568,8 +569,8 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     }
     if (partial) {
       if (!opts.drop_partial_last_cycle)
-        throw TraceError("trace ends mid-cycle: sample " + std::to_string(m - 1) + " (t = " +
-                         time_text(s.t_ns[m - 1]) + " s, " +
+        throw TraceError("trace ends mid-cycle: sample " + std::to_string(m - 1) +
+                         " (t = " + time_text(s.t_ns[m - 1]) + " s, " +
                          where_text(s.sync_line[m - 1], syncs[clock][m - 1]) +
                          ", the last SYNC) has no feedback from " + lacking +
                          " before the trace ends at " + at(entries.size() - 1) +
@@ -591,8 +592,7 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       s.defects.conservativeResize(Eigen::NoChange, nm);
       // Issues already raised for that cycle (stray / missing SYNCs) go with it.
       std::erase_if(r.issues, [&](const TraceIssue& i) { return i.sample >= m; });
-      if (m == 0)
-        throw TraceError("trace: no complete SYNC cycle (the only one ends mid-cycle)");
+      if (m == 0) throw TraceError("trace: no complete SYNC cycle (the only one ends mid-cycle)");
     }
   }
   r.samples = m;
@@ -679,8 +679,8 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       if (!(h & kHaveTpdo1)) continue;
       if (prev >= 0) {
         const auto dist = static_cast<std::uint16_t>(j - prev);
-        const auto step =
-            static_cast<std::uint16_t>(s.imu_counter[ju] - s.imu_counter[static_cast<std::size_t>(prev)]);
+        const auto step = static_cast<std::uint16_t>(s.imu_counter[ju] -
+                                                     s.imu_counter[static_cast<std::size_t>(prev)]);
         if (step != dist) {
           ++dc.counter_jumps;
           const auto skipped = static_cast<std::uint16_t>(step - dist);
@@ -693,7 +693,8 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     }
   }
   // SYNC period of the clock bus.
-  const auto tol_ns = static_cast<std::int64_t>(opts.period_tolerance * static_cast<double>(period_ns));
+  const auto tol_ns =
+      static_cast<std::int64_t>(opts.period_tolerance * static_cast<double>(period_ns));
   for (std::size_t j = 1; j < m; ++j) {
     const std::int64_t dt = s.t_ns[j] - s.t_ns[j - 1];
     if (j == 1 || dt < r.period_min_ns) r.period_min_ns = dt;
@@ -717,12 +718,16 @@ TraceSamples read_trace(const config::RobotConfig& cfg, const std::string& path,
   // One read of the whole file (a FIFO or pipe too), so that entries get their line numbers.
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (file == nullptr)
-    throw std::runtime_error(path + ": cannot open the trace for reading: " +
-                             std::strerror(errno));
+    throw std::runtime_error(path + ": cannot open the trace for reading: " + std::strerror(errno));
   std::string text;
   std::size_t used = 0;
+  struct stat st {};
+  // A regular file is read in one go into a buffer of its size (+1 to see the end at once).
+  if (fstat(fileno(file), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0)
+    text.resize(static_cast<std::size_t>(st.st_size) + 1);
   for (;;) {
-    if (text.size() - used < (1U << 20)) text.resize(std::max<std::size_t>(2 * text.size(), 1U << 22));
+    if (text.size() - used < (1U << 16))
+      text.resize(std::max<std::size_t>(2 * text.size(), 1U << 22));
     const std::size_t n = std::fread(text.data() + used, 1, text.size() - used, file);
     used += n;
     if (n == 0) break;
@@ -770,12 +775,12 @@ TraceSamples crop_to_run(const TraceSamples& s, std::size_t first, std::size_t c
   if (first > m || count > m - first) {
     std::string what = "trace: run of " + std::to_string(count) + " sample(s) from sample " +
                        std::to_string(first) + " needs samples up to " +
-                       std::to_string(first + count - (count > 0 ? 1 : 0)) +
-                       ", the trace has " + std::to_string(m);
+                       std::to_string(first + count - (count > 0 ? 1 : 0)) + ", the trace has " +
+                       std::to_string(m);
     if (m > 0)
-      what += " (its last sample " + std::to_string(m - 1) + " at t = " +
-              time_text(s.t_ns[m - 1]) + " s" +
-              (s.sync_line[m - 1] ? ", line " + std::to_string(s.sync_line[m - 1]) : "") + ")";
+      what += " (its last sample " + std::to_string(m - 1) + " at t = " + time_text(s.t_ns[m - 1]) +
+              " s" + (s.sync_line[m - 1] ? ", line " + std::to_string(s.sync_line[m - 1]) : "") +
+              ")";
     what += s.report.dropped_partial_last_cycle
                 ? " — the capture was cut mid-cycle (truncated trace)"
                 : " — the trace ends before the run does (truncated trace?)";
@@ -874,9 +879,8 @@ TraceSamples crop_to_run(const TraceSamples& s, std::size_t first, std::size_t c
     }
     throw TraceError(what);
   }
-  std::erase_if(r.issues, [&](const TraceIssue& i) {
-    return i.sample < first || i.sample >= first + count;
-  });
+  std::erase_if(r.issues,
+                [&](const TraceIssue& i) { return i.sample < first || i.sample >= first + count; });
   return c;
 }
 
@@ -906,17 +910,16 @@ std::string summarize(const TraceReport& r) {
     s += "\n";
   }
   for (const BusCounts& b : r.buses)
-    s += "  bus " + b.name + " ('" + b.interface + "'): " + std::to_string(b.frames) +
-         " frames, " + std::to_string(b.syncs) + " SYNC, " + std::to_string(b.missing_syncs) +
-         " missing, " + std::to_string(b.stray_syncs) + " stray, max skew " +
+    s += "  bus " + b.name + " ('" + b.interface + "'): " + std::to_string(b.frames) + " frames, " +
+         std::to_string(b.syncs) + " SYNC, " + std::to_string(b.missing_syncs) + " missing, " +
+         std::to_string(b.stray_syncs) + " stray, max skew " +
          std::to_string(static_cast<double>(b.max_sync_skew_ns) * 1e-3) + " us, " +
          std::to_string(b.error_frames) + " error frame(s)\n";
   s += "  capture: " + std::to_string(r.dropped_frames) + " frame(s) dropped (" +
        std::to_string(r.dropcount_lines) + " DROPCOUNT line(s)); " +
-       std::to_string(r.unknown_frames) + " of unknown nodes, " +
-       std::to_string(r.foreign_frames) + " on other interfaces, " +
-       std::to_string(r.other_frames) + " other, " + std::to_string(r.unplaced_frames) +
-       " outside the SYNC cycles" +
+       std::to_string(r.unknown_frames) + " of unknown nodes, " + std::to_string(r.foreign_frames) +
+       " on other interfaces, " + std::to_string(r.other_frames) + " other, " +
+       std::to_string(r.unplaced_frames) + " outside the SYNC cycles" +
        (r.dropped_partial_last_cycle ? "; last cycle cut mid-cycle (dropped)" : "") +
        (r.interpolated ? "; " + std::to_string(r.interpolated) + " value(s) interpolated" : "") +
        "\n";

@@ -44,9 +44,7 @@ const config::RobotConfig& default_config() {
 std::int32_t pos_of(int d, int k) { return 1000 * d + 37 * k; }
 std::int16_t act_of(int d, int k) { return static_cast<std::int16_t>(10 * d + k % 50); }
 std::int16_t cmd_of(int d, int k) { return static_cast<std::int16_t>(5 * d - k % 30); }
-std::array<std::int16_t, 3> acc_of(int k) {
-  return {static_cast<std::int16_t>(100 + k), -50, 300};
-}
+std::array<std::int16_t, 3> acc_of(int k) { return {static_cast<std::int16_t>(100 + k), -50, 300}; }
 std::array<std::int16_t, 3> gyr_of(int k) { return {static_cast<std::int16_t>(k % 7), 2, -3}; }
 
 // Frame kinds a tweak can act on.
@@ -102,9 +100,9 @@ struct Synth {
           t + 2 * bus_skew_ns + 240'000, 2);
     }
     e.insert(e.end(), extra.begin(), extra.end());
-    std::stable_sort(e.begin(), e.end(), [](const drivers::LogEntry& a, const drivers::LogEntry& b) {
-      return a.t_ns() < b.t_ns();
-    });
+    std::stable_sort(
+        e.begin(), e.end(),
+        [](const drivers::LogEntry& a, const drivers::LogEntry& b) { return a.t_ns() < b.t_ns(); });
     if (cut_after >= 0) e.resize(static_cast<std::size_t>(cut_after));
     return l;
   }
@@ -127,7 +125,9 @@ std::string error_of(Fn&& fn) {
   return "(no exception)";
 }
 
-bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool has(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace
 
@@ -158,10 +158,10 @@ TEST(TraceSamples, FrameToSampleRuleAndUnits) {
       EXPECT_NEAR(s.qd_m(d, j), 37 * rad / 1e-3, 1e-9);
     }
     for (Eigen::Index i = 0; i < 3; ++i) {
-      EXPECT_DOUBLE_EQ(s.f_S(i, j), acc_of(k)[static_cast<std::size_t>(i)] *
-                                        cfg.imu->accel_lsb_mps2);
-      EXPECT_DOUBLE_EQ(s.w_S(i, j), gyr_of(k)[static_cast<std::size_t>(i)] *
-                                        cfg.imu->gyro_lsb_rad_s);
+      EXPECT_DOUBLE_EQ(s.f_S(i, j),
+                       acc_of(k)[static_cast<std::size_t>(i)] * cfg.imu->accel_lsb_mps2);
+      EXPECT_DOUBLE_EQ(s.w_S(i, j),
+                       gyr_of(k)[static_cast<std::size_t>(i)] * cfg.imu->gyro_lsb_rad_s);
     }
     EXPECT_EQ(s.imu_counter[static_cast<std::size_t>(k)], k);
   }
@@ -179,7 +179,8 @@ TEST(TraceSamples, VelocityFromTheDrivesTpdo2WhenItIsSent) {
   EXPECT_EQ(s.report.defective_samples, 0U) << summarize(s.report);
   for (int d = 0; d < 6; ++d) {
     EXPECT_TRUE(s.qd_from_tpdo[static_cast<std::size_t>(d)]);
-    const double rad = 2 * std::numbers::pi / syn.cfg.joints[static_cast<std::size_t>(d)].encoder_counts;
+    const double rad =
+        2 * std::numbers::pi / syn.cfg.joints[static_cast<std::size_t>(d)].encoder_counts;
     EXPECT_DOUBLE_EQ(s.qd_m(d, 7), (300 * d + 7) * rad);
   }
   // A missing TPDO2 is then a defect of its own.
@@ -349,7 +350,9 @@ TEST(TraceSamples, ConfiguredDevicesThatNeverSpeakAreNamed) {
   syn.copies = [](int, int d, Kind kind) { return d == 5 && kind == kTpdo1 ? 0 : 1; };
   std::string m = error_of([&] { (void)syn.decode(); });
   EXPECT_TRUE(has(m, "joint j6 (node 6 on can1): no TPDO1 (0x186)")) << m;
-  syn.copies = [](int, int d, Kind kind) { return d == 6 && (kind == kImu1 || kind == kImu2) ? 0 : 1; };
+  syn.copies = [](int, int d, Kind kind) {
+    return d == 6 && (kind == kImu1 || kind == kImu2) ? 0 : 1;
+  };
   m = error_of([&] { (void)syn.decode(); });
   EXPECT_TRUE(has(m, "IMU (node 20 on can2): no TPDO1 (0x194)")) << m;
   EXPECT_TRUE(has(m, "missing IMU frames")) << m;
@@ -450,7 +453,8 @@ TEST(TraceSamples, DropCountsAndErrorFramesAreCountedAndOtherTrafficIgnored) {
   syn.extra.push_back(drivers::LogEntry::frame_entry(
       drivers::CanFrame{.id = co::heartbeat_id(4), .len = 1, .data = {5}}, kT0 + 650'000, 1));
   syn.extra.push_back(drivers::LogEntry::frame_entry(
-      drivers::CanFrame{.id = 0x18FF0123, .len = 2, .flags = drivers::kExtended}, kT0 + 660'000, 1));
+      drivers::CanFrame{.id = 0x18FF0123, .len = 2, .flags = drivers::kExtended}, kT0 + 660'000,
+      1));
   const TraceSamples s = syn.decode();
   EXPECT_EQ(s.report.dropped_frames, 3U);
   EXPECT_EQ(s.report.dropcount_lines, 1U);
@@ -474,8 +478,9 @@ TEST(TraceSamples, BadTraceFilesAreRefusedWithTheirLine) {
   EXPECT_EQ(m, "(no exception)");
   const TraceSamples miss = read_trace(cfg, dir + "missing-tpdo.log");
   m = error_of([&] { (void)crop_to_run(miss, 0, miss.samples()); });
-  EXPECT_TRUE(has(m, "sample 1 (t = 1700000000.001000 s, line 25): joint j5 (node 5 on can1): "
-                     "TPDO1 missing"))
+  EXPECT_TRUE(has(m,
+                  "sample 1 (t = 1700000000.001000 s, line 25): joint j5 (node 5 on can1): "
+                  "TPDO1 missing"))
       << m;
   TraceOptions strict;
   strict.drop_partial_last_cycle = false;
@@ -557,7 +562,8 @@ TEST(TraceSamples, LockstepRunOfTheEmulatedDevices) {
         const std::uint32_t id = f.frame.id;
         if (id >= 0x181 && id <= 0x186 && !f.tx_echo) {
           co::DriveTpdo1 p;
-          if (co::decode_drive_tpdo1(f.frame, p) == co::PdoStatus::kOk) sw[id - 0x181] = p.statusword;
+          if (co::decode_drive_tpdo1(f.frame, p) == co::PdoStatus::kOk)
+            sw[id - 0x181] = p.statusword;
         }
       }
     bool all_on = true;
@@ -569,7 +575,9 @@ TEST(TraceSamples, LockstepRunOfTheEmulatedDevices) {
     }
     if (all_on && enabled_at < 0) enabled_at = k;
     for (std::size_t j = 0; j < 6; ++j) {
-      tq[j] = all_on ? static_cast<std::int16_t>(50 + 40 * std::sin(0.01 * k + static_cast<double>(j))) : 0;
+      tq[j] = all_on
+                  ? static_cast<std::int16_t>(50 + 40 * std::sin(0.01 * k + static_cast<double>(j)))
+                  : 0;
       const drivers::CanFrame f = co::encode_drive_rpdo1(cfg.joints[j].node, {cw[j], tq[j]});
       (void)rig.controller().send(cfg.bus_index(cfg.joints[j].bus), std::span(&f, 1));
     }
@@ -609,8 +617,7 @@ TEST(TraceSamples, LockstepRunOfTheEmulatedDevices) {
   for (int d = 0; d < 6; ++d) {
     EXPECT_GT(c.q_m(d, last), c.q_m(d, 0)) << d;
     const double mean_v = (c.q_m(d, last) - c.q_m(d, 0)) / (static_cast<double>(last) * 1e-3);
-    EXPECT_NEAR(c.qd_m.row(d).segment(1, last).mean(), mean_v, 0.02 * std::abs(mean_v) + 1e-3)
-        << d;
+    EXPECT_NEAR(c.qd_m.row(d).segment(1, last).mean(), mean_v, 0.02 * std::abs(mean_v) + 1e-3) << d;
   }
   EXPECT_TRUE(c.f_S.allFinite());
   EXPECT_TRUE(c.w_S.allFinite());

@@ -34,6 +34,7 @@
 // single-sample gaps, which it then flags kInterpolated and counts.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -44,8 +45,6 @@
 #include <string_view>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/model/joint_trajectory.hpp"
@@ -53,7 +52,7 @@
 namespace ilcan::estimation {
 
 //! Rows of TraceSamples::defects: joints 0..5, then the IMU, then the cycle clock.
-inline constexpr int kImuRow = model::kJoints;       //!< row of the IMU
+inline constexpr int kImuRow = model::kJoints;        //!< row of the IMU
 inline constexpr int kClockRow = model::kJoints + 1;  //!< row of SYNC / timing defects
 inline constexpr int kDefectRows = model::kJoints + 2;
 
@@ -91,42 +90,42 @@ struct TraceIssue {
 
 //! Counts of one device (a joint's drive or the IMU) over the whole decoded trace.
 struct DeviceCounts {
-  std::string name;                     //!< joint name ("j1") or "IMU"
-  std::uint8_t node = 0;                //!< CANopen node id
-  std::string bus;                      //!< configured bus name
-  std::size_t feedback_frames = 0;      //!< TPDO1 frames placed in a sample
-  std::size_t velocity_frames = 0;      //!< TPDO2 frames placed in a sample
-  std::size_t command_frames = 0;       //!< RPDO1 frames placed in a sample (drives)
-  std::size_t missing_feedback = 0;     //!< samples without TPDO1
-  std::size_t missing_velocity = 0;     //!< samples without TPDO2 (when it is sent at all)
-  std::size_t missing_command = 0;      //!< samples without RPDO1 (drives)
-  std::size_t duplicated = 0;           //!< surplus frames in a sample
-  std::size_t malformed = 0;            //!< PDOs of the wrong length
-  std::size_t counter_jumps = 0;        //!< IMU: counter steps other than +1
-  std::size_t counter_skipped = 0;      //!< IMU: samples the counter says were skipped
-  bool has_velocity_tpdo = false;       //!< TPDO2 seen at least once (then it is expected)
+  std::string name;                  //!< joint name ("j1") or "IMU"
+  std::uint8_t node = 0;             //!< CANopen node id
+  std::string bus;                   //!< configured bus name
+  std::size_t feedback_frames = 0;   //!< TPDO1 frames placed in a sample
+  std::size_t velocity_frames = 0;   //!< TPDO2 frames placed in a sample
+  std::size_t command_frames = 0;    //!< RPDO1 frames placed in a sample (drives)
+  std::size_t missing_feedback = 0;  //!< samples without TPDO1
+  std::size_t missing_velocity = 0;  //!< samples without TPDO2 (when it is sent at all)
+  std::size_t missing_command = 0;   //!< samples without RPDO1 (drives)
+  std::size_t duplicated = 0;        //!< surplus frames in a sample
+  std::size_t malformed = 0;         //!< PDOs of the wrong length
+  std::size_t counter_jumps = 0;     //!< IMU: counter steps other than +1
+  std::size_t counter_skipped = 0;   //!< IMU: samples the counter says were skipped
+  bool has_velocity_tpdo = false;    //!< TPDO2 seen at least once (then it is expected)
 };
 
 //! Counts of one configured bus.
 struct BusCounts {
-  std::string name;               //!< configured bus name
-  std::string interface;          //!< interface name in the log
-  std::size_t frames = 0;         //!< frame entries on it
-  std::size_t syncs = 0;          //!< SYNC frames
-  std::size_t missing_syncs = 0;  //!< samples without a SYNC on this bus
-  std::size_t stray_syncs = 0;    //!< SYNCs that matched no sample (or a second time)
-  std::size_t error_frames = 0;   //!< error frames (counted, otherwise ignored)
+  std::string name;                   //!< configured bus name
+  std::string interface;              //!< interface name in the log
+  std::size_t frames = 0;             //!< frame entries on it
+  std::size_t syncs = 0;              //!< SYNC frames
+  std::size_t missing_syncs = 0;      //!< samples without a SYNC on this bus
+  std::size_t stray_syncs = 0;        //!< SYNCs that matched no sample (or a second time)
+  std::size_t error_frames = 0;       //!< error frames (counted, otherwise ignored)
   std::int64_t max_sync_skew_ns = 0;  //!< largest |t_SYNC − t_clock| of this bus [ns]
 };
 
 //! What decoding found. Counts cover the whole decoded trace.
 struct TraceReport {
-  std::string source;                       //!< log name (file path or "<memory>")
-  std::size_t entries = 0;                  //!< log entries read
-  std::size_t samples = 0;                  //!< samples decoded
+  std::string source;                                    //!< log name (file path or "<memory>")
+  std::size_t entries = 0;                               //!< log entries read
+  std::size_t samples = 0;                               //!< samples decoded
   std::array<DeviceCounts, model::kJoints + 1> devices;  //!< joints 0..5, then the IMU
-  bool has_imu = false;                     //!< the configuration has an IMU
-  std::vector<BusCounts> buses;             //!< per configured bus
+  bool has_imu = false;                                  //!< the configuration has an IMU
+  std::vector<BusCounts> buses;                          //!< per configured bus
   std::int64_t period_min_ns = 0;           //!< smallest clock SYNC period [ns] (0: < 2 samples)
   std::int64_t period_max_ns = 0;           //!< largest clock SYNC period [ns]
   std::size_t period_off = 0;               //!< periods outside the tolerance
@@ -179,8 +178,8 @@ struct TraceSamples {
   model::JointSeries tau_act;  //!< torque actual at SYNC j [Nm, motor]
   Eigen::Matrix<std::uint16_t, model::kJoints, Eigen::Dynamic> statusword;   //!< 0x6041; 0: none
   Eigen::Matrix<std::uint16_t, model::kJoints, Eigen::Dynamic> controlword;  //!< 0x6040; 0: none
-  model::PointSeries f_S;  //!< IMU specific force in the sensor frame S [m/s^2]
-  model::PointSeries w_S;  //!< IMU angular rate in S [rad/s]
+  model::PointSeries f_S;                  //!< IMU specific force in the sensor frame S [m/s^2]
+  model::PointSeries w_S;                  //!< IMU angular rate in S [rad/s]
   std::vector<std::uint16_t> imu_counter;  //!< IMU sample counter (TPDO1) of each sample
   //! Defect bits (Defect) per row (joint 0..5, kImuRow, kClockRow) and sample.
   Eigen::Matrix<std::uint16_t, kDefectRows, Eigen::Dynamic> defects;
@@ -251,8 +250,8 @@ struct CropOptions {
 //! @throws TraceError naming the first defective sample (index, device, node, bus, time,
 //! line) when the run has more than opts.max_defective_samples of them; naming the end of the
 //! trace when the run does not fit in it (a truncated trace).
-[[nodiscard]] TraceSamples crop_to_run(const TraceSamples& s, std::size_t first,
-                                       std::size_t count, const CropOptions& opts = {});
+[[nodiscard]] TraceSamples crop_to_run(const TraceSamples& s, std::size_t first, std::size_t count,
+                                       const CropOptions& opts = {});
 
 //! A multi-line summary: samples, period min/max, per device the frames and defects, per bus
 //! the SYNCs, drops, the first few issues.
