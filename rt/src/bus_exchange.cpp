@@ -75,7 +75,9 @@ void BusExchange::on_frame(const drivers::RxFrame& rx, std::size_t b) noexcept {
   if (f.error()) {
     const drivers::ErrorFrameInfo info = drivers::decode_error_frame(f);
     push({BusEventKind::kErrorFrame, kNoDevice, bus8, f.id, info.classes,
-          (static_cast<std::int64_t>(info.tx_errors) << 8) | info.rx_errors, cycle_});
+          (static_cast<std::int64_t>(info.ctrl) << 16) |
+              (static_cast<std::int64_t>(info.tx_errors) << 8) | info.rx_errors,
+          cycle_});
     return;
   }
   const FrameKey k = directory_.lookup(b, f.id, f.extended());
@@ -282,7 +284,8 @@ std::string describe(const BusEvent& e, const config::RobotConfig& cfg) {
       break;
     case BusEventKind::kErrorFrame: {
       drivers::CanFrame f = drivers::make_error_frame(
-          static_cast<std::uint32_t>(e.value), 0, static_cast<std::uint8_t>(e.expected >> 8),
+          static_cast<std::uint32_t>(e.value), static_cast<std::uint8_t>((e.expected >> 16) & 0xFF),
+          static_cast<std::uint8_t>((e.expected >> 8) & 0xFF),
           static_cast<std::uint8_t>(e.expected & 0xFF));
       what = "error frame: " + drivers::describe_error_frame(drivers::decode_error_frame(f));
       break;

@@ -21,6 +21,7 @@ DeviceRig::DeviceRig(const config::RobotConfig& cfg, const RigOptions& options)
   pc.rx_capacity = options.controller_rx_capacity;
   pc.tx_capacity = 64;  // a cycle's RPDOs + SYNC per bus, with room (the RT PC sets txqueuelen)
   controller_ = &net_.attach(pc);
+  if (options.physics) physics_ = std::make_unique<RobotPhysics>(cfg, *options.physics);
 
   for (const auto& j : cfg.joints) {
     drivers::SimPortConfig dp;
@@ -38,8 +39,15 @@ DeviceRig::DeviceRig(const config::RobotConfig& cfg, const RigOptions& options)
         j.elastic.motor_inertia + j.elastic.load_inertia / (j.gear_ratio * j.gear_ratio);
     mp.damping_Nm_s = j.elastic.motor_damping +
                       j.elastic.load_damping / (j.gear_ratio * j.gear_ratio);
-    motors_.push_back(std::make_unique<FirstOrderMotor>(mp));
-    drives_.push_back(std::make_unique<DriveEmulator>(port, dc, motors_.back().get()));
+    MotorModel* motor = nullptr;
+    if (physics_) {
+      motor = physics_->motor(drives_.size());
+    } else {
+      motors_.push_back(std::make_unique<FirstOrderMotor>(mp));
+      motor = motors_.back().get();
+    }
+    drives_.push_back(std::make_unique<DriveEmulator>(port, dc, motor));
+    drive_ptrs_.push_back(drives_.back().get());
   }
   if (cfg.imu) {
     drivers::SimPortConfig ip;
@@ -49,7 +57,7 @@ DeviceRig::DeviceRig(const config::RobotConfig& cfg, const RigOptions& options)
     ic.node_id = cfg.imu->node;
     ic.accel_scale_mg = cfg.imu->accel_lsb_mps2 / 9.80665e-3;
     ic.gyro_scale_dps = cfg.imu->gyro_lsb_rad_s * 180.0 / 3.14159265358979323846;
-    imu_ = std::make_unique<ImuNode>(port, ic);
+    imu_ = std::make_unique<ImuNode>(port, ic, physics_ ? physics_->imu_source() : nullptr);
   }
 }
 
@@ -59,6 +67,7 @@ void DeviceRig::step_devices() noexcept {
   const std::int64_t now = net_.now_ns();
   for (auto& d : drives_) d->step(now);
   if (imu_) imu_->step(now);
+  if (physics_) physics_->update(drive_ptrs_, imu_.get());
 }
 
 void DeviceRig::run_until(std::int64_t t_ns, std::int64_t step_ns) noexcept {

@@ -60,7 +60,7 @@ enum class BusEventKind : std::uint8_t {
   kPdoLength,       //!< a PDO of the wrong length (value: length, expected: mapped length)
   kUnknownFrame,    //!< a frame no configured device sends (id, value: length)
   kImuGap,          //!< IMU sample counter jumped (value: samples missed)
-  kErrorFrame,      //!< an error frame (value: error classes, expected: tx<<8|rx counters)
+  kErrorFrame,      //!< an error frame (value: error classes, expected: ctrl<<16|tx<<8|rx)
   kTxRefused,       //!< the bus refused frames (value: BusStatus)
 };
 

@@ -1,0 +1,83 @@
+// The controller's own trace: every frame the loop receives (its own frames come back as
+// TX echoes, so the log holds both directions in bus order) goes through a lock-free
+// single-producer ring to a writer that appends candump `-l` lines to a file. The loop side
+// (record) never blocks, locks or allocates; a full ring is a counted drop, and drops are an
+// error in the report (the offline tool refuses a trace with holes — no frame is lost
+// silently). The writer is a non-real-time thread (start/stop), or, in lockstep runs with no
+// second thread, drain() called between cycles.
+//
+// Timestamps: t_ns of each frame plus epoch_ns (SocketCAN kernel stamps are already wall-clock:
+// epoch 0; a virtual clock starts at 0, so lockstep runs add a fixed, documented epoch to get
+// plausible candump times).
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ilcan/drivers/can_bus.hpp"
+#include "ilcan/drivers/candump_log.hpp"
+#include "ilcan/rt/spsc_ring.hpp"
+
+namespace ilcan::rt {
+
+//! Epoch of lockstep traces: 2026-01-01T00:00:00Z [ns].
+inline constexpr std::int64_t kLockstepEpochNs = 1'767'225'600'000'000'000;
+
+class TraceRecorder {
+ public:
+  //! Opens path (truncating). iface_names[i] names interface i of the controller's bus.
+  //! capacity: ring slots (power of two). @throws std::runtime_error / std::invalid_argument.
+  TraceRecorder(const std::string& path, std::vector<std::string> iface_names,
+                std::size_t capacity = 1U << 16, std::int64_t epoch_ns = 0);
+  ~TraceRecorder();
+  TraceRecorder(const TraceRecorder&) = delete;
+  TraceRecorder& operator=(const TraceRecorder&) = delete;
+
+  //! Loop side: queues one frame. noexcept, allocation-free; false (and counted) when full.
+  bool record(const drivers::RxFrame& f) noexcept;
+  //! The BusExchange frame observer that calls record() (ctx = this).
+  static void observer(void* ctx, const drivers::RxFrame& f) noexcept {
+    (void)static_cast<TraceRecorder*>(ctx)->record(f);
+  }
+
+  //! Writer side, same thread: writes everything queued. @throws std::runtime_error.
+  void drain();
+  //! Starts the writer thread (drains every poll_ms).
+  void start(int poll_ms = 5);
+  //! Stops the thread (if started), drains the rest and closes the file.
+  //! @throws std::runtime_error on a write error (also one the thread saw).
+  void close();
+
+  [[nodiscard]] std::uint64_t recorded() const noexcept {
+    return recorded_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint64_t dropped() const noexcept {
+    return dropped_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint64_t written() const noexcept { return written_; }
+  [[nodiscard]] const std::string& path() const noexcept { return path_; }
+
+ private:
+  void write_batch(std::size_t n);
+
+  std::string path_;
+  std::vector<std::string> names_;
+  std::int64_t epoch_ns_;
+  SpscRing<drivers::RxFrame> ring_;
+  drivers::CandumpWriter writer_;
+  std::vector<drivers::RxFrame> batch_;
+  std::atomic<std::uint64_t> recorded_{0};
+  std::atomic<std::uint64_t> dropped_{0};
+  std::uint64_t written_ = 0;
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+  std::string thread_error_;
+  bool closed_ = false;
+};
+
+}  // namespace ilcan::rt

@@ -1,0 +1,79 @@
+// The physics of the virtual robot, bound to its CANopen devices: the true elastic-joint plant
+// (eq. 1, seeded mismatch from the nominal configuration), one PlantMotor per drive, the IMU
+// source (eq. 41 with noise and bias) and the ground-truth tracker.
+//
+// Timing: the plant advances in whole control periods, driven by SYNC. At SYNC k every device
+// samples its TPDOs (the state at t_k) and the drives apply the torque commanded before SYNC k
+// (canopen_device.hpp); once every drive and the IMU have seen SYNC k, update() steps the plant
+// by one period with those torques, so the TPDOs of SYNC k+1 carry the state at t_k + T, and
+// records the tracker. Without SYNC the physics stands still (a paused simulation). Brakes: a
+// joint's holding brake is engaged whenever its drive is not in operation enabled (and not
+// braking in quick stop active), as on a real arm; so the robot does not fall while the
+// controller boots the drives, and a stop leaves it held.
+//
+// Configure time: the constructor allocates and throws. update() is noexcept, allocation-free.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/model/robot_model.hpp"
+#include "ilcan/sim/drive_emulator.hpp"
+#include "ilcan/sim/imu_node.hpp"
+#include "ilcan/sim/plant.hpp"
+#include "ilcan/sim/sensors.hpp"
+
+namespace ilcan::sim {
+
+//! The home posture of the default robot: tool pointing down, TCP at (0.89, 0, 1.295) m.
+[[nodiscard]] JointVector home_posture() noexcept;
+
+//! How the physics is built.
+struct PhysicsOptions {
+  std::uint64_t seed = 1;         //!< selects the true robot and the sensor noise
+  double mismatch_scale = 1.0;    //!< true vs nominal, see true_params (0 = nominal robot)
+  ImuNoise imu_noise{};           //!< IMU noise and bias (ImuNoise::none() for an ideal IMU)
+  TrackerOptions tracker{};       //!< tracker resolution, noise, capacity
+  std::optional<JointVector> initial_q_l;  //!< start posture [rad], at rest (default: home)
+};
+
+class RobotPhysics {
+ public:
+  //! @throws std::invalid_argument for a bad configuration (as nominal_params, RobotModel).
+  RobotPhysics(const config::RobotConfig& cfg, const PhysicsOptions& options);
+  RobotPhysics(const RobotPhysics&) = delete;
+  RobotPhysics& operator=(const RobotPhysics&) = delete;
+  ~RobotPhysics();
+
+  //! The motor behind drive j (j < kJoints); give it to the DriveEmulator.
+  [[nodiscard]] MotorModel* motor(std::size_t j) noexcept { return motors_[j].get(); }
+  //! The IMU node's source.
+  [[nodiscard]] ImuSource* imu_source() noexcept { return &imu_; }
+
+  //! Call after the devices stepped: sets the brakes from the drive states and steps the plant
+  //! once per SYNC (see the file comment). drives.size() must be kJoints; imu may be null.
+  void update(std::span<DriveEmulator* const> drives, ImuNode* imu) noexcept;
+
+  [[nodiscard]] ElasticPlant& plant() noexcept { return plant_; }
+  [[nodiscard]] TcpTracker& tracker() noexcept { return tracker_; }
+  [[nodiscard]] const model::RobotModel& model() const noexcept { return model_; }
+  [[nodiscard]] const PlantParams& true_params() const noexcept { return plant_.params(); }
+  [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }  //!< plant periods run
+
+ private:
+  model::RobotModel model_;
+  double period_s_;
+  ElasticPlant plant_;
+  std::vector<std::unique_ptr<PlantMotor>> motors_;
+  PlantImuSource imu_;
+  TcpTracker tracker_;
+  std::uint64_t steps_ = 0;
+  std::uint64_t sync_base_ = 0;  //!< min SYNC count when the first update saw the devices
+  bool based_ = false;
+};
+
+}  // namespace ilcan::sim

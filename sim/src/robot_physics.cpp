@@ -1,0 +1,51 @@
+// The physics of the virtual robot bound to its devices (robot_physics.hpp).
+#include "ilcan/sim/robot_physics.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <numbers>
+
+namespace ilcan::sim {
+
+JointVector home_posture() noexcept {
+  JointVector q = JointVector::Zero();
+  q(4) = -std::numbers::pi / 2.0;
+  return q;
+}
+
+RobotPhysics::RobotPhysics(const config::RobotConfig& cfg, const PhysicsOptions& options)
+    : model_(model::RobotModel::from_config(cfg)),
+      period_s_(static_cast<double>(cfg.control_period_us) * 1e-6),
+      plant_(model_, sim::true_params(cfg, options.seed, options.mismatch_scale)),
+      imu_(plant_, options.imu_noise, options.seed ^ 0x1A2B3C4D5E6F7081ULL),
+      tracker_(options.tracker, options.seed ^ 0x7E57ED5EED000001ULL) {
+  plant_.set_equilibrium(options.initial_q_l.value_or(home_posture()));
+  for (int j = 0; j < kJoints; ++j) {
+    motors_.push_back(std::make_unique<PlantMotor>(plant_, static_cast<std::size_t>(j)));
+    plant_.set_brake(static_cast<std::size_t>(j), true);
+  }
+}
+
+RobotPhysics::~RobotPhysics() = default;
+
+void RobotPhysics::update(std::span<DriveEmulator* const> drives, ImuNode* imu) noexcept {
+  std::uint64_t syncs = std::numeric_limits<std::uint64_t>::max();
+  for (std::size_t j = 0; j < drives.size(); ++j) {
+    const DriveEmulator& d = *drives[j];
+    const DriveState s = d.state();
+    plant_.set_brake(j, s != DriveState::kOperationEnabled && s != DriveState::kQuickStopActive);
+    syncs = std::min(syncs, d.device().stats().syncs);
+  }
+  if (imu != nullptr) syncs = std::min(syncs, imu->device().stats().syncs);
+  if (!based_) {
+    sync_base_ = syncs;
+    based_ = true;
+  }
+  while (sync_base_ + steps_ < syncs) {
+    plant_.step(period_s_);
+    ++steps_;
+    tracker_.record(plant_);
+  }
+}
+
+}  // namespace ilcan::sim
