@@ -1,0 +1,88 @@
+// End-effector acceleration from the accelerometer (eq. 41) and the optimization-based inverse
+// differential kinematics of eq. (36)–(40).
+//
+// Per sample j (eq. 38–40), with the rough estimates in place of the unknown q_l, q̇_l:
+//   A_j = J̄_WS(q̂_l^o(j)) (translational rows of the IMU point's Jacobian) [m/rad],
+//   b_j = p̈_WS(j) − J̄̇_WS(q̂_l^o(j), q̂̇_l^o(j)) q̂̇_l^o(j) [m/s²],
+//   q̂̈_l(j) = argmin ½‖q̈ − Δq̂̇_l(j)‖²  s.t.  A_j q̈ = b_j
+//           = Δq̂̇_l(j) + A_jᵀ (A_j A_jᵀ)⁻¹ (b_j − A_j Δq̂̇_l(j))                    (39)
+// (eq. 39 regrouped: the minimum-norm correction of the desired acceleration Δq̂̇_l(j)).
+//
+// Reading of Δq̂̇_l(j) (eq. 38's text: it "also includes the accumulated acceleration estimation
+// error not compensated from previous steps"): by default
+//   Δq̂̇_l(j) = (q̂̇_l^o(j) − q̂̇_l(j−1))/Δt,
+// the acceleration that takes the integrated velocity of eq. (37) to the rough velocity in one
+// step, so in the directions A_j leaves free the integrated velocity follows the rough one and
+// does not drift. The literal formula (q̂̇_l^o(j) − q̂̇_l^o(j−1))/Δt (the rough velocity's own
+// increment, no feedback of the accumulated error) is IdkOptions::literal_increment.
+// Eq. (37): q̂̇_l(j) = q̂̇_l(j−1) + q̂̈_l(j) Δt, starting from q̂̇_l(−1) = q̂̇_l^o(0).
+//
+// Near a singularity of A_j the inverse is damped (damped least squares, Nakamura–Hanafusa /
+// Maciejewski–Klein): (A Aᵀ + λ² I)⁻¹ with λ² = λ_max² (1 − (σ_min/ε)²) when σ_min < ε, else 0,
+// σ_min the smallest singular value of A_j. Damping gives up the constraint exactly there.
+#pragma once
+
+#include <cstddef>
+
+#include <Eigen/Core>
+
+#include "ilcan/model/joint_trajectory.hpp"
+#include "ilcan/model/kinematics.hpp"
+#include "ilcan/model/robot_model.hpp"
+#include "ilcan/model/types.hpp"
+
+namespace ilcan::estimation {
+
+//! Eq. (41): the acceleration of S's origin in W, p̈_WS = R_WS f_S + g_W [m/s²], from the
+//! accelerometer's specific force f_S [m/s²] expressed in S.
+[[nodiscard]] inline model::Vector3d acceleration_W_from_imu(const model::Matrix3d& R_WS,
+                                                             const model::Vector3d& f_S) noexcept {
+  return R_WS * f_S + model::gravity_W();
+}
+
+//! Options of eq. (38)–(39).
+struct IdkOptions {
+  //! ε: damping starts when the smallest singular value of A_j falls below this [m/rad].
+  double singular_value_threshold = 0.02;
+  //! λ_max: the damping reached at σ_min = 0 [m/rad].
+  double max_damping = 0.02;
+  //! Use the literal Δq̂̇_l(j) = (q̂̇_l^o(j) − q̂̇_l^o(j−1))/Δt instead of the default reading.
+  bool literal_increment = false;
+};
+
+//! Eq. (39) at one sample.
+struct IdkStep {
+  model::JointVector qdd{model::JointVector::Zero()};  //!< q̂̈_l(j) [rad/s²]
+  double condition_number = 1;  //!< cond(A_j A_jᵀ) = (σ_max/σ_min)² [-] (∞ when singular)
+  double damping = 0;           //!< λ used [m/rad] (0: the exact eq. 39)
+};
+
+//! Eq. (39): minimum-norm change of `qdd_desired` [rad/s²] that satisfies A qdd = b, damped as
+//! in the file comment. No allocation, no throw.
+[[nodiscard]] IdkStep min_norm_acceleration(const model::TranslationalJacobian& A,
+                                            const model::Vector3d& b,
+                                            const model::JointVector& qdd_desired,
+                                            const IdkOptions& options = {}) noexcept;
+
+//! Eq. (37)–(41) over a run.
+struct IdkResult {
+  model::JointSeries qdd_l;         //!< q̂̈_l(j) of eq. (39) [rad/s²]
+  model::JointSeries qd_l;          //!< q̂̇_l(j) of eq. (37) [rad/s]
+  model::PointSeries pdd_WS;        //!< p̈_WS(j) of eq. (41) [m/s²]
+  Eigen::VectorXd condition_number; //!< cond(A_j A_jᵀ) per sample [-]
+  double max_condition_number = 1;  //!< its maximum over the run [-]
+  std::size_t damped_samples = 0;   //!< samples where λ > 0 [-]
+};
+
+//! Runs eq. (41) and (39) at every sample with the rough estimates q̂_l^o [rad], q̂̇_l^o
+//! [rad/s] in J̄, J̄̇q̇ and R_WS, and integrates eq. (37). Sizes are the caller's contract
+//! (checked in estimate_load_states): q_l_rough, qd_l_rough kJoints × M, f_S 3 × M, M ≥ 1.
+[[nodiscard]] IdkResult inverse_differential_kinematics(const model::RobotModel& model,
+                                                        model::ModelWorkspace& ws,
+                                                        double period_s,
+                                                        const model::JointSeries& q_l_rough,
+                                                        const model::JointSeries& qd_l_rough,
+                                                        const model::PointSeries& f_S,
+                                                        const IdkOptions& options = {});
+
+}  // namespace ilcan::estimation

@@ -1,0 +1,107 @@
+// Load-side state estimation of a captured run (the paper's "Robot load side state
+// estimation", eq. 35–43): rough estimate from the motor side (35), accelerometer to
+// end-effector acceleration (41), inverse differential kinematics (37)–(40), and one kinematic
+// Kalman filter + RTS smoother per joint with EM-fitted x̂_1, P_1, Q, R (42)–(43).
+//
+// Outputs follow the paper's step 4: q_l, q̇_l are the smoothed KKF states x̂_{j|T} of the last
+// EM iteration, q̈_l is q̂̈_l of eq. (39). TCP positions p_WE are forward kinematics of the
+// fused and of the rough joint estimates.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ilcan/estimation/inverse_differential_kinematics.hpp"
+#include "ilcan/estimation/kinematic_kalman.hpp"
+#include "ilcan/estimation/rough_estimate.hpp"
+#include "ilcan/model/elastic_joint.hpp"
+#include "ilcan/model/joint_trajectory.hpp"
+#include "ilcan/model/robot_model.hpp"
+
+namespace ilcan::estimation {
+
+//! Fewest samples the estimator accepts (two Euler differences and one KKF step need 3) [-].
+inline constexpr Eigen::Index kMinEstimatorSamples = 3;
+
+//! One run on one sample grid; every series has the same number of columns M (samples).
+struct EstimatorInput {
+  double period_s = 0;          //!< sample period Δt [s]
+  model::JointSeries q_m;       //!< motor position [rad], motor side
+  model::JointSeries tau_m;     //!< motor torque (command or measured) [Nm], motor side
+  model::JointSeries qdd_md;    //!< desired motor acceleration [rad/s²], motor side
+  model::PointSeries f_S;       //!< accelerometer specific force in S [m/s²]
+  model::PointSeries w_S;       //!< gyroscope in S [rad/s]; 3 × M or empty (not used by 35–43)
+};
+
+//! Starting point of EM, per joint, in physical units.
+struct KkfStart {
+  double measurement_std_rad = 1e-3;       //!< √R₀: error of the rough estimate [rad]
+  double acceleration_std_rad_s2 = 1.0;    //!< σ_a: Q₀ = σ_a² (B Bᵀ + 10⁻³ diag(B)²) [rad/s²]
+  double position_std_rad = 1e-2;          //!< √P₁(0,0) at start [rad]
+  double velocity_std_rad_s = 1e-1;        //!< √P₁(1,1) at start [rad/s]
+};
+
+struct EstimatorOptions {
+  RoughEstimateOptions rough;  //!< eq. (35)
+  IdkOptions idk;              //!< eq. (38)–(39)
+  EmOptions em;                //!< eq. (43); em.max_iterations = 0 runs the KKF at `start`
+  KkfStart start;              //!< EM's starting parameters
+};
+
+//! EM fit of one joint's KKF.
+struct JointFit {
+  int em_iterations = 0;                //!< M-steps done [-]
+  bool converged = false;               //!< stopped by the tolerance, not the cap
+  double log_likelihood = 0;            //!< final log-likelihood [-]
+  std::vector<double> log_likelihood_history;  //!< per E-step, first = at the start [-]
+  Eigen::Matrix2d Q{Eigen::Matrix2d::Zero()};  //!< process noise [rad², rad²/s; ·, rad²/s²]
+  double R = 0;                                //!< measurement noise [rad²]
+  Eigen::Vector2d x1{Eigen::Vector2d::Zero()};    //!< initial state [rad; rad/s]
+  Eigen::Matrix2d P1{Eigen::Matrix2d::Zero()};    //!< initial covariance
+};
+
+struct EstimatorResult {
+  double period_s = 0;             //!< sample period [s]
+  model::JointSeries q_l;          //!< fused load position x̂_{j|T}(0) [rad]
+  model::JointSeries qd_l;         //!< fused load velocity x̂_{j|T}(1) [rad/s]
+  model::JointSeries qdd_l;        //!< load acceleration q̂̈_l of eq. (39) [rad/s²]
+  model::JointSeries q_l_rough;    //!< q̂_l^o of eq. (35) [rad]
+  model::JointSeries qd_l_rough;   //!< q̂̇_l^o (Euler) [rad/s]
+  model::JointSeries qd_l_idk;     //!< q̂̇_l of eq. (37), integrated eq. (39) [rad/s]
+  model::JointSeries q_l_std;      //!< smoothed position standard deviation √P_{j|T}(0,0) [rad]
+  model::PointSeries p_WE;         //!< TCP from q_l [m]
+  model::PointSeries p_WE_rough;   //!< TCP from q_l_rough [m]
+  model::PointSeries pdd_WS;       //!< IMU-point acceleration of eq. (41) [m/s²]
+  std::array<JointFit, model::kJoints> fit;  //!< per-joint EM fit
+  Eigen::VectorXd condition_number;  //!< cond(A_j A_jᵀ) per sample [-]
+  double max_condition_number = 1;   //!< its maximum [-]
+  std::size_t damped_samples = 0;    //!< samples where eq. (39) was damped [-]
+  double rough_s = 0;   //!< time spent in eq. (35) [s]
+  double idk_s = 0;     //!< time in eq. (37)–(41) [s]
+  double kkf_s = 0;     //!< time in the KKF/EM of all joints [s]
+  double total_s = 0;   //!< whole estimate_load_states call [s]
+
+  [[nodiscard]] Eigen::Index samples() const noexcept { return q_l.cols(); }
+};
+
+//! Checks an input: period finite > 0; q_m, tau_m, qdd_md, f_S with the same M ≥
+//! kMinEstimatorSamples columns; w_S empty or 3 × M; every value finite.
+//! @throws std::invalid_argument naming the series, the sample index (and joint/axis), and the
+//!         expected vs found size.
+void validate_input(const EstimatorInput& in);
+
+//! The whole pipeline. `model` must be the robot the run was on (its IMU mounting included).
+//! @throws std::invalid_argument as validate_input, rough_load_estimate, kalman_smooth.
+[[nodiscard]] EstimatorResult estimate_load_states(
+    const model::RobotModel& model, const std::array<model::ElasticJoint, model::kJoints>& joints,
+    const EstimatorInput& input, const EstimatorOptions& options = {});
+
+//! A few lines for a person: per joint EM iterations, √R, √Q, final log-likelihood; the
+//! maximum condition number and damped samples; the TCP difference fused − rough; the times.
+[[nodiscard]] std::string summary(const EstimatorResult& result);
+
+}  // namespace ilcan::estimation

@@ -1,0 +1,73 @@
+// Rough load-side estimate q̂_l^o of eq. (35) from motor-side signals, per joint.
+//
+// Reading implemented (units of elastic_joint.hpp: q_m [rad] and τ_m [Nm] at the motor, q_l
+// [rad] at the load, K_J [Nm/rad] and D_J [Nm s/rad] load side). Eq. (3a) solved for the joint
+// torque gives K_J (q_m/N − q_l) + D_J (q̇_m/N − q̇_l) = N τ_e with the motor-side balance
+//   τ_e = τ_m − M̂_m q̈_md − D̂_m q̇_m − F̂_mc sgn(q̇_m),
+// so (D̂_J s + K̂_J) q_l = K̂_J q_m/N + D̂_J q̇_m/N − N τ_e: eq. (35) exactly, N multiplying τ_e
+// (the load-side joint torque is N times the motor-side one). Since the first two terms are
+// (D̂_J s + K̂_J) q_m/N, the code evaluates the algebraically identical
+//   q̂_l^o = q_m/N − (D̂_J s + K̂_J)⁻¹ [N τ_e]                                         (35')
+// which needs no derivative of q_m in the D̂_J term. The measured q̈_m is replaced by the
+// desired motor acceleration q̈_md, as the paper does.
+//
+// Discretization of the first-order lag 1/(D̂_J s + K̂_J) = (1/K̂_J)/(τ s + 1), τ = D̂_J/K̂_J:
+// exact for an input that is linear between samples (first-order / triangle hold), i.e.
+//   z_{k+1} = a z_k + [(1 − a) v_k + (v_{k+1} − v_k)(1 − τ(1 − a)/Δt)]/K̂_J,  a = e^{−Δt/τ},
+// with z_0 = v_0/K̂_J (at rest). Unlike Tustin it is free of the alternating mode for τ ≪ Δt
+// (typical: τ is well below a millisecond) and unlike ZOH it adds no half-sample delay;
+// D̂_J = 0 gives the static z = v/K̂_J.
+// q̇_m and q̂̇_l^o are backward Euler differences (x_k − x_{k−1})/Δt, the first sample taking
+// the value of the second.
+#pragma once
+
+#include <array>
+
+#include <Eigen/Core>
+
+#include "ilcan/model/elastic_joint.hpp"
+#include "ilcan/model/joint_trajectory.hpp"
+#include "ilcan/model/types.hpp"
+
+namespace ilcan::estimation {
+
+//! Options of eq. (35).
+struct RoughEstimateOptions {
+  //! sgn(q̇_m) is taken as 0 while |q̇_m| is below this (the Euler-differenced encoder signal
+  //! chatters at rest) [rad/s], motor side.
+  double coulomb_velocity_threshold_rad_s = 0.0;
+};
+
+//! Output of eq. (35) for all joints, kJoints × samples.
+struct RoughEstimate {
+  model::JointSeries q_l;   //!< q̂_l^o [rad], load side
+  model::JointSeries qd_l;  //!< q̂̇_l^o, Euler difference of q̂_l^o [rad/s], load side
+  model::JointSeries qd_m;  //!< q̇_m, Euler difference of q_m [rad/s], motor side
+};
+
+//! Backward Euler difference of each row: (x_k − x_{k−1})/Δt, column 0 = column 1 (a single
+//! column gives zero). Units: those of x per second.
+[[nodiscard]] model::JointSeries euler_velocity(const model::JointSeries& x, double period_s);
+//! The same for one signal.
+[[nodiscard]] Eigen::VectorXd euler_velocity(const Eigen::VectorXd& x, double period_s);
+
+//! Eq. (35') for one joint: q̂_l^o [rad] from q_m [rad], τ_m [Nm], q̈_md [rad/s²] (motor side,
+//! equal lengths) and q̇_m [rad/s] (Euler difference of q_m, passed in so it is computed once).
+//! Preconditions (checked by the caller, rough_load_estimate): N > 0, K̂_J > 0, D̂_J ≥ 0.
+[[nodiscard]] Eigen::VectorXd rough_load_position(const model::ElasticJoint& joint,
+                                                  double period_s, const Eigen::VectorXd& q_m,
+                                                  const Eigen::VectorXd& qd_m,
+                                                  const Eigen::VectorXd& tau_m,
+                                                  const Eigen::VectorXd& qdd_md,
+                                                  const RoughEstimateOptions& options = {});
+
+//! Eq. (35) for all joints, plus the Euler velocities.
+//! @throws std::invalid_argument when the series differ in length, are empty, the period is
+//!         not a finite positive number, or a joint has N ≤ 0, K_J ≤ 0, D_J < 0 or a
+//!         non-finite parameter (naming the joint).
+[[nodiscard]] RoughEstimate rough_load_estimate(
+    const std::array<model::ElasticJoint, model::kJoints>& joints, double period_s,
+    const model::JointSeries& q_m, const model::JointSeries& tau_m,
+    const model::JointSeries& qdd_md, const RoughEstimateOptions& options = {});
+
+}  // namespace ilcan::estimation
