@@ -39,7 +39,7 @@ foreach(offline estimation ilc)  # offline modules, added once they have sources
     add_subdirectory(${offline})
   endif()
 endforeach()
-if(TARGET ilcan::sim)
+if(TARGET ilcan::sim AND TARGET ilcan::estimation AND TARGET ilcan::ilc)
   add_subdirectory(study)
 endif()
 if(ILCAN_BUILD_APPS)

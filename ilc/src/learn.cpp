@@ -1,9 +1,11 @@
 // The learn step: errors, gains (31), updates (29–30), tables, state, report, guard.
 #include "ilcan/ilc/learn.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 namespace ilcan::ilc {
 namespace {
@@ -31,6 +33,42 @@ void check_series(const JointSeries& s, Eigen::Index samples, const char* name) 
 
 double rms(const Signal& x) {
   return x.size() ? std::sqrt(x.squaredNorm() / static_cast<double>(x.size())) : 0.0;
+}
+
+//! Samples at the start and at the end of the trajectory in which every joint is at rest
+//! (|q̇_ld|, |q̈_ld| ≤ 1e-9).
+std::pair<Eigen::Index, Eigen::Index> rest_samples(const model::JointTrajectory& traj) {
+  const Eigen::Index n = traj.q().cols();
+  auto at_rest = [&](Eigen::Index c) {
+    return traj.qd().col(c).cwiseAbs().maxCoeff() <= 1e-9 &&
+           traj.qdd().col(c).cwiseAbs().maxCoeff() <= 1e-9;
+  };
+  Eigen::Index lead = 0;
+  while (lead < n && at_rest(lead)) ++lead;
+  Eigen::Index trail = 0;
+  while (trail < n - lead && at_rest(n - 1 - trail)) ++trail;
+  return {lead, trail};
+}
+
+//! C² smooth step 0 → 1 on [0, 1].
+double smooth_step(double x) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  return x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
+}
+
+//! The edge window of the updates (file comment of learn.hpp): 0 at the first and the last
+//! sample, rising C²-smoothly to 1 over the first half of the leading rest and falling over the
+//! last half of the trailing rest (at least 2 samples each).
+Signal edge_window(Eigen::Index n, Eigen::Index lead, Eigen::Index trail) {
+  const double lt = std::max(2.0, 0.5 * static_cast<double>(lead));
+  const double tt = std::max(2.0, 0.5 * static_cast<double>(trail));
+  Signal w(n);
+  for (Eigen::Index c = 0; c < n; ++c) {
+    w(c) = smooth_step(static_cast<double>(c) / lt) *
+           smooth_step(static_cast<double>(n - 1 - c) / tt);
+  }
+  return w;
 }
 
 }  // namespace
@@ -91,6 +129,8 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
   const JointSeries tau_k = series_from_column(tables_k.tau_nl_Nm, static_cast<std::size_t>(n));
   const bool load = learns_load_side(setting);
   const std::uint32_t k = state.iteration;
+  const auto [lead, trail] = rest_samples(traj);
+  const Signal window = edge_window(n, lead, trail);
 
   LearnResult out{JointSeries(kJoints, n), JointSeries(kJoints, n), {}, state, {}};
   out.report.iteration = k;
@@ -136,14 +176,16 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
                << " rad (run " << prev.best_iteration << ")";
     }
 
-    // Eq. (29) and (30).
+    // Eq. (29) and (30), the change from run k windowed at the rest edges (file comment).
+    const Signal tau_now = tau_k.row(r).transpose();
+    const Signal r_now = r_k.row(r).transpose();
     const Signal tau_next =
-        q[i].apply(tau_k.row(r).transpose()) +
+        q[i].apply(tau_now) +
         jr.gains.gamma_u * torque_increment(j, load, q[i], mu, velocity, accel, T);
-    const Signal r_next = q[i].apply(r_k.row(r).transpose()) +
-                          jr.gains.gamma_r * reference_increment(j, load, q[i], e, T);
-    out.tau_nl.row(r) = tau_next.transpose();
-    out.r_q.row(r) = r_next.transpose();
+    const Signal r_next =
+        q[i].apply(r_now) + jr.gains.gamma_r * reference_increment(j, load, q[i], e, T);
+    out.tau_nl.row(r) = (tau_now + window.cwiseProduct(tau_next - tau_now)).transpose();
+    out.r_q.row(r) = (r_now + window.cwiseProduct(r_next - r_now)).transpose();
 
     JointLearnState& next = out.state.joints[i];
     next.gamma_u = jr.gains.gamma_u > 0 ? jr.gains.gamma_u : prev.gamma_u;

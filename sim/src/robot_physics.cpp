@@ -17,8 +17,8 @@ RobotPhysics::RobotPhysics(const config::RobotConfig& cfg, const PhysicsOptions&
     : model_(model::RobotModel::from_config(cfg)),
       period_s_(static_cast<double>(cfg.control_period_us) * 1e-6),
       plant_(model_, sim::true_params(cfg, options.seed, options.mismatch_scale)),
-      imu_(plant_, options.imu_noise, options.seed ^ 0x1A2B3C4D5E6F7081ULL),
-      tracker_(options.tracker, options.seed ^ 0x7E57ED5EED000001ULL) {
+      imu_(plant_, options.imu_noise, options.noise_seed.value_or(options.seed) ^ 0x1A2B3C4D5E6F7081ULL),
+      tracker_(options.tracker, options.noise_seed.value_or(options.seed) ^ 0x7E57ED5EED000001ULL) {
   plant_.set_equilibrium(options.initial_q_l.value_or(home_posture()));
   for (int j = 0; j < kJoints; ++j) {
     motors_.push_back(std::make_unique<PlantMotor>(plant_, static_cast<std::size_t>(j)));

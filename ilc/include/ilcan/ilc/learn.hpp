@@ -10,6 +10,16 @@
 // with Q the joint's zero-phase filter (q_filter.hpp), cut-off LearnOptions::q_cutoff_hz or by
 // default the joint's first anti-resonance (model::anti_resonance of the nominal P_mu).
 //
+// Edge window: the offline operators (Q padding, steady-state filter starts, central
+// differences) take a signal as having held its first and last value forever, while the plant
+// starts from rest with the table's sample 0. A learned change at the first or last samples is
+// then a step the learning model cannot see, learned back larger every run (seen: r_q(0) grew
+// ~20× per iteration until τ_ff left the limits). So each update's change from run k is applied
+// through a window w: 0 at the first and the last sample, rising C²-smoothly to 1 over
+// the first half of the trajectory's rest before the motion, and falling the same way over the
+// second half of the rest after it: x_k+1 = x_k + w·(x_new − x_k). The ends keep their
+// iteration-0 values (consistent with rest) and are reached with zero slope.
+//
 // Divergence guard: when run k's RMS tracking error of a joint exceeds divergence_factor × the
 // smallest RMS of that joint in any earlier run (kept in LearnState), learn_step throws
 // DivergenceError and returns nothing (it writes no file in any case). Switch off with

@@ -34,7 +34,10 @@ namespace ilcan::sim {
 
 //! How the physics is built.
 struct PhysicsOptions {
-  std::uint64_t seed = 1;         //!< selects the true robot and the sensor noise
+  std::uint64_t seed = 1;         //!< selects the true robot (and, by default, the noise)
+  //! Selects the sensor noise draws (IMU noise and bias, tracker noise); default: seed. A study
+  //! gives every run its own so that noise does not repeat from iteration to iteration.
+  std::optional<std::uint64_t> noise_seed;
   double mismatch_scale = 1.0;    //!< true vs nominal, see true_params (0 = nominal robot)
   ImuNoise imu_noise{};           //!< IMU noise and bias (ImuNoise::none() for an ideal IMU)
   TrackerOptions tracker{};       //!< tracker resolution, noise, capacity

@@ -1,0 +1,253 @@
+// ilcan tables init | estimate | learn | experiment — the offline learning loop on the command
+// line (study/, ilc/, estimation/ do the work; this file only parses, prints and writes).
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/config/trajectory_config.hpp"
+#include "ilcan/control/tables.hpp"
+#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/estimation/estimate_csv.hpp"
+#include "ilcan/ilc/feedforward.hpp"
+#include "ilcan/ilc/learn.hpp"
+#include "ilcan/ilc/learn_state.hpp"
+#include "ilcan/model/robot_model.hpp"
+#include "ilcan/model/trajectory.hpp"
+#include "ilcan/study/experiment.hpp"
+#include "ilcan/study/run_analysis.hpp"
+
+namespace ilcan::app {
+
+namespace {
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+config::TrajectorySpec trajectory_of(const std::string& path) {
+  return path.empty() ? config::default_square() : config::load_trajectory(path);
+}
+
+model::JointTrajectory make(const config::RobotConfig& cfg, const model::RobotModel& robot,
+                            const std::string& path) {
+  return model::make_trajectory(robot, trajectory_of(path),
+                                static_cast<double>(cfg.control_period_us) * 1e-6);
+}
+
+//! The learn state next to tables T: T.ilc.yaml.
+std::string state_path(const std::string& tables) { return tables + ".ilc.yaml"; }
+
+std::string json_report(const ilc::LearnReport& rep, const study::RunAnalysis& ra) {
+  std::ostringstream s;
+  s << "{\n  \"iteration\": " << rep.iteration << ",\n  \"setting\": \""
+    << ilc::to_string(rep.setting) << "\",\n  \"joints\": [";
+  for (std::size_t j = 0; j < rep.joints.size(); ++j) {
+    const auto& r = rep.joints[j];
+    s << (j ? "," : "") << "\n    {\"joint\": " << j + 1 << ", \"rms_load_rad\": " << r.rms_load_rad
+      << ", \"max_load_rad\": " << r.max_load_rad << ", \"rms_motor_rad\": " << r.rms_motor_rad
+      << ", \"max_motor_rad\": " << r.max_motor_rad << ", \"ep_rms\": " << r.ep_rms
+      << ", \"gamma_r\": " << r.gains.gamma_r << ", \"gamma_u\": " << r.gains.gamma_u
+      << ", \"q_cutoff_hz\": " << r.q_cutoff_hz << "}";
+  }
+  s << "\n  ],\n  \"tcp_rms_mm\": " << (ra.errors.have_tracker ? ra.errors.tcp_rms_mm : -1)
+    << ",\n  \"tcp_max_mm\": " << (ra.errors.have_tracker ? ra.errors.tcp_max_mm : -1)
+    << ",\n  \"imu_rms_mps2\": " << ra.errors.imu_rms_mps2
+    << ",\n  \"estimator_max_condition\": " << ra.estimate.max_condition_number << "\n}\n";
+  return s.str();
+}
+
+}  // namespace
+
+void add_study_commands(CLI::App& app) {
+  // --- ilcan tables init -------------------------------------------------------------------
+  auto* tables_cmd = app.add_subcommand("tables", "Tables files the real-time controller plays");
+  tables_cmd->require_subcommand(1);
+  auto* init = tables_cmd->add_subcommand(
+      "init",
+      "Writes the iteration-0 tables (eq. 9-13): the nominal feedforward of a trajectory "
+      "(default: the paper's 10 cm square in the Y-Z plane).");
+  struct InitArgs {
+    std::string config = "config/default.yaml", trajectory, out;
+  };
+  auto ia = std::make_shared<InitArgs>();
+  init->add_option("--config", ia->config, "Robot configuration (YAML)")->capture_default_str();
+  init->add_option("--trajectory", ia->trajectory,
+                   "Trajectory file (YAML, see config/trajectories/); default: the square");
+  init->add_option("--out", ia->out, "Tables file to write (atomically)")->required();
+  init->callback([ia] {
+    const auto cfg = config::load_robot_config(ia->config);
+    const auto robot = model::RobotModel::from_config(cfg);
+    const auto traj = make(cfg, robot, ia->trajectory);
+    const control::Tables t = ilc::initial_tables(cfg, robot, traj);
+    control::write_tables(ia->out, t);
+    std::printf("wrote %s: trajectory '%s', %zu samples (%.3f s), iteration 0\n", ia->out.c_str(),
+                traj.name.c_str(), t.header.samples,
+                static_cast<double>(t.header.samples) * t.header.sample_period_s);
+  });
+
+  // --- ilcan estimate ------------------------------------------------------------------------
+  auto* est = app.add_subcommand(
+      "estimate",
+      "Estimates the load-side joint states of a run from its candump trace: motor encoders "
+      "(eq. 35) fused with the end-effector accelerometer (eq. 37-41) by a kinematic Kalman "
+      "filter tuned by EM (eq. 42-43). Writes a CSV and prints a summary.");
+  struct EstArgs {
+    std::string config = "config/default.yaml", trace, tables, trajectory, out, tracker, bus;
+  };
+  auto ea = std::make_shared<EstArgs>();
+  est->add_option("--config", ea->config, "Robot configuration (YAML)")->capture_default_str();
+  est->add_option("--trace", ea->trace, "candump -l trace of the run")->required();
+  est->add_option("--desired,--tables", ea->tables,
+                  "Tables the run played (their reference gives the desired motor acceleration "
+                  "and which trace samples belong to the table)")
+      ->required();
+  est->add_option("--trajectory", ea->trajectory, "Trajectory file (default: the square)");
+  est->add_option("--tracker", ea->tracker, "Ground-truth tracker CSV, to report the TCP error");
+  est->add_option("--bus", ea->bus,
+                  "Interface names of the configured buses in the trace, in order (vcan0,vcan1,...)");
+  est->add_option("--out", ea->out, "Estimate CSV to write")->required();
+  est->callback([ea] {
+    const auto cfg = config::load_robot_config(ea->config);
+    const auto robot = model::RobotModel::from_config(cfg);
+    const auto traj = make(cfg, robot, ea->trajectory);
+    const auto tables = control::load_tables(ea->tables, cfg);
+    study::AnalysisOptions ao;
+    ao.bus_interfaces = split(ea->bus);
+    const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
+    estimation::write_estimate_csv(ea->out, ra.estimate);
+    std::cout << estimation::summary(ra.estimate);
+    if (ra.errors.have_tracker)
+      std::printf("TCP against the tracker: KKF-EM %.3f mm rms, motor encoders only %.3f mm rms\n",
+                  ra.errors.kkf_tcp_rms_mm, ra.errors.motor_tcp_rms_mm);
+    std::printf("wrote %s (%zu samples from trace sample %zu)\n", ea->out.c_str(),
+                ra.samples.samples(), ra.play_start);
+  });
+
+  // --- ilcan learn ---------------------------------------------------------------------------
+  auto* learn = app.add_subcommand(
+      "learn",
+      "One iteration of the hybrid two-stage ILC: decode and estimate the trace of run k on "
+      "tables T_k, update the reference and the torque (eq. 29-31), and write T_k+1 atomically "
+      "(T_k is never touched; a refused step writes nothing). The learning state (gains, best "
+      "error) is kept next to the tables as <tables>.ilc.yaml.");
+  struct LearnArgs {
+    std::string config = "config/default.yaml", trace, tables, setting = "RefILC(L)+TrqILC(L)",
+                out, report, trajectory, bus;
+    bool no_guard = false;
+    double guard_factor = 2.0;
+  };
+  auto la = std::make_shared<LearnArgs>();
+  learn->add_option("--config", la->config, "Robot configuration (YAML)")->capture_default_str();
+  learn->add_option("--trace", la->trace, "candump -l trace of run k")->required();
+  learn->add_option("--tables", la->tables, "Tables T_k that run k played")->required();
+  learn->add_option("--setting", la->setting,
+                    "RefILC(L) | TrqILC(L) | RefILC(L)+TrqILC(L) | RefILC(M)+TrqILC(M)")
+      ->capture_default_str();
+  learn->add_option("--out", la->out, "Tables T_k+1 to write")->required();
+  learn->add_option("--report", la->report, "JSON report of run k to write");
+  learn->add_option("--trajectory", la->trajectory, "Trajectory file (default: the square)");
+  learn->add_option("--bus", la->bus, "Interface names of the configured buses in the trace");
+  learn->add_flag("--no-guard", la->no_guard,
+                  "Learn even when the error grew beyond the guard factor of the best run");
+  learn->add_option("--guard-factor", la->guard_factor, "Divergence guard factor")
+      ->capture_default_str();
+  learn->callback([la] {
+    const auto cfg = config::load_robot_config(la->config);
+    const auto robot = model::RobotModel::from_config(cfg);
+    const auto traj = make(cfg, robot, la->trajectory);
+    const auto tables = control::load_tables(la->tables, cfg);
+    if (tables.header.trajectory != traj.name)
+      throw UserError(la->tables + ": tables of trajectory '" + tables.header.trajectory +
+                      "', the run is of '" + traj.name + "' (use --trajectory)");
+    const ilc::Setting setting = ilc::parse_setting(la->setting);
+    const std::string sp = state_path(la->tables);
+    const ilc::LearnState state = std::filesystem::exists(sp)
+                                      ? ilc::read_learn_state(sp)
+                                      : ilc::initial_learn_state(setting);
+    study::AnalysisOptions ao;
+    ao.bus_interfaces = split(la->bus);
+    const auto ra = study::analyse_run(cfg, robot, traj, tables, la->trace, "", ao);
+    ilc::LearnOptions lo;
+    lo.divergence_guard = !la->no_guard;
+    lo.divergence_factor = la->guard_factor;
+    ilc::LearnResult r;
+    try {
+      r = ilc::learn_step(cfg, robot, traj, tables, state, setting, ra.measured, lo);
+    } catch (const ilc::DivergenceError& e) {
+      throw UserError(std::string("learning refused, ") + la->tables +
+                      " stays the last good tables: " + e.what());
+    }
+    control::write_tables(la->out, r.tables);
+    ilc::write_learn_state(state_path(la->out), r.state);
+    if (!la->report.empty()) drivers::write_file_atomically(la->report, json_report(r.report, ra));
+    std::printf("run %u (%s): load error rms [mrad]", r.report.iteration,
+                std::string(ilc::to_string(setting)).c_str());
+    for (const auto& j : r.report.joints) std::printf(" %.3f", 1e3 * j.rms_load_rad);
+    std::printf("\n");
+    for (const auto& w : r.report.convergence.warnings) std::printf("warning: %s\n", w.c_str());
+    std::printf("wrote %s (iteration %u)\n", la->out.c_str(), r.tables.header.iteration);
+  });
+
+  // --- ilcan experiment ----------------------------------------------------------------------
+  auto* ex = app.add_subcommand(
+      "experiment",
+      "The paper's study on the virtual robot: for each ILC setting, run 0 on the initial "
+      "tables and N learning iterations, each run the real controller in lockstep with the "
+      "simulated elastic robot. Prints a table and writes results.json and every run's trace, "
+      "tracker CSV, tables and estimate to --out.");
+  struct ExArgs {
+    std::string config = "config/default.yaml", settings = "all", out = "ilcan-study",
+                bus = "sim", trajectory;
+    int iterations = 10, jobs = 2;
+    std::uint64_t seed = 1;
+    double mismatch = 1.0;
+  };
+  auto xa = std::make_shared<ExArgs>();
+  ex->add_option("--config", xa->config, "Robot configuration (YAML)")->capture_default_str();
+  ex->add_option("--settings", xa->settings, "Comma-separated setting names, or 'all'")
+      ->capture_default_str();
+  ex->add_option("--iterations", xa->iterations, "Learning iterations after run 0")
+      ->capture_default_str();
+  ex->add_option("--seed", xa->seed, "Selects the true robot and the noise")->capture_default_str();
+  ex->add_option("--mismatch", xa->mismatch, "True-vs-nominal mismatch scale (0 = nominal)")
+      ->capture_default_str();
+  ex->add_option("--out", xa->out, "Output directory")->capture_default_str();
+  ex->add_option("--bus", xa->bus, "sim (in-process lockstep; the only bus this command drives)")
+      ->capture_default_str();
+  ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
+  ex->add_option("--trajectory", xa->trajectory, "Trajectory file (default: the square)");
+  ex->callback([xa] {
+    if (xa->bus != "sim")
+      throw UserError("--bus " + xa->bus +
+                      ": this build runs the study on the in-process bus only (--bus sim); on "
+                      "vcan, run `ilcan sim`, `ilcan-rt`, `candump -l` and `ilcan learn` as "
+                      "separate processes (README, 'The study on vcan')");
+    const auto cfg = config::load_robot_config(xa->config);
+    study::ExperimentOptions o;
+    if (xa->settings != "all")
+      for (const auto& n : split(xa->settings)) o.settings.push_back(ilc::parse_setting(n));
+    o.iterations = xa->iterations;
+    o.seed = xa->seed;
+    o.mismatch = xa->mismatch;
+    o.out_dir = xa->out;
+    o.jobs = xa->jobs;
+    o.trajectory = trajectory_of(xa->trajectory);
+    o.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); std::fflush(stdout); };
+    const auto r = study::run_experiment(cfg, o);
+    std::printf("\n%s", study::results_table(r).c_str());
+    std::printf("results: %s/results.json (plots: /usr/bin/python3 scripts/plot_study.py %s)\n",
+                xa->out.c_str(), xa->out.c_str());
+  });
+}
+
+}  // namespace ilcan::app

@@ -1,0 +1,78 @@
+// The study of the paper's experiment (issue 8): for each ILC setting, iteration 0 from the
+// initial tables (eq. 9–13), then `iterations` learning iterations; every run is the real
+// controller in lockstep with the virtual robot (lockstep.hpp) writing a candump trace and the
+// tracker CSV, every learn step the code of `ilcan learn` (run_analysis.hpp + ilc::learn_step).
+// Settings run in parallel threads (--jobs). Same seed → the same results, bit for bit.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/config/trajectory_config.hpp"
+#include "ilcan/ilc/learning.hpp"
+
+namespace ilcan::study {
+
+struct ExperimentOptions {
+  std::vector<ilc::Setting> settings;  //!< empty: all four, in the paper's order
+  int iterations = 10;                 //!< learning iterations after run 0
+  std::uint64_t seed = 1;              //!< the true robot and the noise
+  double mismatch = 1.0;               //!< true vs nominal scale (sim::true_params)
+  std::string out_dir = "ilcan-study"; //!< everything goes here
+  int jobs = 2;                        //!< settings run in parallel
+  bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
+  config::TrajectorySpec trajectory = config::default_square();
+  //! Progress: called (from any thread, serialized) with one line per finished run.
+  std::function<void(const std::string&)> progress;
+};
+
+//! One run of one setting.
+struct RunSummary {
+  int iteration = 0;
+  bool ok = false;          //!< the run completed and was analysed
+  std::string failure;      //!< why not (stop reason, refused learn step)
+  double tcp_rms_mm = 0;
+  double tcp_max_mm = 0;
+  double imu_rms_mps2 = 0;
+  double kkf_tcp_rms_mm = 0;
+  double motor_tcp_rms_mm = 0;
+  double gamma_u = 0;       //!< mean over joints of the gains used to learn from this run
+  double gamma_r = 0;
+  double wall_s = 0;        //!< run + analysis + learn [s]
+};
+
+struct SettingSummary {
+  ilc::Setting setting{};
+  std::vector<RunSummary> runs;
+};
+
+struct ExperimentResult {
+  std::uint64_t seed = 0;
+  double mismatch = 0;
+  int iterations = 0;
+  std::vector<SettingSummary> settings;
+  double kkf_em_tcp_rms_mm = 0;  //!< estimation quality at iteration 0 (first setting)
+  double motor_tcp_rms_mm = 0;
+  double wall_s = 0;
+};
+
+//! Runs the study; writes per-run files under out_dir/<setting>/iter_<k>/ and results.json.
+//! @throws std::runtime_error for a bad configuration or an unwritable directory.
+[[nodiscard]] ExperimentResult run_experiment(const config::RobotConfig& cfg,
+                                              const ExperimentOptions& options);
+
+//! The results.json text (schema in the README).
+[[nodiscard]] std::string results_json(const ExperimentResult& r);
+
+//! The terminal table: per setting and iteration, TCP RMS / max [mm], IMU RMS [m/s²].
+[[nodiscard]] std::string results_table(const ExperimentResult& r);
+
+//! A directory-safe name of a setting: "RefILC(L)+TrqILC(L)" → "RefILC_L_+TrqILC_L_".
+[[nodiscard]] std::string setting_dir(ilc::Setting s);
+
+}  // namespace ilcan::study

@@ -1,0 +1,250 @@
+// The study (experiment.hpp).
+#include "ilcan/study/experiment.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/estimation/estimate_csv.hpp"
+#include "ilcan/ilc/feedforward.hpp"
+#include "ilcan/ilc/learn.hpp"
+#include "ilcan/ilc/learn_state.hpp"
+#include "ilcan/model/robot_model.hpp"
+#include "ilcan/model/trajectory.hpp"
+#include "ilcan/study/lockstep.hpp"
+#include "ilcan/study/run_analysis.hpp"
+
+namespace ilcan::study {
+
+namespace fs = std::filesystem;
+
+std::string setting_dir(ilc::Setting s) {
+  std::string n(ilc::to_string(s));
+  for (char& c : n)
+    if (c == '(' || c == ')') c = '_';
+  return n;
+}
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      o += ' ';
+    } else {
+      o += c;
+    }
+  }
+  return o + "\"";
+}
+
+//! One setting's sequence of runs.
+SettingSummary run_setting(const config::RobotConfig& cfg, const model::RobotModel& robot,
+                           const model::JointTrajectory& traj, ilc::Setting setting,
+                           const ExperimentOptions& o,
+                           const std::function<void(const std::string&)>& progress) {
+  SettingSummary out;
+  out.setting = setting;
+  const fs::path dir = fs::path(o.out_dir) / setting_dir(setting);
+  fs::create_directories(dir);
+  control::Tables tables = ilc::initial_tables(cfg, robot, traj);
+  ilc::LearnState state = ilc::initial_learn_state(setting);
+  ilc::LearnOptions lo;
+  lo.divergence_guard = o.divergence_guard;
+  for (int k = 0; k <= o.iterations; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    RunSummary rs;
+    rs.iteration = k;
+    const fs::path it = dir / ("iter_" + std::to_string(k));
+    fs::create_directories(it);
+    control::write_tables((it / "tables.csv").string(), tables);
+    LockstepOptions lso;
+    lso.physics.seed = o.seed;
+    lso.physics.mismatch_scale = o.mismatch;
+    lso.physics.noise_seed = o.seed * std::uint64_t{1000003} + static_cast<std::uint64_t>(k);
+    lso.physics.initial_q_l = traj.derivative[0].col(0);
+    lso.trace_path = (it / "trace.log").string();
+    lso.tracker_path = (it / "tracker.csv").string();
+    const LockstepResult lr = run_lockstep(cfg, tables, lso);
+    if (!lr.completed) {
+      rs.failure = "run stopped: " + lr.stop_text;
+    } else {
+      try {
+        AnalysisOptions ao;
+        ao.settle_cycles = lso.controller.settle_cycles;
+        ao.play_start = static_cast<std::size_t>(lr.play_start_cycle);
+        const RunAnalysis ra =
+            analyse_run(cfg, robot, traj, tables, lso.trace_path, lso.tracker_path, ao);
+        estimation::write_estimate_csv((it / "estimate.csv").string(), ra.estimate);
+        write_run_csv((it / "run.csv").string(), traj, robot, ra);
+        rs.ok = true;
+        rs.tcp_rms_mm = ra.errors.tcp_rms_mm;
+        rs.tcp_max_mm = ra.errors.tcp_max_mm;
+        rs.imu_rms_mps2 = ra.errors.imu_rms_mps2;
+        rs.kkf_tcp_rms_mm = ra.errors.kkf_tcp_rms_mm;
+        rs.motor_tcp_rms_mm = ra.errors.motor_tcp_rms_mm;
+        if (k < o.iterations) {
+          ilc::LearnResult lr2 =
+              ilc::learn_step(cfg, robot, traj, tables, state, setting, ra.measured, lo);
+          double gu = 0, gr = 0;
+          for (const auto& j : lr2.report.joints) {
+            gu += j.gains.gamma_u;
+            gr += j.gains.gamma_r;
+          }
+          rs.gamma_u = gu / model::kJoints;
+          rs.gamma_r = gr / model::kJoints;
+          tables = std::move(lr2.tables);
+          state = lr2.state;
+          ilc::write_learn_state((it / "learn_state.yaml").string(), state);
+        }
+      } catch (const std::exception& e) {
+        rs.ok = rs.tcp_rms_mm > 0;
+        rs.failure = std::string("learn step refused: ") + e.what();
+      }
+    }
+    rs.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.runs.push_back(rs);
+    if (progress) {
+      char line[256];
+      std::snprintf(line, sizeof line, "%-20s iter %2d  TCP rms %7.3f mm  max %7.3f mm  IMU %6.3f m/s^2  (%.1f s)%s",
+                    std::string(ilc::to_string(setting)).c_str(), k, rs.tcp_rms_mm, rs.tcp_max_mm,
+                    rs.imu_rms_mps2, rs.wall_s, rs.failure.empty() ? "" : "  !");
+      progress(line + (rs.failure.empty() ? std::string() : "  " + rs.failure));
+    }
+    if (!rs.failure.empty()) break;  // the sequence cannot go on without a good run
+  }
+  return out;
+}
+
+}  // namespace
+
+ExperimentResult run_experiment(const config::RobotConfig& cfg, const ExperimentOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const model::RobotModel robot = model::RobotModel::from_config(cfg);
+  const model::JointTrajectory traj = model::make_trajectory(
+      robot, o.trajectory, static_cast<double>(cfg.control_period_us) * 1e-6);
+  std::vector<ilc::Setting> settings = o.settings;
+  if (settings.empty())
+    settings = {ilc::Setting::kRefIlcLoad, ilc::Setting::kTrqIlcLoad, ilc::Setting::kHybridLoad,
+                ilc::Setting::kHybridMotor};
+  fs::create_directories(o.out_dir);
+
+  ExperimentResult r;
+  r.seed = o.seed;
+  r.mismatch = o.mismatch;
+  r.iterations = o.iterations;
+  r.settings.resize(settings.size());
+  std::mutex mu;
+  const auto progress = [&](const std::string& line) {
+    const std::lock_guard<std::mutex> lock(mu);
+    if (o.progress) o.progress(line);
+  };
+  std::vector<std::string> errors(settings.size());
+  std::size_t next = 0;
+  const auto worker = [&] {
+    for (;;) {
+      std::size_t i;
+      {
+        const std::lock_guard<std::mutex> lock(mu);
+        if (next >= settings.size()) return;
+        i = next++;
+      }
+      try {
+        r.settings[i] = run_setting(cfg, robot, traj, settings[i], o, progress);
+      } catch (const std::exception& e) {
+        errors[i] = std::string(ilc::to_string(settings[i])) + ": " + e.what();
+      }
+    }
+  };
+  const int jobs = std::max(1, std::min<int>(o.jobs, static_cast<int>(settings.size())));
+  std::vector<std::thread> pool;
+  for (int j = 1; j < jobs; ++j) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  for (const auto& e : errors)
+    if (!e.empty()) throw std::runtime_error("experiment: " + e);
+  if (!r.settings.empty() && !r.settings[0].runs.empty()) {
+    r.kkf_em_tcp_rms_mm = r.settings[0].runs[0].kkf_tcp_rms_mm;
+    r.motor_tcp_rms_mm = r.settings[0].runs[0].motor_tcp_rms_mm;
+  }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  drivers::write_file_atomically((fs::path(o.out_dir) / "results.json").string(), results_json(r));
+  return r;
+}
+
+std::string results_json(const ExperimentResult& r) {
+  std::ostringstream s;
+  s << "{\n  \"seed\": " << r.seed << ",\n  \"mismatch\": " << json_number(r.mismatch)
+    << ",\n  \"iterations\": " << r.iterations << ",\n  \"settings\": [";
+  for (std::size_t i = 0; i < r.settings.size(); ++i) {
+    const SettingSummary& st = r.settings[i];
+    s << (i ? "," : "") << "\n    {\"name\": " << json_string(std::string(ilc::to_string(st.setting)))
+      << ", \"dir\": " << json_string(setting_dir(st.setting)) << ", \"runs\": [";
+    for (std::size_t k = 0; k < st.runs.size(); ++k) {
+      const RunSummary& rs = st.runs[k];
+      s << (k ? "," : "") << "\n      {\"iteration\": " << rs.iteration
+        << ", \"ok\": " << (rs.ok ? "true" : "false")
+        << ", \"tcp_rms_mm\": " << json_number(rs.ok ? rs.tcp_rms_mm : kNaN)
+        << ", \"tcp_max_mm\": " << json_number(rs.ok ? rs.tcp_max_mm : kNaN)
+        << ", \"imu_rms_mps2\": " << json_number(rs.ok ? rs.imu_rms_mps2 : kNaN)
+        << ", \"kkf_tcp_rms_mm\": " << json_number(rs.ok ? rs.kkf_tcp_rms_mm : kNaN)
+        << ", \"motor_tcp_rms_mm\": " << json_number(rs.ok ? rs.motor_tcp_rms_mm : kNaN)
+        << ", \"gamma_u\": " << json_number(rs.gamma_u)
+        << ", \"gamma_r\": " << json_number(rs.gamma_r)
+        << ", \"failure\": " << (rs.failure.empty() ? "null" : json_string(rs.failure)) << "}";
+    }
+    s << "\n    ]}";
+  }
+  s << "\n  ],\n  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
+    << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm) << "},\n  \"wall_s\": "
+    << json_number(r.wall_s) << "\n}\n";
+  return s.str();
+}
+
+std::string results_table(const ExperimentResult& r) {
+  std::ostringstream s;
+  char buf[200];
+  for (const SettingSummary& st : r.settings) {
+    s << std::string(ilc::to_string(st.setting)) << "\n";
+    s << "  iter   TCP rms [mm]   TCP max [mm]   IMU rms [m/s^2]\n";
+    for (const RunSummary& rs : st.runs) {
+      if (rs.ok) {
+        std::snprintf(buf, sizeof buf, "  %4d   %12.3f   %12.3f   %15.3f%s\n", rs.iteration,
+                      rs.tcp_rms_mm, rs.tcp_max_mm, rs.imu_rms_mps2,
+                      rs.failure.empty() ? "" : "   (last: learning stopped)");
+      } else {
+        std::snprintf(buf, sizeof buf, "  %4d   failed: %s\n", rs.iteration, rs.failure.c_str());
+      }
+      s << buf;
+    }
+  }
+  std::snprintf(buf, sizeof buf,
+                "estimation (iteration 0): KKF-EM TCP rms %.3f mm, motor encoders only %.3f mm\n",
+                r.kkf_em_tcp_rms_mm, r.motor_tcp_rms_mm);
+  s << buf;
+  std::snprintf(buf, sizeof buf, "wall time %.1f s\n", r.wall_s);
+  s << buf;
+  return s.str();
+}
+
+}  // namespace ilcan::study
