@@ -1,17 +1,20 @@
 #!/usr/bin/env bash
-# The main job, with no hardware. Until the simulated study lands (issue "The study"), it
-# builds ilcan and shows what exists: the per-bus budget of the shipped robot configurations
-# and the statistics of a shipped candump trace.
+# The main job, with no hardware: the paper's four-setting study on the virtual robot
+# (`ilcan experiment`, lockstep on the in-process bus), its table on the terminal, results.json
+# and the plots in ${ILCAN_STUDY_DIR:-ilcan-study}/. Extra arguments go to `ilcan experiment`
+# (e.g. --seed 3 --mismatch 0.5 --iterations 5).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=${ILCAN_JOBS:-$(nproc)}
+out=${ILCAN_STUDY_DIR:-ilcan-study}
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$jobs" --target ilcan
 ilcan=./build/apps/ilcan
 
 echo; echo "\$ ilcan busload config/default.yaml"
 $ilcan busload config/default.yaml
-echo; echo "\$ ilcan busload config/fd.yaml"
-$ilcan busload config/fd.yaml
-echo; echo "\$ ilcan trace stats examples/robot-1khz.log"
-$ilcan trace stats examples/robot-1khz.log
+echo; echo "\$ ilcan experiment --out $out $*"
+$ilcan experiment --out "$out" --jobs "$jobs" "$@"
+echo; echo "\$ /usr/bin/python3 scripts/plot_study.py $out"
+/usr/bin/python3 scripts/plot_study.py "$out"
+echo; echo "table above; results in $out/results.json, plots in $out/fig*.png"
