@@ -114,3 +114,12 @@ if(ILCAN_BUILD_TESTS AND TARGET ilcan::sim)
   ilcan_add_vcan_test(NAME vcan_ilcan_tests COMMAND ilcan_vcan_tests --gtest_brief=0
     BUSES 3 FD_BUSES 1 TIMEOUT 900)
 endif()
+
+if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
+  # ilcan-rt and `ilcan sim` as separate processes on vcan0..vcan2 with real candump -l beside
+  # them: the controller completes, its trace equals candump's capture, the robot moved.
+  ilcan_add_vcan_test(NAME vcan_rt_sim
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/rt_sim_vcan.sh $<TARGET_FILE:ilcan>
+            $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 600)
+endif()

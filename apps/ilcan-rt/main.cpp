@@ -1,0 +1,564 @@
+// ilcan-rt — the deployment binary: plays one tables file on the robot over SocketCAN and
+// records the trace the offline tool learns from. Links drivers, rt, control and config only
+// (no model, no simulator, no Eigen), per ARCHITECTURE.md.
+//
+// Lifecycle (ARCHITECTURE.md "Lifecycle of ilcan-rt"):
+//   configure   robot configuration + tables (load_tables validates them against it), bus
+//               budget, the controller built once on a null bus so that every check the
+//               constructor makes runs before anything is opened; the plan is printed.
+//               --dry-run ends here. Any problem: message, exit 2, nothing sent.
+//   activate    SocketCAN on the (mapped) interfaces with own messages echoed back, so the
+//               trace holds both directions in bus order; the trace writer thread; CiA 402
+//               boot over SDO on the wall clock; then the real-time setup of this thread
+//               (lock memory, prefault stack, SCHED_FIFO, CPU affinity: ok or warning each).
+//               The setup comes after every allocation and after the helper threads started,
+//               so that a finite RLIMIT_MEMLOCK cannot make a later allocation fail
+//               (MCL_FUTURE) and the writer thread neither inherits SCHED_FIFO nor the CPU.
+//   cyclic      PeriodicTimer on CLOCK_MONOTONIC (absolute sleeps, overruns skipped) →
+//               Controller::cycle(woke) → telemetry (period, execution, latency) →
+//               note_overruns(consecutive). SIGINT/SIGTERM request a controlled halt.
+//   report      telemetry, bus counters, trace counts, the stop reason.
+//
+// Exit codes: 0 the table played to its end and the robot shut down normally, trace complete;
+// 1 the run stopped for another reason (operator, supervisor, boot failure, bus error);
+// 2 usage or configuration error (nothing was opened or sent); 3 the run completed but the
+// trace is incomplete (frames dropped or a write error) — the offline tool would refuse it.
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <exception>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/control/tables.hpp"
+#include "ilcan/drivers/bus_load.hpp"
+#include "ilcan/drivers/sdo_runner.hpp"
+#include "ilcan/drivers/socketcan_bus.hpp"
+#include "ilcan/rt/bus_plan.hpp"
+#include "ilcan/rt/clock.hpp"
+#include "ilcan/rt/controller.hpp"
+#include "ilcan/rt/device_boot.hpp"
+#include "ilcan/rt/rt_setup.hpp"
+#include "ilcan/rt/supervisor.hpp"
+#include "ilcan/rt/telemetry.hpp"
+#include "ilcan/rt/trace_recorder.hpp"
+
+namespace {
+
+using namespace ilcan;
+
+constexpr int kExitCompleted = 0;
+constexpr int kExitStopped = 1;
+constexpr int kExitConfig = 2;
+constexpr int kExitTrace = 3;
+
+// --- signals -----------------------------------------------------------------------------------
+// The handler only stores into lock-free atomics (async-signal-safe): the signal number, and a
+// stop request to the controller once it exists.
+std::atomic<int> g_signal{0};
+std::atomic<rt::Controller*> g_controller{nullptr};
+static_assert(std::atomic<rt::Controller*>::is_always_lock_free);
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int sig) {
+  g_signal.store(sig, std::memory_order_relaxed);
+  rt::Controller* c = g_controller.load(std::memory_order_acquire);
+  if (c != nullptr) c->request_stop(sig);
+}
+
+void install_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: a boot wait returns with EINTR and sees the signal
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+// --- options -----------------------------------------------------------------------------------
+struct Options {
+  std::string config_path;
+  std::string tables_path;
+  std::string trace_path;
+  std::vector<std::string> bus;        //!< interfaces for the configured buses, in order
+  int priority = 80;                   //!< SCHED_FIFO priority (0 = leave the policy alone)
+  int cpu = -1;                        //!< CPU to pin the loop to (-1 = no pinning)
+  bool dry_run = false;
+  double report_every_s = 0;           //!< status line period [s] (0 = none)
+  std::uint16_t heartbeat_ms = 100;    //!< producer heartbeat given to the devices [ms]
+  std::uint32_t feedback_timeout = 3;  //!< cycles without a TPDO before an immediate stop
+  std::uint32_t max_overruns = 10;     //!< consecutive overruns before a controlled halt
+  std::size_t trace_capacity = 1U << 16;  //!< trace ring slots (power of two)
+  bool histograms = false;             //!< print the telemetry histograms too
+};
+
+// A CanBus that has the configured interfaces and sends nowhere: the controller is built on
+// it at configure time so that its checks run before any socket is opened.
+class NullBus final : public drivers::CanBus {
+ public:
+  explicit NullBus(const config::RobotConfig& cfg) : cfg_(&cfg) {}
+  [[nodiscard]] std::size_t interface_count() const noexcept override {
+    return cfg_->buses.size();
+  }
+  [[nodiscard]] std::string_view interface_name(std::size_t i) const noexcept override {
+    return i < cfg_->buses.size() ? std::string_view(cfg_->buses[i].interface) : "";
+  }
+  [[nodiscard]] bool fd_capable(std::size_t i) const noexcept override {
+    return i < cfg_->buses.size() && cfg_->buses[i].fd_data_bitrate != 0;
+  }
+  drivers::SendResult send(std::size_t, std::span<const drivers::CanFrame> f) noexcept override {
+    return {f.size(), drivers::BusStatus::kOk};
+  }
+  std::size_t receive(std::span<drivers::RxFrame>) noexcept override { return 0; }
+  [[nodiscard]] const drivers::BusCounters& counters(std::size_t) const noexcept override {
+    return counters_;
+  }
+
+ private:
+  const config::RobotConfig* cfg_;
+  drivers::BusCounters counters_{};
+};
+
+std::string rate_text(std::uint32_t bps) {
+  char buf[32];
+  if (bps % 1'000'000 == 0) {
+    std::snprintf(buf, sizeof buf, "%u Mbit/s", bps / 1'000'000);
+  } else {
+    std::snprintf(buf, sizeof buf, "%u kbit/s", bps / 1000);
+  }
+  return buf;
+}
+
+// --- configure ---------------------------------------------------------------------------------
+struct Configured {
+  config::RobotConfig cfg;
+  control::Tables tables;
+  std::vector<std::string> interfaces;  //!< OS interface of configured bus b
+  rt::ControllerOptions controller;
+  rt::BootOptions boot;
+  std::uint64_t max_cycles = 0;         //!< safety bound of the loop [cycles]
+};
+
+//! @throws on any configuration problem (the caller exits with 2).
+Configured configure(const Options& o) {
+  Configured c;
+  c.cfg = config::load_robot_config(o.config_path);
+  c.tables = control::load_tables(o.tables_path, c.cfg);
+  rt::check_bus_budget(c.cfg);
+
+  if (!o.bus.empty() && o.bus.size() != c.cfg.buses.size())
+    throw std::invalid_argument("--bus names " + std::to_string(o.bus.size()) +
+                                " interface(s), the configuration has " +
+                                std::to_string(c.cfg.buses.size()) + " bus(es)");
+  for (std::size_t b = 0; b < c.cfg.buses.size(); ++b)
+    c.interfaces.push_back(o.bus.empty() ? c.cfg.buses[b].interface : o.bus[b]);
+  for (std::size_t b = 0; b < c.interfaces.size(); ++b) {
+    if (c.interfaces[b].empty() || c.interfaces[b].size() >= 16)
+      throw std::invalid_argument("interface name '" + c.interfaces[b] + "' for bus " +
+                                  c.cfg.buses[b].name + ": expected 1..15 characters");
+    for (std::size_t k = 0; k < b; ++k)
+      if (c.interfaces[k] == c.interfaces[b])
+        throw std::invalid_argument("interface " + c.interfaces[b] + " given for buses " +
+                                    c.cfg.buses[k].name + " and " + c.cfg.buses[b].name);
+  }
+  if (o.priority < 0 || o.priority > 99)
+    throw std::invalid_argument("--priority: expected 0..99, found " + std::to_string(o.priority));
+  if (o.report_every_s < 0)
+    throw std::invalid_argument("--report-every: expected >= 0 s");
+  if (o.feedback_timeout == 0)
+    throw std::invalid_argument("--feedback-timeout: expected >= 1 cycle");
+  if (o.trace_capacity < 2 || (o.trace_capacity & (o.trace_capacity - 1)) != 0)
+    throw std::invalid_argument("--trace-capacity: expected a power of two >= 2, found " +
+                                std::to_string(o.trace_capacity));
+
+  c.boot.heartbeat_ms = o.heartbeat_ms;
+  c.controller.heartbeat_timeout_ms = 3U * o.heartbeat_ms;  // three heartbeats missed
+  c.controller.supervisor.feedback_timeout_cycles = o.feedback_timeout;
+  c.controller.supervisor.max_consecutive_overruns = o.max_overruns;
+  const auto& co = c.controller;
+  c.max_cycles = c.tables.header.samples + co.enable_timeout_cycles + co.settle_cycles +
+                 co.final_hold_cycles + co.halt_cycles + 2ULL * co.stop_timeout_cycles + 100;
+
+  // Everything the controller checks (tables vs configuration, sizes), before any socket.
+  NullBus null_bus(c.cfg);
+  rt::Controller probe(c.cfg, c.tables, null_bus, {}, c.controller);
+  (void)probe;
+  return c;
+}
+
+void print_plan(const Configured& c, const Options& o) {
+  const auto plan = rt::cycle_plan(c.cfg);
+  const auto& h = c.tables.header;
+  std::printf("configure: robot %s, %zu joint(s), control period %u us\n", c.cfg.robot.c_str(),
+              c.cfg.joints.size(), c.cfg.control_period_us);
+  std::printf("configure: tables %s: trajectory '%s', iteration %u, %zu samples (%.3f s)\n",
+              o.tables_path.c_str(), h.trajectory.c_str(), h.iteration, h.samples,
+              static_cast<double>(h.samples) * h.sample_period_s);
+  std::printf("configure: %-6s %-10s %-22s %6s %10s %7s %6s\n", "bus", "interface", "bit rate",
+              "frames", "busy [us]", "load", "limit");
+  for (std::size_t b = 0; b < c.cfg.buses.size(); ++b) {
+    const auto& bus = c.cfg.buses[b];
+    std::string rate = rate_text(bus.bitrate);
+    if (bus.fd_data_bitrate != 0) rate += " / FD " + rate_text(bus.fd_data_bitrate);
+    std::printf("configure: %-6s %-10s %-22s %6zu %10.1f %6.1f%% %5.0f%%\n", bus.name.c_str(),
+                c.interfaces[b].c_str(), rate.c_str(), plan[b].frames.size(),
+                plan[b].load.busy_ns / 1000.0, 100.0 * plan[b].load.fraction,
+                100.0 * bus.load_limit);
+  }
+  for (const auto& j : c.cfg.joints)
+    std::printf("configure: joint %-4s node %3u on %s (%s)\n", j.name.c_str(), j.node,
+                j.bus.c_str(), c.interfaces[c.cfg.bus_index(j.bus)].c_str());
+  if (c.cfg.imu)
+    std::printf("configure: imu        node %3u on %s (%s)\n", c.cfg.imu->node,
+                c.cfg.imu->bus.c_str(), c.interfaces[c.cfg.bus_index(c.cfg.imu->bus)].c_str());
+  const auto& co = c.controller;
+  std::printf(
+      "configure: enable <= %u, settle %u, play %zu, hold %u cycles; heartbeat %u ms (timeout "
+      "%u ms), feedback timeout %u cycles, stop after %u consecutive overruns; bound %" PRIu64
+      " cycles\n",
+      co.enable_timeout_cycles, co.settle_cycles, h.samples, co.final_hold_cycles,
+      c.boot.heartbeat_ms, co.heartbeat_timeout_ms, co.supervisor.feedback_timeout_cycles,
+      co.supervisor.max_consecutive_overruns, c.max_cycles);
+  std::printf("configure: ok (all checks passed)\n");
+  std::fflush(stdout);
+}
+
+// --- status line (a non-real-time thread reading what the loop publishes) ----------------------
+struct LiveStatus {
+  std::atomic<std::uint64_t> cycles{0};
+  std::atomic<std::uint64_t> overruns{0};
+  std::atomic<std::int64_t> max_latency_ns{0};
+  std::atomic<std::uint8_t> phase{0};
+  std::atomic<std::uint64_t> sample{0};
+  std::array<std::atomic<std::uint16_t>, rt::kMaxJoints> statusword{};
+  std::atomic<bool> finished{false};
+};
+
+void report_loop(LiveStatus& s, double every_s, std::size_t joints) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto next = t0 + std::chrono::duration<double>(every_s);
+  while (!s.finished.load(std::memory_order_relaxed)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const auto now = std::chrono::steady_clock::now();
+    if (now < next) continue;
+    next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(every_s));
+    std::string sw;
+    for (std::size_t j = 0; j < joints; ++j) {
+      char b[8];
+      std::snprintf(b, sizeof b, " %04X", s.statusword[j].load(std::memory_order_relaxed));
+      sw += b;
+    }
+    std::printf("status: %.1f s cycle %" PRIu64 " phase %s sample %" PRIu64 " overruns %" PRIu64
+                " max latency %.0f us statuswords%s\n",
+                std::chrono::duration<double>(now - t0).count(),
+                s.cycles.load(std::memory_order_relaxed),
+                std::string(rt::to_string(static_cast<rt::Phase>(s.phase.load()))).c_str(),
+                s.sample.load(std::memory_order_relaxed),
+                s.overruns.load(std::memory_order_relaxed),
+                static_cast<double>(s.max_latency_ns.load(std::memory_order_relaxed)) / 1000.0,
+                sw.c_str());
+    std::fflush(stdout);
+  }
+}
+
+void print_setup(const char* what, const rt::SetupResult& r) {
+  std::printf("activate: %-14s %s: %s\n", what, r.ok ? "ok" : r.warning() ? "warning" : "error",
+              r.message.c_str());
+}
+
+double us(double ns) { return ns / 1000.0; }
+
+// --- activate, cyclic, report ------------------------------------------------------------------
+int run(const Options& o, Configured& c) {
+  namespace co = drivers::canopen;
+  const auto& cfg = c.cfg;
+
+  // Activate: links. Own messages on: the trace sees the controller's frames as TX echoes.
+  drivers::SocketCanOptions so;
+  so.interfaces = c.interfaces;
+  so.receive_own = true;
+  so.enable_fd = true;
+  so.rcvbuf_bytes = 1 << 20;  // room for a boot's burst and a late cycle (kernel may cap it)
+  std::unique_ptr<drivers::SocketCanBus> bus;
+  try {
+    bus = std::make_unique<drivers::SocketCanBus>(so);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ilcan-rt: cannot open the CAN interfaces: %s\n", e.what());
+    return kExitStopped;
+  }
+  for (std::size_t b = 0; b < c.interfaces.size(); ++b) {
+    const bool want_fd = cfg.buses[b].fd_data_bitrate != 0;
+    std::printf("activate: opened %s for bus %s (%s)\n", c.interfaces[b].c_str(),
+                cfg.buses[b].name.c_str(), bus->fd_capable(b) ? "CAN FD" : "classic CAN");
+    if (want_fd && !bus->fd_capable(b)) {
+      std::fprintf(stderr,
+                   "ilcan-rt: bus %s is configured as CAN FD but %s is not FD-capable (mtu 72 "
+                   "expected)\n",
+                   cfg.buses[b].name.c_str(), c.interfaces[b].c_str());
+      return kExitStopped;
+    }
+  }
+
+  // The trace writer thread (SocketCAN stamps are wall-clock already: epoch 0).
+  rt::TraceRecorder trace(o.trace_path, c.interfaces, o.trace_capacity, 0);
+  trace.start();
+  std::printf("activate: trace -> %s (ring %zu frames, writer thread started)\n",
+              o.trace_path.c_str(), o.trace_capacity);
+
+  LiveStatus status;
+  std::thread reporter;
+  if (o.report_every_s > 0)
+    reporter = std::thread(report_loop, std::ref(status), o.report_every_s, cfg.joints.size());
+  struct Join {
+    LiveStatus& s;
+    std::thread& t;
+    ~Join() {
+      s.finished.store(true);
+      if (t.joinable()) t.join();
+    }
+  } join{status, reporter};
+
+  // Boot over SDO on the wall clock; a signal aborts it (nothing is enabled yet).
+  co::BusClock wall = co::wall_clock();
+  co::BusClock clock{wall.now, [w = wall.wait](std::int64_t until) {
+                       if (g_signal.load(std::memory_order_relaxed) != 0)
+                         throw std::runtime_error("interrupted by signal " +
+                                                  std::to_string(g_signal.load()));
+                       w(until);
+                     }};
+  try {
+    co::SdoRunner runner(*bus, clock, [&trace](const drivers::RxFrame& f) {
+      (void)trace.record(f);
+    });
+    std::printf("activate: booting %zu drive(s)%s over SDO ...\n", cfg.joints.size(),
+                cfg.imu ? " and the IMU" : "");
+    std::fflush(stdout);
+    const auto infos = rt::boot_devices(runner, cfg, {}, c.boot);
+    std::printf("activate: boot ok (%zu drive(s) in CST, heartbeat %u ms, NMT started), %" PRIu64
+                " frames received\n",
+                infos.size(), c.boot.heartbeat_ms, runner.frames_received());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ilcan-rt: boot failed: %s\n", e.what());
+    trace.close();
+    std::printf("trace: %" PRIu64 " frames written, %" PRIu64 " dropped -> %s\n", trace.written(),
+                trace.dropped(), o.trace_path.c_str());
+    return kExitStopped;
+  }
+
+  rt::Controller controller(cfg, c.tables, *bus, {}, c.controller);
+  controller.exchange().set_frame_observer(&rt::TraceRecorder::observer, &trace);
+  rt::CycleTelemetry telemetry(static_cast<std::int64_t>(cfg.control_period_us) * 1000);
+
+  // Real-time setup of this thread, after every allocation and helper thread.
+  print_setup("lock memory", rt::lock_memory());
+  print_setup("prefault stack", rt::prefault_stack(512 * 1024));
+  if (o.priority > 0) {
+    print_setup("SCHED_FIFO", rt::set_sched_fifo(o.priority));
+  } else {
+    std::printf("activate: %-14s skipped (--priority 0)\n", "SCHED_FIFO");
+  }
+  if (o.cpu >= 0) {
+    const rt::SetupResult r = rt::set_cpu_affinity(o.cpu);
+    print_setup("CPU affinity", r);
+  } else {
+    std::printf("activate: %-14s skipped (no --cpu)\n", "CPU affinity");
+  }
+  std::fflush(stdout);
+
+  // Cyclic.
+  rt::MonotonicClock mono;
+  const std::int64_t period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
+  g_controller.store(&controller, std::memory_order_release);
+  if (const int sig = g_signal.load(); sig != 0) controller.request_stop(sig);
+  const std::int64_t t_start = mono.now_ns();
+  controller.activate(t_start);
+  rt::PeriodicTimer timer(mono, period_ns, t_start + period_ns, rt::OverrunPolicy::kSkip);
+  std::uint64_t clock_errors = 0;
+  bool bounded = false;
+  std::uint64_t extra = 0;
+  while (!controller.done()) {
+    const rt::Tick tick = timer.wait();
+    if (tick.status == rt::SleepStatus::kError) ++clock_errors;
+    const rt::CycleInfo info = controller.cycle(tick.woke_ns);
+    const std::int64_t end = mono.now_ns();
+    (void)telemetry.record({tick.period_ns, end - tick.woke_ns, tick.latency_ns, tick.skipped});
+    controller.note_overruns(telemetry.consecutive_overruns());
+
+    status.cycles.store(info.cycle + 1, std::memory_order_relaxed);
+    status.phase.store(static_cast<std::uint8_t>(info.phase), std::memory_order_relaxed);
+    status.sample.store(info.sample, std::memory_order_relaxed);
+    status.overruns.store(telemetry.overruns(), std::memory_order_relaxed);
+    status.max_latency_ns.store(telemetry.latency().max_ns(), std::memory_order_relaxed);
+    for (std::size_t j = 0; j < cfg.joints.size(); ++j)
+      status.statusword[j].store(controller.statusword(j), std::memory_order_relaxed);
+
+    // Safety bound: the lifecycle ends by itself well before this; if not, stop it.
+    if (!bounded && controller.cycles() >= c.max_cycles) {
+      bounded = true;
+      controller.request_stop();
+    }
+    if (bounded && ++extra > 2000) break;
+  }
+  g_controller.store(nullptr, std::memory_order_release);
+  const std::int64_t t_end = mono.now_ns();
+
+  // The echoes of the last frames (NMT stop) still belong in the trace.
+  {
+    std::array<drivers::RxFrame, 64> rx{};
+    const std::int64_t until = mono.now_ns() + 20'000'000;
+    while (mono.now_ns() < until) {
+      const std::size_t n = bus->receive(rx);
+      for (std::size_t i = 0; i < n; ++i) (void)trace.record(rx[i]);
+      if (n == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
+  std::string trace_error;
+  try {
+    trace.close();
+  } catch (const std::exception& e) {
+    trace_error = e.what();
+  }
+
+  // Report.
+  std::printf("\nreport: %" PRIu64 " cycles in %.3f s, table started at cycle %" PRId64 "\n",
+              controller.cycles(), static_cast<double>(t_end - t_start) * 1e-9,
+              controller.play_start_cycle());
+  const auto line = [](const char* name, const rt::Distribution& d) {
+    std::printf("report: %-8s min %9.1f  mean %9.1f  p99 %9.1f  max %9.1f us\n", name,
+                us(static_cast<double>(d.min_ns())), us(d.mean_ns()),
+                us(static_cast<double>(d.quantile_ns(0.99))), us(static_cast<double>(d.max_ns())));
+  };
+  line("period", telemetry.period());
+  line("exec", telemetry.exec());
+  line("latency", telemetry.latency());
+  std::printf("report: overruns %" PRIu64 " (max %" PRIu64 " in a row), grid points skipped %" PRIu64
+              ", clock errors %" PRIu64 "\n",
+              telemetry.overruns(), telemetry.max_consecutive_overruns(), telemetry.skipped(),
+              clock_errors);
+  if (o.histograms) std::printf("%s", rt::format_report(telemetry, true).c_str());
+  for (std::size_t b = 0; b < c.interfaces.size(); ++b) {
+    const drivers::BusCounters& k = bus->counters(b);
+    std::printf("report: %-8s tx %" PRIu64 " rx %" PRIu64 " (error frames %" PRIu64
+                ") tx ENOBUFS %" PRIu64 " EAGAIN %" PRIu64 " rx dropped %" PRIu64
+                " os errors %" PRIu64 "\n",
+                c.interfaces[b].c_str(), k.tx_frames, k.rx_frames, k.rx_error_frames,
+                k.tx_enobufs, k.tx_eagain, k.rx_dropped, k.os_errors);
+  }
+  const bool trace_ok = trace.dropped() == 0 && trace_error.empty();
+  std::printf("report: trace %" PRIu64 " frames written, %" PRIu64 " dropped -> %s%s%s\n",
+              trace.written(), trace.dropped(), o.trace_path.c_str(),
+              trace_ok ? "" : "  ERROR: trace incomplete", trace_error.empty() ? "" : ": ");
+  if (!trace_error.empty()) std::printf("report: %s\n", trace_error.c_str());
+  if (controller.supervisor().later_causes() > 0)
+    std::printf("report: %" PRIu64 " later stop cause(s) after the first\n",
+                controller.supervisor().later_causes());
+  if (controller.completed()) {
+    std::printf("report: completed: the table played to its end, drives disabled, NMT stopped\n");
+  } else {
+    const std::string why = controller.reason().stopped()
+                                ? rt::describe(controller.reason(), cfg)
+                                : std::string("the loop bound was reached");
+    std::printf("report: STOPPED: %s\n", why.c_str());
+  }
+  std::fflush(stdout);
+  if (!controller.completed()) return kExitStopped;
+  return trace_ok ? kExitCompleted : kExitTrace;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  CLI::App app{
+      "ilcan-rt — plays one tables file on the robot over SocketCAN at the configured control "
+      "period and records the candump trace the offline tool learns from.\n"
+      "configure (config, tables, bus budget) -> activate (links, trace, CiA 402 boot over SDO, "
+      "real-time setup) -> cyclic -> shutdown -> report.\n"
+      "Stop with SIGINT/SIGTERM: a controlled halt, then the drives are disabled."};
+  app.footer(
+      "Exit codes: 0 completed (table played, normal shutdown, trace complete); 1 stopped for "
+      "another reason (operator, supervisor, boot or bus failure); 2 usage or configuration "
+      "error (nothing opened or sent); 3 completed but the trace lost frames.");
+  app.add_option("-c,--config", o.config_path, "robot configuration YAML (e.g. config/default.yaml)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("-t,--tables", o.tables_path,
+                 "tables file of this iteration (validated against the configuration)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--trace", o.trace_path,
+                 "candump -l log written by the controller (every frame, both directions)")
+      ->required();
+  app.add_option("--bus", o.bus,
+                 "interfaces for the configured buses, in configuration order, comma separated "
+                 "(e.g. vcan0,vcan1,vcan2); default: each bus's configured interface")
+      ->delimiter(',');
+  app.add_option("--priority", o.priority,
+                 "SCHED_FIFO priority of the control loop, 1..99 (0: leave the scheduling "
+                 "policy alone); needs CAP_SYS_NICE, else a warning")
+      ->capture_default_str();
+  app.add_option("--cpu", o.cpu, "pin the control loop to this CPU (e.g. an isolcpus one)");
+  app.add_flag("--dry-run", o.dry_run,
+               "configure only: check everything, print the plan, open nothing, exit 0");
+  app.add_option("--report-every", o.report_every_s,
+                 "print a status line every S seconds from a non-real-time thread (0: off)")
+      ->capture_default_str();
+  app.add_option("--heartbeat-ms", o.heartbeat_ms,
+                 "producer heartbeat every device is given at boot [ms]; the controller stops "
+                 "when one is silent for 3 periods (0: no heartbeats)")
+      ->capture_default_str();
+  app.add_option("--feedback-timeout", o.feedback_timeout,
+                 "cycles a drive may stay without a TPDO before an immediate stop (raise it "
+                 "only on slow test machines)")
+      ->capture_default_str();
+  app.add_option("--max-overruns", o.max_overruns,
+                 "consecutive overruns before a controlled halt (raise it only on slow test "
+                 "machines)")
+      ->capture_default_str();
+  app.add_option("--trace-capacity", o.trace_capacity,
+                 "frames the trace ring holds (power of two)")
+      ->capture_default_str();
+  app.add_flag("--histograms", o.histograms, "print the telemetry histograms in the report");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : kExitConfig;
+  }
+
+  install_signal_handlers();
+  std::optional<Configured> c;
+  try {
+    c.emplace(configure(o));
+  } catch (const std::exception& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "ilcan-rt: configuration error: %s\n", e.what());
+    return kExitConfig;
+  }
+  print_plan(*c, o);
+  if (o.dry_run) {
+    std::printf("dry run: nothing opened, nothing sent\n");
+    return 0;
+  }
+  try {
+    return run(o, *c);
+  } catch (const std::exception& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "ilcan-rt: %s\n", e.what());
+    return kExitStopped;
+  }
+}

@@ -1,0 +1,168 @@
+#!/usr/bin/env bash
+# ilcan-rt against `ilcan sim` as separate processes on real SocketCAN (vcan0..vcan2, the
+# default robot's three buses), with real `candump -l` capturing the same buses:
+#   - `ilcan sim --write-table` makes a short gravity-compensated joint move from the home
+#     posture (the sim starts there), `ilcan-rt --dry-run` accepts it;
+#   - ilcan-rt boots the six drives and the IMU over SDO, enables them, plays the table,
+#     shuts down, and exits 0 (completed);
+#   - its own trace (--trace) and candump's capture hold the same frames (ids, data, order) per
+#     interface, ignoring timestamps: the controller's trace is a contiguous stretch of what
+#     candump saw, from its first frame (the boot) to its last (the NMT stop echoes);
+#   - every drive reported operation enabled (statusword & 0x6F == 0x27) in a TPDO, and the
+#     sim's tracker saw the TCP move.
+# The VM is slow: overruns are counted and printed, never asserted; the supervisor's overrun
+# and feedback limits are raised for the run (they are real-time rules, not functional ones).
+#
+#   scripts/vcan-vm.sh --buses 3 --fd-buses 0 -- bash tests/vcan/rt_sim_vcan.sh \
+#       build/apps/ilcan build/apps/ilcan-rt .                       (ctest: vcan_rt_sim)
+set -euo pipefail
+
+ilcan=${1:?usage: rt_sim_vcan.sh ILCAN ILCAN_RT SOURCE_DIR}
+ilcan_rt=${2:?}
+src=${3:?}
+cfg=$src/config/default.yaml
+buses=vcan0,vcan1,vcan2
+
+fail() {
+  echo "FAIL: $*"
+  exit 1
+}
+ok() { echo "ok - $*"; }
+
+for dev in vcan0 vcan1 vcan2; do
+  [[ -e /sys/class/net/$dev ]] || fail "no $dev here; run this through scripts/vcan-vm.sh"
+done
+
+work=$PWD/rt-sim-vcan.$$
+rm -rf "$work"
+mkdir -p "$work"
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap cleanup EXIT
+t_start=$(date +%s.%N)
+elapsed() { awk -v a="$t_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f s", b - a }'; }
+
+# 1. The table: every joint +3 deg over 0.6 s, then hold; 1.2 s in all.
+"$ilcan" sim --config "$cfg" --write-table "$work/tables.csv" --table-s 1.2 --move-deg 3 \
+  --move-s 0.6 || fail "ilcan sim --write-table"
+"$ilcan_rt" --config "$cfg" --tables "$work/tables.csv" --trace "$work/unused.log" \
+  --bus "$buses" --dry-run >"$work/dry-run.out" || fail "ilcan-rt --dry-run: $(cat "$work/dry-run.out")"
+[[ ! -e $work/unused.log ]] || fail "--dry-run opened the trace"
+grep -q "dry run: nothing opened" "$work/dry-run.out" || fail "dry run output"
+ok "table written, ilcan-rt --dry-run accepts it ($(elapsed))"
+
+# 2. candump -l on the three buses (it writes candump-<date>.log into its working directory).
+mkdir -p "$work/candump"
+(cd "$work/candump" && exec candump -l vcan0 vcan1 vcan2) &
+pids+=($!)
+# 3. The virtual robot.
+"$ilcan" sim --config "$cfg" --bus "$buses" --seed 3 --tracker "$work/tracker.csv" \
+  >"$work/sim.out" 2>&1 &
+sim_pid=$!
+pids+=($sim_pid)
+for ((i = 0; i < 300; i++)); do
+  grep -q "sim: running" "$work/sim.out" 2>/dev/null && break
+  kill -0 "$sim_pid" 2>/dev/null || fail "ilcan sim died: $(cat "$work/sim.out")"
+  sleep 0.1
+done
+grep -q "sim: running" "$work/sim.out" || fail "ilcan sim did not start: $(cat "$work/sim.out")"
+sleep 1  # candump has no ready signal; the controller's first frame must be captured
+ok "candump and ilcan sim running ($(elapsed))"
+
+# 4. The controller.
+set +e
+"$ilcan_rt" --config "$cfg" --tables "$work/tables.csv" --trace "$work/rt.log" --bus "$buses" \
+  --report-every 2 --feedback-timeout 100 --max-overruns 1000000 >"$work/rt.out" 2>&1
+rc=$?
+set -e
+sleep 0.5
+kill -INT "$sim_pid"
+wait "$sim_pid" || fail "ilcan sim exited with $?"
+kill -INT "${pids[0]}"
+wait "${pids[0]}" || true
+pids=()
+echo "--- ilcan-rt output"
+cat "$work/rt.out"
+echo "--- ilcan sim output (last lines)"
+tail -n 5 "$work/sim.out"
+echo "---"
+[[ $rc == 0 ]] || fail "ilcan-rt exited with $rc (expected 0: completed)"
+grep -q "report: completed" "$work/rt.out" || fail "ilcan-rt did not report completion"
+ok "ilcan-rt completed and exited 0 ($(elapsed))"
+grep "report: overruns" "$work/rt.out" | sed "s/^report: /ilcan-rt (${ILCAN_VCAN_RUNNER:-?}, counted, not asserted): /"
+grep "sim: stopped" "$work/sim.out" | sed 's/^sim: /ilcan sim: /'
+
+# 5. Both traces decode to the same frames, and what they say.
+capture=$(ls "$work"/candump/candump-*.log | head -n 1)
+[[ -s $capture ]] || fail "candump wrote nothing"
+/usr/bin/python3 - "$work/rt.log" "$capture" "$work/tracker.csv" <<'EOF'
+import sys, math
+
+def frames(path):
+    """iface -> ["id#data", ...] in file order; timestamps and R/T flags ignored."""
+    per = {}
+    n = 0
+    with open(path) as f:
+        for line in f:
+            p = line.split()
+            if len(p) < 3 or not p[0].startswith("("):
+                continue  # DROPCOUNT and other notes
+            per.setdefault(p[1], []).append(p[2].upper())
+            n += 1
+    return per, n
+
+rt, n_rt = frames(sys.argv[1])
+cd, n_cd = frames(sys.argv[2])
+print(f"traces: ilcan-rt {n_rt} frames, candump {n_cd} frames")
+if n_rt < 3000:
+    sys.exit(f"FAIL: the controller's trace has only {n_rt} frames")
+for iface in sorted(set(rt) | set(cd)):
+    a, b = rt.get(iface, []), cd.get(iface, [])
+    if not a:
+        sys.exit(f"FAIL: {iface}: nothing in the controller's trace")
+    # The controller's trace must be a contiguous stretch of candump's: find its first frame.
+    starts = [i for i in range(len(b) - len(a) + 1) if b[i] == a[0]]
+    match = next((i for i in starts if b[i:i + len(a)] == a), None)
+    if match is None:
+        # Show the first difference from the best start for the record.
+        i0 = starts[0] if starts else 0
+        k = next((k for k in range(min(len(a), len(b) - i0)) if a[k] != b[i0 + k]), None)
+        sys.exit(f"FAIL: {iface}: controller trace ({len(a)} frames) is not a stretch of the "
+                 f"candump capture ({len(b)} frames); first difference at frame {k}: "
+                 f"rt {a[k] if k is not None else '-'} vs candump "
+                 f"{b[i0 + k] if k is not None and i0 + k < len(b) else '-'}")
+    print(f"ok - {iface}: {len(a)} frames identical to candump's frames "
+          f"{match}..{match + len(a) - 1} of {len(b)}")
+
+# Every drive reported operation enabled (TPDO1 0x180+n: statusword first, little endian).
+enabled = set()
+for iface, fl in rt.items():
+    for fr in fl:
+        cid, _, data = fr.partition("#")
+        if len(cid) == 3 and 0x181 <= int(cid, 16) <= 0x186 and len(data) == 16:
+            sw = int(data[2:4] + data[0:2], 16)
+            if sw & 0x6F == 0x27:
+                enabled.add(int(cid, 16) - 0x180)
+if enabled != set(range(1, 7)):
+    sys.exit(f"FAIL: drives seen in operation enabled: {sorted(enabled)} (expected 1..6)")
+print("ok - every drive (nodes 1..6) reported operation enabled")
+
+# The TCP moved: tracker start vs its farthest point.
+rows = []
+with open(sys.argv[3]) as f:
+    next(f)
+    for line in f:
+        rows.append([float(v) for v in line.split(",")])
+if len(rows) < 1000:
+    sys.exit(f"FAIL: tracker has {len(rows)} samples")
+p0 = rows[0][1:4]
+d = max(math.dist(p0, r[1:4]) for r in rows)
+print(f"ok - the TCP moved up to {1000 * d:.1f} mm ({len(rows)} tracker samples)")
+if d < 0.02:
+    sys.exit("FAIL: the TCP moved less than 20 mm")
+EOF
+rm -rf "$work"
+echo "PASS: ilcan-rt against ilcan sim on ${ILCAN_VCAN_RUNNER:-?} vcan ($(elapsed), kernel $(uname -r))"
