@@ -72,9 +72,12 @@ void Controller::measure() noexcept {
     const double q = static_cast<double>(static_cast<std::int64_t>(f.position) +
                                          turns_[j] * (std::int64_t{1} << 32)) *
                      rad_per_count_[j];
-    qd_[j] = seen_[j] ? (q - q_[j]) / period_s_ : 0.0;
+    // Over the cycles since the last TPDO: a TPDO lost on the bus must not double the speed.
+    const auto dt_cycles = static_cast<double>(std::max<std::uint64_t>(1, cycle_ - seen_cycle_[j]));
+    qd_[j] = seen_[j] ? (q - q_[j]) / (dt_cycles * period_s_) : 0.0;
     q_[j] = q;
     seen_[j] = true;
+    seen_cycle_[j] = cycle_;
   }
 }
 
@@ -151,6 +154,12 @@ CycleInfo Controller::cycle(std::int64_t now_ns) noexcept {
     }
   }
   if (supervisor_.stopped() && phase_ < Phase::kHalting) begin_stop();
+  // Control lost during a controlled halt (supervisor.hpp, escalation): stop at once.
+  if (phase_ == Phase::kHalting && supervisor_.escalation().stopped()) {
+    for (auto& m : master_) m.quick_stop();
+    phase_ = Phase::kQuickStop;
+    phase_cycles_ = 0;
+  }
 
   // The law.
   switch (phase_) {

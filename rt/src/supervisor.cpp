@@ -146,6 +146,9 @@ Supervisor::Supervisor(const config::RobotConfig& cfg, const SupervisorOptions& 
 void Supervisor::trip(const StopReason& r) noexcept {
   if (reason_.stopped()) {
     ++later_;
+    if (!escalation_.stopped() && reason_.category() == StopCategory::kControlled &&
+        r.category() == StopCategory::kImmediate)
+      escalation_ = r;
     return;
   }
   reason_ = r;

@@ -15,7 +15,8 @@
 //   kHolding    after the last sample: hold the final reference for final_hold_cycles, then
 //               a normal shutdown (as a controlled halt with no cause).
 //   kHalting    controlled halt (supervisor.hpp): hold the motor positions the stop began at
-//               with that sample's feedforward for halt_cycles.
+//               with that sample's feedforward for halt_cycles; an immediate cause found
+//               meanwhile (Supervisor::escalation) ends the halt at once with a quick stop.
 //   kQuickStop  zero torque + quick stop on every drive until each is in quick stop active or
 //               switch on disabled (or stop_timeout_cycles), then
 //   kDisabling  disable voltage until every drive is switch on disabled (or the timeout), then
@@ -139,6 +140,7 @@ class Controller {
   std::array<std::int32_t, kMaxJoints> last_counts_{};
   std::array<std::int64_t, kMaxJoints> turns_{};      //!< unwrapped I32 overflows
   std::array<bool, kMaxJoints> seen_{};
+  std::array<std::uint64_t, kMaxJoints> seen_cycle_{};  //!< cycle of the last TPDO1
   std::array<bool, kMaxJoints> enabled_{};
   std::array<double, kMaxJoints> u_{};                //!< command [Nm]
   std::array<double, kMaxJoints> hold_ref_{};         //!< controlled halt reference [rad]

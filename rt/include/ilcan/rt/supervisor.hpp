@@ -18,7 +18,9 @@
 //               error-passive, `max_consecutive_overruns` overruns in a row, an operator stop
 //               (SIGINT/SIGTERM).
 // Overruns below the limit are counted (telemetry) and survived. A stop is latched: the first
-// cause wins and stays; later causes only count.
+// cause wins and stays; later causes only count — except that the first immediate cause found
+// after a controlled one is kept as escalation(): control was lost during the halt, so the
+// controller cuts the halt short with an immediate stop.
 //
 // Cyclic calls are noexcept, allocation-free and lock-free.
 #pragma once
@@ -117,6 +119,8 @@ class Supervisor {
   [[nodiscard]] bool stopped() const noexcept { return reason_.stopped(); }
   //! Causes found after the first one (not latched), ever.
   [[nodiscard]] std::uint64_t later_causes() const noexcept { return later_; }
+  //! The first kImmediate cause found after a kControlled first cause (cause kNone if none).
+  [[nodiscard]] const StopReason& escalation() const noexcept { return escalation_; }
   [[nodiscard]] const SupervisorOptions& options() const noexcept { return options_; }
 
  private:
@@ -130,6 +134,7 @@ class Supervisor {
   std::size_t n_ = 0;
   std::array<Limits, kMaxJoints> limits_{};
   StopReason reason_{};
+  StopReason escalation_{};
   std::uint64_t later_ = 0;
 };
 

@@ -1,0 +1,441 @@
+// The real controller against the virtual robot in lockstep, with a fault injected mid-run: each
+// stop cause ends with the expected cause and stop category, the drives end in switch on
+// disabled (a faulted drive in fault — never left enabled), NMT stop went out on every bus and
+// the stop is reported. The loop is written out (as study/src/lockstep.cpp) so that faults can
+// be injected between cycles; error frames, which a SimPort cannot send, come from a CanBus
+// decorator in front of the controller's port.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/control/tables.hpp"
+#include "ilcan/drivers/canopen.hpp"
+#include "ilcan/drivers/error_frame.hpp"
+#include "ilcan/drivers/sdo_runner.hpp"
+#include "ilcan/model/dynamics.hpp"
+#include "ilcan/model/robot_model.hpp"
+#include "ilcan/rt/controller.hpp"
+#include "ilcan/rt/device_boot.hpp"
+#include "ilcan/sim/device_rig.hpp"
+#include "ilcan/sim/robot_physics.hpp"
+
+using namespace ilcan;
+namespace co = drivers::canopen;
+using rt::Phase;
+using rt::StopCategory;
+using rt::StopCause;
+
+namespace {
+
+constexpr std::int64_t kPeriod = 1'000'000;  // [ns]
+constexpr std::uint64_t kFaultCycle = 500;   // the table plays from ~cycle 210 on
+
+config::RobotConfig default_config() {
+  return config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
+}
+
+// A gravity-compensated joint move (as tests/integration/lockstep_run_test.cpp): q_l(t) =
+// q_home + a·(1 − cos(π t/T_m))/2 on every joint; motor reference N (q_l + K⁻¹ G(q_l)),
+// feedforward G(q_l)/N.
+control::Tables joint_move(const config::RobotConfig& cfg, double amplitude_rad, double move_s,
+                           std::size_t samples) {
+  control::TablesHeader h;
+  h.robot = cfg.robot;
+  h.trajectory = "joint-move";
+  h.sample_period_s = static_cast<double>(cfg.control_period_us) * 1e-6;
+  h.joints = cfg.joints.size();
+  h.samples = samples;
+  control::Tables t = control::Tables::zeros(h);
+  const model::RobotModel m = model::RobotModel::from_config(cfg);
+  model::ModelWorkspace ws(m);
+  for (std::size_t j = 0; j < samples; ++j) {
+    const double ts = std::min(static_cast<double>(j) * h.sample_period_s, move_s);
+    const double s = 0.5 * (1.0 - std::cos(std::numbers::pi * ts / move_s));
+    const model::JointVector q = sim::home_posture() + model::JointVector::Constant(amplitude_rad * s);
+    const model::JointVector G = model::gravity_torque(m, ws, q);
+    for (std::size_t i = 0; i < h.joints; ++i) {
+      const auto& jc = cfg.joints[i];
+      const int ii = static_cast<int>(i);
+      t.reference_rad[t.at(j, i)] = jc.gear_ratio * (q(ii) + G(ii) / jc.elastic.stiffness);
+      t.feedforward_Nm[t.at(j, i)] = G(ii) / jc.gear_ratio;
+    }
+  }
+  return t;
+}
+
+// In front of the controller's port: injects frames into receive() (error frames), drops
+// received frames a filter names, and records the NMT commands the controller sends.
+class FaultBus final : public drivers::CanBus {
+ public:
+  explicit FaultBus(drivers::CanBus& inner) : inner_(inner) {}
+  std::size_t interface_count() const noexcept override { return inner_.interface_count(); }
+  std::string_view interface_name(std::size_t i) const noexcept override {
+    return inner_.interface_name(i);
+  }
+  bool fd_capable(std::size_t i) const noexcept override { return inner_.fd_capable(i); }
+  drivers::SendResult send(std::size_t iface,
+                           std::span<const drivers::CanFrame> frames) noexcept override {
+    for (const auto& f : frames)
+      if (f.id == co::kNmtId && f.len == 2) nmt.push_back({iface, f.data[0], f.data[1]});
+    return inner_.send(iface, frames);
+  }
+  std::size_t receive(std::span<drivers::RxFrame> out) noexcept override {
+    std::size_t n = 0;
+    while (n < out.size() && !inject_.empty()) {
+      out[n++] = inject_.front();
+      inject_.pop_front();
+    }
+    while (n < out.size()) {
+      const std::size_t got = inner_.receive(out.subspan(n, 1));
+      if (got == 0) break;
+      if (drop && drop(out[n])) {
+        ++dropped;
+        continue;
+      }
+      ++n;
+    }
+    return n;
+  }
+  const drivers::BusCounters& counters(std::size_t i) const noexcept override {
+    return inner_.counters(i);
+  }
+  void inject(const drivers::CanFrame& f, std::uint8_t iface) {
+    drivers::RxFrame r;
+    r.frame = f;
+    r.iface = iface;
+    inject_.push_back(r);
+  }
+
+  struct Nmt {
+    std::size_t iface;
+    std::uint8_t command;
+    std::uint8_t node;
+  };
+  std::vector<Nmt> nmt;
+  std::function<bool(const drivers::RxFrame&)> drop;
+  std::uint64_t dropped = 0;
+
+ private:
+  drivers::CanBus& inner_;
+  std::deque<drivers::RxFrame> inject_;
+};
+
+sim::RigOptions rig_options() {
+  sim::RigOptions ro;
+  ro.physics = sim::PhysicsOptions{};
+  ro.physics->seed = 5;
+  ro.physics->initial_q_l = sim::home_posture();
+  return ro;
+}
+
+// One lockstep run with a hook between cycles.
+struct FaultRun {
+  config::RobotConfig cfg;
+  control::Tables tables;
+  sim::DeviceRig rig;
+  FaultBus bus;
+  std::unique_ptr<rt::Controller> ctl;
+  std::int64_t t = 0;
+  std::vector<Phase> phases;  // phase after every cycle
+  std::uint64_t stop_seen_at = 0;
+
+  explicit FaultRun(config::RobotConfig c, control::Tables tb, rt::ControllerOptions o = {})
+      : cfg(std::move(c)), tables(std::move(tb)), rig(cfg, rig_options()), bus(rig.controller()) {
+    co::SdoRunner runner(rig.controller(),
+                         co::sim_clock(rig.network(), [this](std::int64_t) { rig.step_devices(); }));
+    rt::boot_devices(runner, cfg);
+    ctl = std::make_unique<rt::Controller>(cfg, tables, bus, std::vector<std::size_t>{}, o);
+    t = rig.network().now_ns();
+    ctl->activate(t);
+  }
+
+  // Cycles until done (or max); hook(cycle) runs before each cycle.
+  void run(const std::function<void(std::uint64_t)>& hook, std::uint64_t max_cycles = 6000) {
+    while (!ctl->done() && ctl->cycles() < max_cycles) {
+      hook(ctl->cycles());
+      t += kPeriod;
+      rig.run_until(t);
+      const rt::CycleInfo info = ctl->cycle(t);
+      phases.push_back(info.phase);
+      if (ctl->reason().stopped() && stop_seen_at == 0) stop_seen_at = info.cycle;
+    }
+    rig.run_until(t + 5 * kPeriod);  // NMT stop reaches the devices
+  }
+
+  std::uint64_t cycles_in(Phase p) const {
+    std::uint64_t n = 0;
+    for (const Phase q : phases) n += q == p ? 1 : 0;
+    return n;
+  }
+};
+
+// Everything every stop must show. faulted: joints allowed to end in fault.
+void expect_safe_stop(FaultRun& r, StopCause cause, StopCategory category,
+                      std::vector<std::size_t> faulted = {}) {
+  SCOPED_TRACE(rt::describe(r.ctl->reason(), r.cfg));
+  ASSERT_TRUE(r.ctl->done()) << "phase " << rt::to_string(r.ctl->phase());
+  EXPECT_FALSE(r.ctl->completed());
+  EXPECT_EQ(r.ctl->reason().cause, cause) << rt::to_string(r.ctl->reason().cause);
+  EXPECT_EQ(r.ctl->reason().category(), category);
+  // The stop is reported: a message naming the cause and the kind of stop.
+  const std::string text = rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_NE(text.find(std::string(rt::to_string(cause))), std::string::npos) << text;
+  EXPECT_NE(text.find(std::string(rt::to_string(category))), std::string::npos) << text;
+  EXPECT_NE(text.find("cycle " + std::to_string(r.ctl->reason().cycle)), std::string::npos);
+  // Controlled: the halt ran (hold position) before the quick stop; immediate: no halt.
+  if (category == StopCategory::kControlled) {
+    EXPECT_GT(r.cycles_in(Phase::kHalting), 0U);
+  } else {
+    EXPECT_EQ(r.cycles_in(Phase::kHalting), 0U);
+  }
+  EXPECT_GT(r.cycles_in(Phase::kQuickStop) + r.cycles_in(Phase::kDisabling), 0U);
+  for (std::size_t j = 0; j < r.rig.drive_count(); ++j) {
+    const co::DriveState s = r.rig.drive(j).state();
+    const bool may_fault = std::find(faulted.begin(), faulted.end(), j) != faulted.end();
+    if (may_fault) {
+      EXPECT_TRUE(s == co::DriveState::kFault || s == co::DriveState::kSwitchOnDisabled)
+          << "joint " << j << ": " << co::to_string(s);
+    } else {
+      EXPECT_EQ(s, co::DriveState::kSwitchOnDisabled) << "joint " << j << ": " << co::to_string(s);
+    }
+    EXPECT_EQ(r.rig.drive(j).torque_Nm(), 0.0) << j;
+    EXPECT_EQ(r.rig.drive(j).nmt_state(), co::NmtState::kStopped) << j;
+  }
+  // NMT stop (all nodes) once on every bus, as the last thing sent.
+  std::vector<std::size_t> ifaces;
+  for (const auto& n : r.bus.nmt)
+    if (n.command == static_cast<std::uint8_t>(co::NmtCommand::kStop) && n.node == 0)
+      ifaces.push_back(n.iface);
+  EXPECT_EQ(ifaces, (std::vector<std::size_t>{0, 1, 2}));
+}
+
+control::Tables default_move(const config::RobotConfig& cfg) {
+  return joint_move(cfg, 0.1, 0.8, 1200);
+}
+
+TEST(ControllerFaults, WithoutAFaultTheRunCompletes) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([](std::uint64_t) {});
+  ASSERT_TRUE(r.ctl->done());
+  EXPECT_TRUE(r.ctl->completed()) << rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_EQ(r.ctl->reason().cause, StopCause::kNone);
+  EXPECT_GT(r.ctl->play_start_cycle(), 0);
+  EXPECT_LT(static_cast<std::uint64_t>(r.ctl->play_start_cycle()), kFaultCycle - 100);
+  for (std::size_t j = 0; j < 6; ++j)
+    EXPECT_EQ(r.rig.drive(j).state(), co::DriveState::kSwitchOnDisabled) << j;
+}
+
+TEST(ControllerFaults, MutedDriveIsFeedbackMissing) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.rig.drive(2).comm_faults().mute = true;
+  });
+  expect_safe_stop(r, StopCause::kFeedbackMissing, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 2);
+  EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 6);
+}
+
+TEST(ControllerFaults, HeartbeatLoss) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.rig.drive(3).comm_faults().heartbeat_silent = true;
+  });
+  expect_safe_stop(r, StopCause::kHeartbeatLost, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 3);
+  EXPECT_GE(r.ctl->reason().value, 300.0);  // silent for at least the consumer time [ms]
+}
+
+TEST(ControllerFaults, DriveFaultWithEmcy) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.rig.drive(0).inject_fault(0x2310);
+  });
+  expect_safe_stop(r, StopCause::kEmcy, StopCategory::kImmediate, {0});
+  EXPECT_EQ(r.ctl->reason().joint, 0);
+  EXPECT_EQ(r.ctl->reason().value, 0x2310);
+  EXPECT_EQ(r.rig.drive(0).state(), co::DriveState::kFault);  // a fault is not reset by the stop
+}
+
+TEST(ControllerFaults, EmcyWarningWithoutStateChange) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.rig.drive(5).raise_emcy(0x4210);  // excess temperature, warning
+  });
+  expect_safe_stop(r, StopCause::kEmcy, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 5);
+  EXPECT_EQ(r.ctl->reason().value, 0x4210);
+}
+
+TEST(ControllerFaults, DriveLeavingOperationEnabledByItself) {
+  // The drive loses its DC link: it drops to switch on disabled. Its EMCY (0x3220) is lost on
+  // the way (filtered), so only the statusword tells.
+  FaultRun r(default_config(), default_move(default_config()));
+  r.bus.drop = [](const drivers::RxFrame& f) { return f.frame.id == 0x080 + 5; };
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.rig.drive(4).set_main_voltage(false);
+  });
+  expect_safe_stop(r, StopCause::kDriveLeftOperation, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 4);
+  EXPECT_EQ(co::decode_statusword(static_cast<std::uint16_t>(r.ctl->reason().value)),
+            co::DriveState::kSwitchOnDisabled);
+  EXPECT_GT(r.bus.dropped, 0U);
+}
+
+TEST(ControllerFaults, DriveLosingItsDcLinkReportsTheEmcyFirst) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.rig.drive(4).set_main_voltage(false);
+  });
+  expect_safe_stop(r, StopCause::kEmcy, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().value, 0x3220);
+}
+
+TEST(ControllerFaults, BusOffErrorFrame) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.bus.inject(drivers::make_error_frame(drivers::kErrBusOff, 0, 0, 0), 1);
+  });
+  expect_safe_stop(r, StopCause::kBusOff, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().bus, 1);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle);
+}
+
+TEST(ControllerFaults, ErrorPassiveIsAControlledHalt) {
+  FaultRun r(default_config(), default_move(default_config()));
+  std::array<double, 6> q_at_stop{};
+  std::uint64_t halt_seen = 0;
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle)
+      r.bus.inject(drivers::make_error_frame(drivers::kErrCrtl | drivers::kErrCnt,
+                                             drivers::kCtrlTxPassive, 128, 0),
+                   0);
+    if (k == kFaultCycle + 1)
+      for (std::size_t j = 0; j < 6; ++j) q_at_stop[j] = r.ctl->position_rad(j);
+    if (r.ctl->phase() == Phase::kHalting) {
+      ++halt_seen;
+      // Holding: the joints stay near where the halt began. Stopping from the move's ~0.19
+      // rad/s with a 6 Hz position loop overshoots by ~v/ω ≈ 5 mrad (load side); a move that
+      // went on would have covered ~60 mrad more.
+      for (std::size_t j = 0; j < 6; ++j)
+        EXPECT_NEAR((r.ctl->position_rad(j) - q_at_stop[j]) / r.cfg.joints[j].gear_ratio, 0.0,
+                    0.012)
+            << "joint " << j << " cycle " << k;
+    }
+  });
+  expect_safe_stop(r, StopCause::kErrorPassive, StopCategory::kControlled);
+  EXPECT_EQ(r.ctl->reason().bus, 0);
+  EXPECT_GT(halt_seen, 50U);
+}
+
+TEST(ControllerFaults, FollowingErrorFromAReferenceJump) {
+  const auto cfg = default_config();
+  control::Tables t = default_move(cfg);
+  // Joint 2's reference jumps by 4 rad (motor side; its limit is 3 rad) from sample 250 on.
+  for (std::size_t j = 250; j < t.header.samples; ++j) t.reference_rad[t.at(j, 1)] += 4.0;
+  FaultRun r(cfg, t);
+  r.run([](std::uint64_t) {});
+  expect_safe_stop(r, StopCause::kFollowingError, StopCategory::kControlled);
+  EXPECT_EQ(r.ctl->reason().joint, 1);
+  EXPECT_GT(r.ctl->reason().value, 3.0);
+  EXPECT_EQ(r.ctl->reason().limit, 3.0);
+  EXPECT_EQ(r.ctl->reason().cycle, static_cast<std::uint64_t>(r.ctl->play_start_cycle()) + 250);
+}
+
+TEST(ControllerFaults, VelocityLimit) {
+  auto cfg = default_config();
+  cfg.joints[0].limits.velocity_rad_s = 0.1;  // the move peaks at π·0.1/(2·0.8) = 0.196 rad/s
+  FaultRun r(cfg, default_move(cfg));
+  r.run([](std::uint64_t) {});
+  expect_safe_stop(r, StopCause::kVelocityLimit, StopCategory::kControlled);
+  EXPECT_EQ(r.ctl->reason().joint, 0);
+  EXPECT_GT(r.ctl->reason().value, 0.1);
+  EXPECT_LT(r.ctl->reason().value, 0.2);
+}
+
+TEST(ControllerFaults, ALostTpdoDoesNotDoubleTheVelocity) {
+  // Limit 0.3 rad/s, peak 0.196: a velocity from two periods' motion over one period (0.39)
+  // would trip it. Every 7th TPDO of joint 1 is lost on the way.
+  auto cfg = default_config();
+  cfg.joints[0].limits.velocity_rad_s = 0.3;
+  FaultRun r(cfg, default_move(cfg));
+  std::uint64_t n = 0;
+  r.bus.drop = [&n](const drivers::RxFrame& f) {
+    return f.frame.id == 0x181 && !f.tx_echo && (++n % 7) == 0;
+  };
+  r.run([](std::uint64_t) {});
+  EXPECT_TRUE(r.ctl->completed()) << rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_GT(r.bus.dropped, 100U);
+}
+
+TEST(ControllerFaults, ConsecutiveOverruns) {
+  FaultRun r(default_config(), default_move(default_config()));
+  bool stopped_before_limit = false;
+  r.run([&](std::uint64_t k) {
+    // 9 in a row survive, then a good cycle, then 10 in a row stop.
+    if (k >= kFaultCycle && k < kFaultCycle + 9) r.ctl->note_overruns(k - kFaultCycle + 1);
+    if (k == kFaultCycle + 9) {
+      stopped_before_limit = r.ctl->reason().stopped();
+      r.ctl->note_overruns(0);
+    }
+    if (k >= kFaultCycle + 20 && k < kFaultCycle + 30) r.ctl->note_overruns(k - kFaultCycle - 19);
+  });
+  EXPECT_FALSE(stopped_before_limit);
+  expect_safe_stop(r, StopCause::kOverruns, StopCategory::kControlled);
+  EXPECT_EQ(r.ctl->reason().value, 10.0);
+}
+
+TEST(ControllerFaults, OperatorStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.ctl->request_stop(15);
+  });
+  expect_safe_stop(r, StopCause::kOperator, StopCategory::kControlled);
+  // The halt lasts halt_cycles (100) after the cycle it began in.
+  EXPECT_GE(r.cycles_in(Phase::kHalting), 100U);
+  EXPECT_LE(r.cycles_in(Phase::kHalting), 102U);
+  EXPECT_EQ(r.ctl->reason().value, 15.0);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle);
+  EXPECT_NE(rt::describe(r.ctl->reason(), r.cfg).find("signal 15"), std::string::npos);
+}
+
+TEST(ControllerFaults, OperatorStopWhileEnabling) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == 2) r.ctl->request_stop();
+  });
+  // Not yet enabled: nothing to hold, so quick stop straight away.
+  ASSERT_TRUE(r.ctl->done());
+  EXPECT_EQ(r.ctl->reason().cause, StopCause::kOperator);
+  EXPECT_EQ(r.cycles_in(Phase::kHalting), 0U);
+  for (std::size_t j = 0; j < 6; ++j)
+    EXPECT_EQ(r.rig.drive(j).state(), co::DriveState::kSwitchOnDisabled) << j;
+}
+
+TEST(ControllerFaults, ImmediateCauseDuringAControlledHaltEndsTheHaltAtOnce) {
+  rt::ControllerOptions o;
+  o.halt_cycles = 1000;
+  FaultRun r(default_config(), default_move(default_config()), o);
+  std::uint64_t quick_stop_at = 0;
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.ctl->request_stop();
+    if (k == kFaultCycle + 50) r.rig.drive(1).inject_fault(0x2310);
+    if (quick_stop_at == 0 && r.ctl->phase() == Phase::kQuickStop) quick_stop_at = k;
+  });
+  expect_safe_stop(r, StopCause::kOperator, StopCategory::kControlled, {1});
+  EXPECT_EQ(r.ctl->supervisor().escalation().cause, StopCause::kEmcy);
+  EXPECT_EQ(r.ctl->supervisor().escalation().joint, 1);
+  EXPECT_LE(r.cycles_in(Phase::kHalting), 52U);
+  ASSERT_GT(quick_stop_at, 0U);
+  EXPECT_LT(quick_stop_at, kFaultCycle + 60) << "the halt went on after the drive fault";
+}
+
+}  // namespace
