@@ -7,8 +7,10 @@ endif()
 add_executable(ilcan_rt_alloc_tests rt_alloc_test.cpp)
 target_link_libraries(ilcan_rt_alloc_tests PRIVATE ilcan_test_main ilcan::rt ilcan_warnings)
 if(TARGET ilcan::sim)
-  # The cyclic bus exchange with the CiA 402 master, against the emulated robot.
-  target_sources(ilcan_rt_alloc_tests PRIVATE bus_exchange_alloc_test.cpp)
+  # The cyclic bus exchange with the CiA 402 master, against the emulated robot; the whole
+  # controller cycle against the virtual robot (sim with physics).
+  target_sources(ilcan_rt_alloc_tests PRIVATE bus_exchange_alloc_test.cpp
+                                              controller_alloc_test.cpp)
   target_link_libraries(ilcan_rt_alloc_tests PRIVATE ilcan::sim)
   target_compile_definitions(ilcan_rt_alloc_tests PRIVATE ILCAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
