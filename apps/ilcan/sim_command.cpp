@@ -12,6 +12,7 @@
 // posture instead (the nominal model's G(q), reference N (q + K⁻¹ G), feedforward G/N), for a
 // first run or a test; it opens no bus.
 #if defined(ILCAN_HAVE_SIM)
+#include <poll.h>
 #include <signal.h>
 #include <time.h>
 
@@ -75,6 +76,7 @@ struct SimOptions {
   double table_s = 2.0;
   double move_deg = 3.0;
   double move_s = 0.8;
+  bool all_frames = false;
 };
 
 model::JointVector start_posture(const SimOptions& o) {
@@ -155,9 +157,23 @@ int run_sim(const SimOptions& o) {
   std::vector<std::unique_ptr<drivers::SocketCanBus>> sockets;
   std::vector<std::unique_ptr<sim::DriveEmulator>> drives;
   std::vector<sim::DriveEmulator*> drive_ptrs;
-  auto open = [&](const std::string& iface) -> drivers::SocketCanBus& {
+  // Acceptance filters, as a real node's CAN controller has: NMT, SYNC, its own RPDOs and SDO
+  // requests, every heartbeat (a consumer may watch any node). The bus still carries all.
+  auto node_filters = [&](std::uint8_t node) {
+    std::vector<drivers::IdFilter> f;
+    if (o.all_frames) return f;
+    f.push_back({0x000, 0x7FF});
+    f.push_back({0x080, 0x7FF});
+    for (std::uint32_t base : {0x200U, 0x300U, 0x400U, 0x500U, 0x600U})
+      f.push_back({base + node, 0x7FF});
+    f.push_back({0x700, 0x780});
+    return f;
+  };
+  auto open = [&](const std::string& iface, std::uint8_t node) -> drivers::SocketCanBus& {
     drivers::SocketCanOptions so;
     so.interfaces = {iface};
+    so.filters = node_filters(node);
+    so.error_mask = 0;  // the emulated devices do not look at error frames
     so.rcvbuf_bytes = 1 << 20;
     sockets.push_back(std::make_unique<drivers::SocketCanBus>(so));
     return *sockets.back();
@@ -171,7 +187,7 @@ int run_sim(const SimOptions& o) {
     dc.rated_torque_mNm = static_cast<std::uint32_t>(std::lround(jc.rated_torque_Nm * 1000.0));
     dc.max_torque = static_cast<std::uint16_t>(
         std::clamp(std::lround(1000.0 * jc.limits.torque_Nm / jc.rated_torque_Nm), 1L, 65535L));
-    drives.push_back(std::make_unique<sim::DriveEmulator>(open(ifaces[b]), dc, physics.motor(j)));
+    drives.push_back(std::make_unique<sim::DriveEmulator>(open(ifaces[b], jc.node), dc, physics.motor(j)));
     drive_ptrs.push_back(drives.back().get());
     std::printf("sim: drive %-4s node %3u on %s (bus %s), gear %.0f, %u counts/rev\n",
                 jc.name.c_str(), jc.node, ifaces[b].c_str(), jc.bus.c_str(), jc.gear_ratio,
@@ -184,7 +200,7 @@ int run_sim(const SimOptions& o) {
     ic.node_id = cfg.imu->node;
     ic.accel_scale_mg = cfg.imu->accel_lsb_mps2 / 9.80665e-3;
     ic.gyro_scale_dps = cfg.imu->gyro_lsb_rad_s * 180.0 / std::numbers::pi;
-    imu = std::make_unique<sim::ImuNode>(open(ifaces[b]), ic, physics.imu_source());
+    imu = std::make_unique<sim::ImuNode>(open(ifaces[b], ic.node_id), ic, physics.imu_source());
     std::printf("sim: imu       node %3u on %s (bus %s)\n", ic.node_id, ifaces[b].c_str(),
                 cfg.imu->bus.c_str());
   }
@@ -203,6 +219,8 @@ int run_sim(const SimOptions& o) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
+  std::vector<pollfd> pfds;
+  for (const auto& sk : sockets) pfds.push_back({sk->fd(0), POLLIN, 0});
   const std::int64_t step_ns = o.step_us * 1000;
   const std::int64_t t0 = mono_ns();
   const std::int64_t t_end =
@@ -228,10 +246,17 @@ int run_sim(const SimOptions& o) {
       max_late_ns = std::max(max_late_ns, now - next);
       next = now;
     }
-    for (auto* d : drive_ptrs) d->step(now);
-    if (imu) imu->step(now);
-    physics.update(drive_ptrs, imu.get());
-    ++steps;
+    // Step the devices when a frame waits or a device timer is due (one poll() instead of a
+    // receive per socket: the step grid stays, idle steps cost one system call).
+    bool due = ::poll(pfds.data(), static_cast<nfds_t>(pfds.size()), 0) > 0;
+    for (const auto* d : drive_ptrs) due = due || d->next_wakeup_ns() <= now;
+    if (imu) due = due || imu->next_wakeup_ns() <= now;
+    if (due) {
+      for (auto* d : drive_ptrs) d->step(now);
+      if (imu) imu->step(now);
+      physics.update(drive_ptrs, imu.get());
+      ++steps;
+    }
     if (now >= t_end) break;
     if (now >= next_status) {
       next_status += 1'000'000'000;
@@ -249,7 +274,7 @@ int run_sim(const SimOptions& o) {
     }
   }
   const int sig = g_sim_signal.load();
-  std::printf("sim: stopped (%s) after %.3f s: %" PRIu64 " steps, %" PRIu64
+  std::printf("sim: stopped (%s) after %.3f s: %" PRIu64 " device steps, %" PRIu64
               " late (max %.0f us), SYNCs %" PRIu64 ", plant steps %" PRIu64 "\n",
               sig != 0 ? ("signal " + std::to_string(sig)).c_str() : "duration",
               static_cast<double>(mono_ns() - t0) * 1e-9, steps, late,
@@ -301,6 +326,9 @@ void add_sim_command(CLI::App& app) {
                   "start posture q1,...,q6 [deg] at rest (default: home, q5 = -90)")
       ->delimiter(',')
       ->allow_extra_args(false);
+  cmd->add_flag("--all-frames", o.all_frames,
+               "devices receive every frame (no acceptance filters: NMT, SYNC, own RPDOs/SDO, "
+               "heartbeats)");
   cmd->add_option("--step-us", o.step_us, "device step period [us]")->capture_default_str();
   cmd->add_option("--write-table", o.table_path,
                   "write a tables file instead of running: every joint moves by --move-deg "
