@@ -14,6 +14,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "ilcan 0.1.0");
   ilcan::app::add_trace_commands(app);
   ilcan::app::add_busload_command(app);
+#if defined(ILCAN_HAVE_SIM)
+  ilcan::app::add_sim_command(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
