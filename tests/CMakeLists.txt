@@ -40,7 +40,7 @@ if(ILCAN_BUILD_TESTS)
   endif()
 endif()
 
-foreach(sub vcan fuzz bench bench_model bench_estimation install drivers_alloc rt_alloc)
+foreach(sub vcan fuzz bench bench_model bench_estimation bench_rt install drivers_alloc rt_alloc)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()
@@ -62,6 +62,21 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   ilcan_cli_test(trace_bad_line "bad.log:2: " trace stats tests/data/bad.log)
   ilcan_cli_test(trace_skip_bad "skipped 1 malformed line" trace stats --skip-bad tests/data/bad.log)
   ilcan_cli_test(trace_cat_roundtrip "\\(1700000000.000100\\) can0 123#DEADBEEF\n\\(1700000000.001100\\) can0 123#DEADBEEF\n" trace cat tests/data/bad.log --skip-bad)
+  # The offline learning loop on the command line: help texts, iteration-0 tables, bad input.
+  ilcan_cli_test(experiment_help "four-setting|ILC setting" experiment --help)
+  ilcan_cli_test(learn_help "atomically" learn --help)
+  ilcan_cli_test(tables_init "wrote .*tables0.csv: trajectory 'square', 1294 samples"
+    tables init --out ${PROJECT_BINARY_DIR}/tables0.csv)
+  ilcan_cli_test(learn_bad_setting "RefILC\\(L\\)\\+TrqILC\\(L\\)" learn --trace tests/data/bad.log
+    --tables ${PROJECT_BINARY_DIR}/tables0.csv --setting NoSuchILC --out ${PROJECT_BINARY_DIR}/never.csv)
+  set_tests_properties(cli.learn_bad_setting PROPERTIES DEPENDS cli.tables_init)
+  # The study, shortened (two settings, three iterations): schema, determinism, learning helps.
+  find_program(ILCAN_SYSTEM_PYTHON /usr/bin/python3)
+  if(ILCAN_SYSTEM_PYTHON)
+    add_test(NAME study.short COMMAND ${ILCAN_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/study/check_study.py
+             $<TARGET_FILE:ilcan> ${PROJECT_BINARY_DIR}/study-short WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(study.short PROPERTIES LABELS "unit;study" TIMEOUT 600)
+  endif()
 endif()
 
 # config/ilcan.dbc: in sync with config/default.yaml, covers every cycle frame, and decodes a

@@ -216,8 +216,7 @@ std::string results_json(const ExperimentResult& r) {
     s << "\n    ]}";
   }
   s << "\n  ],\n  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
-    << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm) << "},\n  \"wall_s\": "
-    << json_number(r.wall_s) << "\n}\n";
+    << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm) << "}\n}\n";
   return s.str();
 }
 
