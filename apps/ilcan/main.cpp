@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
 #if defined(ILCAN_HAVE_SIM)
   ilcan::app::add_sim_command(app);
 #endif
+  ilcan::app::add_study_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
