@@ -61,6 +61,18 @@ Eigen::VectorXd euler_velocity(const Eigen::VectorXd& x, double period_s) {
   return v;
 }
 
+model::JointSeries second_difference(const model::JointSeries& x, double period_s) {
+  const Eigen::Index n = x.cols();
+  model::JointSeries a = model::JointSeries::Zero(model::kJoints, n);
+  if (n < 3) return a;
+  a.middleCols(1, n - 2) =
+      (x.rightCols(n - 2) - 2.0 * x.middleCols(1, n - 2) + x.leftCols(n - 2)) /
+      (period_s * period_s);
+  a.col(0) = a.col(1);
+  a.col(n - 1) = a.col(n - 2);
+  return a;
+}
+
 Eigen::VectorXd rough_load_position(const model::ElasticJoint& joint, double period_s,
                                     const Eigen::VectorXd& q_m, const Eigen::VectorXd& qd_m,
                                     const Eigen::VectorXd& tau_m, const Eigen::VectorXd& qdd_md,
@@ -120,12 +132,23 @@ RoughEstimate rough_load_estimate(const std::array<model::ElasticJoint, model::k
 
   RoughEstimate r;
   r.qd_m = euler_velocity(q_m, period_s);
+  // The motor acceleration and the torque paired with it (rough_estimate.hpp).
+  const bool measured = options.motor_acceleration == MotorAcceleration::kMeasured;
+  model::JointSeries acc;
+  model::JointSeries tau;
+  if (measured) {
+    acc = second_difference(q_m, period_s);
+    tau = tau_m;
+    if (n > 1) tau.rightCols(n - 1) = 0.5 * (tau_m.rightCols(n - 1) + tau_m.leftCols(n - 1));
+  }
+  const model::JointSeries& acc_used = measured ? acc : qdd_md;
+  const model::JointSeries& tau_used = measured ? tau : tau_m;
   r.q_l.resize(model::kJoints, n);
   for (int i = 0; i < model::kJoints; ++i) {
     const Eigen::VectorXd qi = q_m.row(i).transpose();
     const Eigen::VectorXd qdi = r.qd_m.row(i).transpose();
-    const Eigen::VectorXd ti = tau_m.row(i).transpose();
-    const Eigen::VectorXd ai = qdd_md.row(i).transpose();
+    const Eigen::VectorXd ti = tau_used.row(i).transpose();
+    const Eigen::VectorXd ai = acc_used.row(i).transpose();
     r.q_l.row(i) = rough_load_position(joints[static_cast<std::size_t>(i)], period_s, qi, qdi, ti,
                                        ai, options)
                        .transpose();

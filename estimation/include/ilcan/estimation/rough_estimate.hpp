@@ -17,6 +17,18 @@
 // with z_0 = v_0/K̂_J (at rest). Unlike Tustin it is free of the alternating mode for τ ≪ Δt
 // (typical: τ is well below a millisecond) and unlike ZOH it adds no half-sample delay;
 // D̂_J = 0 gives the static z = v/K̂_J.
+//
+// Motor acceleration (DEVIATION from the paper, which replaces q̈_m by the desired q̈_md): by
+// default q̈_m is the measured second difference of q_m, and τ_m is paired with it in time.
+// Why: on the lockstep robot the motor-side loop puts a 200–300 Hz torque component on τ_m
+// (joint 1 ±5 Nm, joint 6 ±0.05 Nm) that the motor inertia absorbs (M_m q̈_m), not the spring;
+// with q̈_md all of it is read as joint torque, N Δτ/K̂_J — up to 1–4 rad on the wrist joints
+// (N/K̂_J = 3 rad/Nm on joint 6). With the measured q̈_m the error is what the ±30 % M̂_m
+// mismatch leaves of it. Timing: τ_m(k) is the torque acting from t_k to t_{k+1} (zero-order
+// hold, the drive's torque actual 0x6077 at SYNC k; see trace_samples.hpp), and the central
+// second difference (q_m(k+1) − 2 q_m(k) + q_m(k−1))/Δt² is the mean of the accelerations of
+// the intervals k−1 and k, so τ_m(k−1) and τ_m(k) are averaged to match it.
+// RoughEstimateOptions::motor_acceleration = kDesired gives the paper's eq. (35) literally.
 // q̇_m and q̂̇_l^o are backward Euler differences (x_k − x_{k−1})/Δt, the first sample taking
 // the value of the second.
 #pragma once
@@ -31,8 +43,15 @@
 
 namespace ilcan::estimation {
 
+//! Which q̈_m eq. (35) uses (see the file comment).
+enum class MotorAcceleration {
+  kMeasured,  //!< central second difference of q_m, τ_m averaged over the two intervals
+  kDesired,   //!< the paper: q̈_md as given, τ_m(k) as given
+};
+
 //! Options of eq. (35).
 struct RoughEstimateOptions {
+  MotorAcceleration motor_acceleration = MotorAcceleration::kMeasured;
   //! sgn(q̇_m) is taken as 0 while |q̇_m| is below this (the Euler-differenced encoder signal
   //! chatters at rest) [rad/s], motor side.
   double coulomb_velocity_threshold_rad_s = 0.0;
@@ -61,7 +80,12 @@ struct RoughEstimate {
                                                   const Eigen::VectorXd& qdd_md,
                                                   const RoughEstimateOptions& options = {});
 
-//! Eq. (35) for all joints, plus the Euler velocities.
+//! Central second difference of each row, (x_{k+1} − 2x_k + x_{k−1})/Δt², the end columns
+//! taking their neighbours' value (fewer than 3 columns give zero) [units of x per s²].
+[[nodiscard]] model::JointSeries second_difference(const model::JointSeries& x, double period_s);
+
+//! Eq. (35) for all joints, plus the Euler velocities. qdd_md is used only with
+//! MotorAcceleration::kDesired (it must have the right size in any case).
 //! @throws std::invalid_argument when the series differ in length, are empty, the period is
 //!         not a finite positive number, or a joint has N ≤ 0, K_J ≤ 0, D_J < 0 or a
 //!         non-finite parameter (naming the joint).

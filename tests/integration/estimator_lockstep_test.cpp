@@ -1,0 +1,187 @@
+// The load-side estimator (eq. 35–43) on a real lockstep run of the paper's square: the rough
+// estimate q̂_l^o and the fused KKF-EM estimate against the TRUE load angles of the virtual
+// robot, sample-aligned (trace sample i ↔ plant state at SYNC i), and the TCP against the
+// ground-truth tracker.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/drivers/sdo_runner.hpp"
+#include "ilcan/ilc/feedforward.hpp"
+#include "ilcan/model/kinematics.hpp"
+#include "ilcan/model/robot_model.hpp"
+#include "ilcan/model/trajectory.hpp"
+#include "ilcan/rt/controller.hpp"
+#include "ilcan/rt/device_boot.hpp"
+#include "ilcan/rt/trace_recorder.hpp"
+#include "ilcan/sim/device_rig.hpp"
+#include "ilcan/sim/sensors.hpp"
+#include "ilcan/study/run_analysis.hpp"
+
+using namespace ilcan;
+
+namespace {
+
+struct TruthRun {
+  std::int64_t play_start = -1;
+  std::map<long, sim::PlantState> state;  //!< by SYNC index (plant time / T)
+};
+
+// run_lockstep (study/src/lockstep.cpp) with the plant state recorded at every SYNC.
+TruthRun run_with_truth(const config::RobotConfig& cfg, const control::Tables& tables,
+                        const sim::PhysicsOptions& physics, const std::string& trace_path,
+                        const std::string& tracker_path) {
+  const std::int64_t period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
+  const double T = static_cast<double>(period_ns) * 1e-9;
+  rt::ControllerOptions co_opt;
+  const std::uint64_t max_cycles = tables.header.samples + co_opt.enable_timeout_cycles +
+                                   co_opt.settle_cycles + co_opt.final_hold_cycles +
+                                   co_opt.halt_cycles + 2 * co_opt.stop_timeout_cycles + 100;
+  sim::RigOptions ro;
+  ro.physics = physics;
+  if (ro.physics->tracker.capacity == 0) ro.physics->tracker.capacity = max_cycles + 16;
+  sim::DeviceRig rig(cfg, ro);
+  std::vector<std::string> names;
+  for (const auto& b : cfg.buses) names.push_back(b.interface);
+  auto trace = std::make_unique<rt::TraceRecorder>(trace_path, names, 1U << 16,
+                                                   rt::kLockstepEpochNs);
+  namespace co = drivers::canopen;
+  co::SdoRunner runner(
+      rig.controller(), co::sim_clock(rig.network(), [&rig](std::int64_t) { rig.step_devices(); }),
+      [&trace](const drivers::RxFrame& f) { (void)trace->record(f); });
+  rt::boot_devices(runner, cfg);
+  trace->drain();
+  rt::Controller controller(cfg, tables, rig.controller(), {}, co_opt);
+  controller.exchange().set_frame_observer(&rt::TraceRecorder::observer, trace.get());
+  std::int64_t t = rig.network().now_ns();
+  controller.activate(t);
+  TruthRun out;
+  sim::ElasticPlant& plant = rig.physics()->plant();
+  while (!controller.done() && controller.cycles() < max_cycles) {
+    t += period_ns;
+    rig.run_until(t);
+    out.state[std::lround(plant.time_s() / T)] = plant.state();
+    (void)controller.cycle(t);
+    if ((controller.cycles() & 63) == 0) trace->drain();
+  }
+  rig.run_until(t + 5 * period_ns);
+  trace->close();
+  sim::write_tracker_csv(tracker_path, rig.physics()->tracker().samples());
+  EXPECT_TRUE(controller.completed());
+  out.play_start = controller.play_start_cycle();
+  return out;
+}
+
+double rms(const Eigen::VectorXd& e) { return std::sqrt(e.squaredNorm() / static_cast<double>(e.size())); }
+
+}  // namespace
+
+TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
+  const auto cfg =
+      config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
+  const model::RobotModel robot = model::RobotModel::from_config(cfg);
+  const double T = static_cast<double>(cfg.control_period_us) * 1e-6;
+  const model::JointTrajectory traj = model::make_trajectory(robot, config::default_square(), T);
+  const control::Tables tables = ilc::initial_tables(cfg, robot, traj);
+  sim::PhysicsOptions po;
+  po.seed = 1;
+  po.noise_seed = 1000003;
+  po.initial_q_l = traj.derivative[0].col(0);
+  const std::string dir = std::string(ILCAN_BINARY_DIR) + "/estimator-lockstep";
+  std::filesystem::create_directories(dir);
+  const TruthRun truth = run_with_truth(cfg, tables, po, dir + "/trace.log", dir + "/tracker.csv");
+  ASSERT_GT(truth.play_start, 0);
+
+  study::AnalysisOptions ao;
+  ao.play_start = static_cast<std::size_t>(truth.play_start);
+  const study::RunAnalysis ra =
+      study::analyse_run(cfg, robot, traj, tables, dir + "/trace.log", dir + "/tracker.csv", ao);
+  const auto& est = ra.estimate;
+  const Eigen::Index M = est.samples();
+  model::JointSeries q_true(model::kJoints, M), qd_true(model::kJoints, M);
+  for (Eigen::Index j = 0; j < M; ++j) {
+    const long i = static_cast<long>(ra.samples.first_sample) + j;
+    ASSERT_TRUE(truth.state.count(i)) << i;
+    q_true.col(j) = truth.state.at(i).q_l;
+    qd_true.col(j) = truth.state.at(i).qd_l;
+  }
+  for (int k = 0; k < model::kJoints; ++k) {
+    const Eigen::VectorXd er = (est.q_l_rough.row(k) - q_true.row(k)).transpose();
+    const Eigen::VectorXd ef = (est.q_l.row(k) - q_true.row(k)).transpose();
+    const Eigen::VectorXd ev = (est.qd_l_idk.row(k) - qd_true.row(k)).transpose();
+    const Eigen::VectorXd evr = (est.qd_l_rough.row(k) - qd_true.row(k)).transpose();
+    std::printf("joint %d: q rough rms %.3g mrad (first %.3g, mid %.3g), fused %.3g mrad (first %.3g); "
+                "qd rough %.3g idk %.3g rad/s; sqrtR %.3g\n",
+                k + 1, 1e3 * rms(er), 1e3 * er(0), 1e3 * er(M / 2), 1e3 * rms(ef), 1e3 * ef(0),
+                rms(evr), rms(ev), std::sqrt(est.fit[static_cast<std::size_t>(k)].R));
+  }
+  if (std::getenv("ILCAN_EST_DUMP")) {
+    std::FILE* f = std::fopen((dir + "/joints.csv").c_str(), "w");
+    for (Eigen::Index j = 0; j < M; ++j) {
+      for (int k = 0; k < model::kJoints; ++k)
+        std::fprintf(f, "%s%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", k ? "," : "", q_true(k, j),
+                     est.q_l_rough(k, j), est.q_l(k, j), ra.samples.q_m(k, j), ra.samples.tau_cmd(k, j),
+                     qd_true(k, j), est.qd_l_idk(k, j));
+      std::fprintf(f, "\n");
+    }
+    std::fclose(f);
+  }
+  for (int sh = -2; sh <= 2; ++sh) {
+    double sq = 0;
+    for (int k = 0; k < model::kJoints; ++k)
+      for (Eigen::Index j = 5; j + 5 < M; ++j) {
+        const long i = static_cast<long>(ra.samples.first_sample) + j + sh;
+        sq += std::pow(ra.samples.q_m(k, j) - truth.state.at(i).q_m(k), 2);
+      }
+    std::printf("q_m trace(i) vs truth(i%+d): rms %.4g rad\n", sh, std::sqrt(sq / (6.0 * (M - 10))));
+  }
+  {
+    model::ModelWorkspace ws(robot);
+    model::JointSeries qdd_true = model::JointSeries::Zero(model::kJoints, M);
+    for (Eigen::Index j = 1; j + 1 < M; ++j) qdd_true.col(j) = (qd_true.col(j + 1) - qd_true.col(j - 1)) / (2 * T);
+    for (int sh = -2; sh <= 2; ++sh) {
+      double sq = 0;
+      int cnt = 0;
+      for (Eigen::Index j = 5; j + 5 < M; ++j) {
+        const model::Vector3d f = model::specific_force_S(robot, ws, q_true.col(j + sh), qd_true.col(j + sh), qdd_true.col(j + sh));
+        sq += (ra.samples.f_S.col(j) - f).squaredNorm();
+        ++cnt;
+      }
+      std::printf("f_S trace(i) vs ideal(truth i%+d): rms %.4g m/s2\n", sh, std::sqrt(sq / cnt));
+    }
+    for (int k = 0; k < model::kJoints; ++k) {
+      const Eigen::VectorXd e = (est.qdd_l.row(k) - qdd_true.row(k)).segment(5, M - 10).transpose();
+      const Eigen::VectorXd t0 = qdd_true.row(k).segment(5, M - 10).transpose();
+      std::printf("joint %d: qdd idk err rms %.4g, true qdd rms %.4g rad/s2\n", k + 1, rms(e), rms(t0));
+    }
+  }
+  // shift scan: rough estimate vs truth shifted by s samples
+  for (int s = -3; s <= 3; ++s) {
+    double sq = 0;
+    for (int k = 0; k < model::kJoints; ++k)
+      for (Eigen::Index j = 5; j + 5 < M; ++j) sq += std::pow(est.q_l_rough(k, j) - q_true(k, j + s), 2);
+    std::printf("shift %d: rough rms %.4g mrad\n", s, 1e3 * std::sqrt(sq / (6.0 * (M - 10))));
+  }
+  std::printf("TCP rms: tracker-ref %.3f mm, KKF-EM %.3f mm, motor-only %.3f mm\n",
+              ra.errors.tcp_rms_mm, ra.errors.kkf_tcp_rms_mm, ra.errors.motor_tcp_rms_mm);
+  // Before the fixes: motor-only 28.1 mm, KKF-EM 24.8 mm (wrist joints' q̂_l^o off by up to
+  // 4 rad: τ_m's motor-loop chatter read as joint torque with q̈_md, and τ_cmd one period early).
+  for (int k = 0; k < model::kJoints; ++k) {
+    const Eigen::VectorXd er = (est.q_l_rough.row(k) - q_true.row(k)).transpose();
+    EXPECT_LT(rms(er), 10e-3) << "joint " << k + 1 << ": rough estimate (35) vs the true q_l";
+  }
+  EXPECT_LT(ra.errors.motor_tcp_rms_mm, 2.0);
+  EXPECT_LT(ra.errors.kkf_tcp_rms_mm, ra.errors.motor_tcp_rms_mm);
+  // Target of issue 6/8 (not met yet): KKF-EM <= 1/5 of motor-only.
+  if (ra.errors.kkf_tcp_rms_mm > 0.2 * ra.errors.motor_tcp_rms_mm)
+    std::printf("open: KKF-EM/motor-only = %.2f (target 0.2)\n",
+                ra.errors.kkf_tcp_rms_mm / ra.errors.motor_tcp_rms_mm);
+}
