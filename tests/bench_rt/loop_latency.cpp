@@ -68,13 +68,15 @@ int main(int argc, char** argv) {
   }
   std::sort(lat.begin(), lat.end());
   auto us = [&](double p) {
-    const auto i = std::min(lat.size() - 1, static_cast<std::size_t>(p * static_cast<double>(lat.size())));
+    const auto i =
+        std::min(lat.size() - 1, static_cast<std::size_t>(p * static_cast<double>(lat.size())));
     return static_cast<double>(lat[i]) * 1e-3;
   };
-  std::printf("ilcan_loop_latency: %ld loops at %ld us: min %.1f p50 %.1f p99 %.1f p99.9 %.1f "
-              "max %.1f us, %llu late, %llu grid points skipped\n",
-              loops, interval_us, us(0.0), us(0.5), us(0.99), us(0.999),
-              static_cast<double>(lat.back()) * 1e-3, static_cast<unsigned long long>(late),
-              static_cast<unsigned long long>(timer.skipped_total()));
+  std::printf(
+      "ilcan_loop_latency: %ld loops at %ld us: min %.1f p50 %.1f p99 %.1f p99.9 %.1f "
+      "max %.1f us, %llu late, %llu grid points skipped\n",
+      loops, interval_us, us(0.0), us(0.5), us(0.99), us(0.999),
+      static_cast<double>(lat.back()) * 1e-3, static_cast<unsigned long long>(late),
+      static_cast<unsigned long long>(timer.skipped_total()));
   return 0;
 }

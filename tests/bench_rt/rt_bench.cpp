@@ -162,8 +162,9 @@ struct Lockstep {
   std::int64_t t = 0;
 
   Lockstep() {
-    co::SdoRunner runner(rig.controller(),
-                         co::sim_clock(rig.network(), [this](std::int64_t) { rig.step_devices(); }));
+    co::SdoRunner runner(rig.controller(), co::sim_clock(rig.network(), [this](std::int64_t) {
+                           rig.step_devices();
+                         }));
     rt::boot_devices(runner, cfg);
     rt::ControllerOptions o;
     o.final_hold_cycles = std::numeric_limits<std::uint32_t>::max();
@@ -182,7 +183,7 @@ void BM_ControllerCycle(benchmark::State& state) {
   Lockstep ls;
   while (ls.ctl->phase() != rt::Phase::kHolding && ls.ctl->cycles() < 5000) ls.cycle();
   for (int k = 0; k < 500; ++k) ls.cycle();  // settle on the final pose
-  for (int k = 0; k < 1000; ++k) {         // record 1 s of frames (heartbeats included)
+  for (int k = 0; k < 1000; ++k) {           // record 1 s of frames (heartbeats included)
     ls.bus.record_cycle();
     ls.cycle();
     ls.bus.end_cycle();
@@ -207,13 +208,15 @@ void BM_ControllerCycle(benchmark::State& state) {
     state.SetIterationTime(static_cast<double>(d) * 1e-9);
   }
   if (ls.ctl->reason().stopped()) {
-    state.SkipWithError(("the controller stopped during the replay: " +
-                         rt::describe(ls.ctl->reason(), ls.cfg)).c_str());
+    state.SkipWithError(
+        ("the controller stopped during the replay: " + rt::describe(ls.ctl->reason(), ls.cfg))
+            .c_str());
     return;
   }
   std::sort(ns.begin(), ns.end());
   auto pct = [&](double p) {
-    return static_cast<double>(ns[std::min(ns.size() - 1, static_cast<std::size_t>(p * static_cast<double>(ns.size())))]);
+    return static_cast<double>(
+        ns[std::min(ns.size() - 1, static_cast<std::size_t>(p * static_cast<double>(ns.size())))]);
   };
   state.counters["p50_ns"] = pct(0.50);
   state.counters["p99_ns"] = pct(0.99);
@@ -224,15 +227,15 @@ void BM_ControllerCycle(benchmark::State& state) {
   // Histogram (log2 buckets), to stderr so the benchmark's table stays machine-readable.
   std::array<std::size_t, 24> h{};
   for (const std::int64_t d : ns)
-    ++h[std::min<std::size_t>(h.size() - 1,
-                              static_cast<std::size_t>(std::log2(static_cast<double>(std::max<std::int64_t>(d, 1)))))];
+    ++h[std::min<std::size_t>(h.size() - 1, static_cast<std::size_t>(std::log2(static_cast<double>(
+                                                std::max<std::int64_t>(d, 1)))))];
   std::fprintf(stderr, "BM_ControllerCycle: %zu cycles, %.1f frames received per cycle\n",
                ns.size(), state.counters["frames_per_cycle"].value);
   for (std::size_t i = 0; i < h.size(); ++i)
     if (h[i] != 0)
-      std::fprintf(stderr, "  [%7.0f, %7.0f) ns  %9zu  %6.3f %%\n", std::ldexp(1.0, static_cast<int>(i)),
-                   std::ldexp(1.0, static_cast<int>(i) + 1), h[i],
-                   100.0 * static_cast<double>(h[i]) / static_cast<double>(ns.size()));
+      std::fprintf(stderr, "  [%7.0f, %7.0f) ns  %9zu  %6.3f %%\n",
+                   std::ldexp(1.0, static_cast<int>(i)), std::ldexp(1.0, static_cast<int>(i) + 1),
+                   h[i], 100.0 * static_cast<double>(h[i]) / static_cast<double>(ns.size()));
 }
 BENCHMARK(BM_ControllerCycle)->UseManualTime()->Iterations(200'000)->Unit(benchmark::kNanosecond);
 
@@ -255,7 +258,8 @@ void BM_Lockstep(benchmark::State& state) {
     }
   }
   if (ls.ctl->reason().stopped()) {
-    state.SkipWithError(("the controller stopped: " + rt::describe(ls.ctl->reason(), ls.cfg)).c_str());
+    state.SkipWithError(
+        ("the controller stopped: " + rt::describe(ls.ctl->reason(), ls.cfg)).c_str());
     return;
   }
   const double simulated = static_cast<double>(cycles) * 1e-3;

@@ -60,7 +60,8 @@ control::Tables joint_move(const config::RobotConfig& cfg, double amplitude_rad,
   for (std::size_t j = 0; j < samples; ++j) {
     const double ts = std::min(static_cast<double>(j) * h.sample_period_s, move_s);
     const double s = 0.5 * (1.0 - std::cos(std::numbers::pi * ts / move_s));
-    const model::JointVector q = sim::home_posture() + model::JointVector::Constant(amplitude_rad * s);
+    const model::JointVector q =
+        sim::home_posture() + model::JointVector::Constant(amplitude_rad * s);
     const model::JointVector G = model::gravity_torque(m, ws, q);
     for (std::size_t i = 0; i < h.joints; ++i) {
       const auto& jc = cfg.joints[i];
@@ -150,8 +151,9 @@ struct FaultRun {
 
   explicit FaultRun(config::RobotConfig c, control::Tables tb, rt::ControllerOptions o = {})
       : cfg(std::move(c)), tables(std::move(tb)), rig(cfg, rig_options()), bus(rig.controller()) {
-    co::SdoRunner runner(rig.controller(),
-                         co::sim_clock(rig.network(), [this](std::int64_t) { rig.step_devices(); }));
+    co::SdoRunner runner(rig.controller(), co::sim_clock(rig.network(), [this](std::int64_t) {
+                           rig.step_devices();
+                         }));
     rt::boot_devices(runner, cfg);
     ctl = std::make_unique<rt::Controller>(cfg, tables, bus, std::vector<std::size_t>{}, o);
     t = rig.network().now_ns();

@@ -49,7 +49,8 @@ control::Tables joint_move(const config::RobotConfig& cfg, double amplitude_rad,
   for (std::size_t j = 0; j < samples; ++j) {
     const double ts = std::min(static_cast<double>(j) * h.sample_period_s, move_s);
     const double s = 0.5 * (1.0 - std::cos(std::numbers::pi * ts / move_s));
-    const model::JointVector q = sim::home_posture() + model::JointVector::Constant(amplitude_rad * s);
+    const model::JointVector q =
+        sim::home_posture() + model::JointVector::Constant(amplitude_rad * s);
     const model::JointVector G = model::gravity_torque(m, ws, q);
     for (std::size_t i = 0; i < h.joints; ++i) {
       const auto& jc = cfg.joints[i];
@@ -97,7 +98,8 @@ class RecordingBus final : public drivers::CanBus {
     std::size_t n = 0;
     while (n < out.size() && inner_.receive(out.subspan(n, 1)) == 1) {
       // Loss on the way (after the boot): a dropped frame is one receive() never returned.
-      if (loss_probability > 0 && std::uniform_real_distribution<double>(0, 1)(rng_) < loss_probability)
+      if (loss_probability > 0 &&
+          std::uniform_real_distribution<double>(0, 1)(rng_) < loss_probability)
         continue;
       cycles.back().rx.push_back(out[n++]);
     }

@@ -2,6 +2,8 @@
 // latched (later ones only count), the message names joint, value, limit and cycle, overruns
 // below the limit are survived. Bus-side inputs come from a real BusExchange fed by a scripted
 // CanBus (the frames a drive would send), or from BusEvents written by hand.
+#include "ilcan/rt/supervisor.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -15,7 +17,6 @@
 #include "ilcan/drivers/error_frame.hpp"
 #include "ilcan/drivers/pdo.hpp"
 #include "ilcan/rt/bus_exchange.hpp"
-#include "ilcan/rt/supervisor.hpp"
 
 using namespace ilcan;
 using rt::StopCategory;
@@ -90,10 +91,9 @@ std::vector<rt::JointCheck> quiet_joints() {
 }
 
 TEST(Supervisor, EveryCauseHasTheDocumentedCategory) {
-  for (const StopCause c :
-       {StopCause::kFeedbackMissing, StopCause::kHeartbeatLost, StopCause::kEmcy,
-        StopCause::kDriveLeftOperation, StopCause::kBusOff, StopCause::kBusDown,
-        StopCause::kNonFinite, StopCause::kEnableTimeout})
+  for (const StopCause c : {StopCause::kFeedbackMissing, StopCause::kHeartbeatLost,
+                            StopCause::kEmcy, StopCause::kDriveLeftOperation, StopCause::kBusOff,
+                            StopCause::kBusDown, StopCause::kNonFinite, StopCause::kEnableTimeout})
     EXPECT_EQ(rt::category_of(c), StopCategory::kImmediate) << rt::to_string(c);
   for (const StopCause c :
        {StopCause::kFollowingError, StopCause::kVelocityLimit, StopCause::kTorqueLimit,
@@ -140,8 +140,9 @@ TEST(Supervisor, FeedbackMissingAfterTheTimeoutNamesJointAndCycles) {
   EXPECT_EQ(r.limit, 3.0);
   EXPECT_EQ(r.cycle, 104U);
   const std::string m = f.text();
-  EXPECT_EQ(m, "cycle 104: feedback missing on joint 3 (node 3 on can0): no TPDO for 4 cycles "
-               "(limit 3) — immediate stop (zero torque, quick stop)");
+  EXPECT_EQ(m,
+            "cycle 104: feedback missing on joint 3 (node 3 on can0): no TPDO for 4 cycles "
+            "(limit 3) — immediate stop (zero torque, quick stop)");
   EXPECT_GT(f.sup.later_causes(), 0U);  // cycles 105..109 found it again
 }
 
@@ -152,8 +153,9 @@ TEST(Supervisor, HeartbeatLostNamesJointAndSilence) {
   f.bus_cycle(7, std::span(&e, 1));
   EXPECT_EQ(f.sup.reason().cause, StopCause::kHeartbeatLost);
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kImmediate);
-  EXPECT_EQ(f.text(), "cycle 7: heartbeat lost on joint 5 (node 5 on can1): silent for 312 ms — "
-                      "immediate stop (zero torque, quick stop)");
+  EXPECT_EQ(f.text(),
+            "cycle 7: heartbeat lost on joint 5 (node 5 on can1): silent for 312 ms — "
+            "immediate stop (zero torque, quick stop)");
 }
 
 TEST(Supervisor, HeartbeatLostOfTheImuSaysSo) {
@@ -185,8 +187,9 @@ TEST(Supervisor, EmcyFromTheBusStopsAndAnErrorResetDoesNot) {
   ASSERT_EQ(f.sup.reason().cause, StopCause::kEmcy) << f.text();
   EXPECT_EQ(f.sup.reason().joint, 1);
   EXPECT_EQ(f.sup.reason().value, 0x2310);
-  EXPECT_EQ(f.text(), "cycle 2: EMCY on joint 2 (node 2 on can0): error code 0x2310, error "
-                      "register 0x03 — immediate stop (zero torque, quick stop)");
+  EXPECT_EQ(f.text(),
+            "cycle 2: EMCY on joint 2 (node 2 on can0): error code 0x2310, error "
+            "register 0x03 — immediate stop (zero torque, quick stop)");
 }
 
 TEST(Supervisor, DriveLeavingOperationEnabledStopsOnlyWhenItWasEnabled) {
@@ -201,16 +204,16 @@ TEST(Supervisor, DriveLeavingOperationEnabledStopsOnlyWhenItWasEnabled) {
   f.bus_cycle(2);
   EXPECT_FALSE(f.sup.stopped()) << f.text();
   for (const auto& j : f.cfg.joints)
-    f.bus.push(drivers::canopen::encode_drive_tpdo1(j.node, {j.node == 6 ? std::uint16_t{0x0218}
-                                                                         : std::uint16_t{0x1237},
-                                                             0, 0}),
+    f.bus.push(drivers::canopen::encode_drive_tpdo1(
+                   j.node, {j.node == 6 ? std::uint16_t{0x0218} : std::uint16_t{0x1237}, 0, 0}),
                static_cast<std::uint8_t>(f.cfg.bus_index(j.bus)));
   f.bus_cycle(3);
   ASSERT_EQ(f.sup.reason().cause, StopCause::kDriveLeftOperation) << f.text();
   EXPECT_EQ(f.sup.reason().joint, 5);
   EXPECT_EQ(f.sup.reason().value, 0x0218);
-  EXPECT_TRUE(has(f.text(), "cycle 3: drive left operation enabled on joint 6 (node 6 on can1): "
-                            "statusword 0x0218"))
+  EXPECT_TRUE(has(f.text(),
+                  "cycle 3: drive left operation enabled on joint 6 (node 6 on can1): "
+                  "statusword 0x0218"))
       << f.text();
   EXPECT_TRUE(has(f.text(), "immediate stop")) << f.text();
 }
@@ -223,8 +226,9 @@ TEST(Supervisor, BusOffErrorFrameIsAnImmediateStopNamingTheBus) {
   ASSERT_EQ(f.sup.reason().cause, StopCause::kBusOff) << f.text();
   EXPECT_EQ(f.sup.reason().bus, 1);
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kImmediate);
-  EXPECT_EQ(f.text(), "cycle 44: bus-off on bus can1: error classes 0x040 — immediate stop (zero "
-                      "torque, quick stop)");
+  EXPECT_EQ(f.text(),
+            "cycle 44: bus-off on bus can1: error classes 0x040 — immediate stop (zero "
+            "torque, quick stop)");
 }
 
 TEST(Supervisor, ErrorPassiveIsAControlledHaltAndAWarningIsNothing) {
@@ -234,10 +238,9 @@ TEST(Supervisor, ErrorPassiveIsAControlledHaltAndAWarningIsNothing) {
   f.bus_cycle(1);
   EXPECT_FALSE(f.sup.stopped()) << f.text();
   feed_all(f.bus, f.cfg);
-  f.bus.push(
-      drivers::make_error_frame(drivers::kErrCrtl | drivers::kErrCnt, drivers::kCtrlRxPassive, 0,
-                                130),
-      2);
+  f.bus.push(drivers::make_error_frame(drivers::kErrCrtl | drivers::kErrCnt,
+                                       drivers::kCtrlRxPassive, 0, 130),
+             2);
   f.bus_cycle(2);
   ASSERT_EQ(f.sup.reason().cause, StopCause::kErrorPassive) << f.text();
   EXPECT_EQ(f.sup.reason().bus, 2);
@@ -250,18 +253,29 @@ TEST(Supervisor, ErrorPassiveIsAControlledHaltAndAWarningIsNothing) {
 TEST(Supervisor, RefusedFramesStopOnlyWhenTheBusIsDown) {
   Fixture f;
   feed_all(f.bus, f.cfg);
-  const rt::BusEvent full{rt::BusEventKind::kTxRefused, rt::kNoDevice, 0, 0x201,
-                          static_cast<std::int64_t>(drivers::BusStatus::kNoBuffers), 0, 5};
+  const rt::BusEvent full{rt::BusEventKind::kTxRefused,
+                          rt::kNoDevice,
+                          0,
+                          0x201,
+                          static_cast<std::int64_t>(drivers::BusStatus::kNoBuffers),
+                          0,
+                          5};
   f.bus_cycle(5, std::span(&full, 1));
   EXPECT_FALSE(f.sup.stopped()) << "ENOBUFS is counted, not fatal: " << f.text();
   feed_all(f.bus, f.cfg);
-  const rt::BusEvent down{rt::BusEventKind::kTxRefused, rt::kNoDevice, 1, 0x204,
-                          static_cast<std::int64_t>(drivers::BusStatus::kDown), 0, 6};
+  const rt::BusEvent down{rt::BusEventKind::kTxRefused,
+                          rt::kNoDevice,
+                          1,
+                          0x204,
+                          static_cast<std::int64_t>(drivers::BusStatus::kDown),
+                          0,
+                          6};
   f.bus_cycle(6, std::span(&down, 1));
   ASSERT_EQ(f.sup.reason().cause, StopCause::kBusDown);
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kImmediate);
-  EXPECT_EQ(f.text(), "cycle 6: bus refuses frames on bus can1: interface down — immediate stop "
-                      "(zero torque, quick stop)");
+  EXPECT_EQ(f.text(),
+            "cycle 6: bus refuses frames on bus can1: interface down — immediate stop "
+            "(zero torque, quick stop)");
 }
 
 TEST(Supervisor, FollowingErrorNamesJointValueAndLimit) {
@@ -274,8 +288,9 @@ TEST(Supervisor, FollowingErrorNamesJointValueAndLimit) {
   EXPECT_EQ(f.sup.reason().joint, 3);
   EXPECT_NEAR(f.sup.reason().value, 2.1, 1e-12);
   EXPECT_EQ(f.sup.reason().limit, 2.0);
-  EXPECT_EQ(f.text(), "cycle 812: following error on joint 4 (node 4 on can1): 2.1 rad > 2 rad "
-                      "(motor side) — controlled halt (hold position, then quick stop)");
+  EXPECT_EQ(f.text(),
+            "cycle 812: following error on joint 4 (node 4 on can1): 2.1 rad > 2 rad "
+            "(motor side) — controlled halt (hold position, then quick stop)");
   // Just below the limit: nothing.
   rt::Supervisor s2(f.cfg);
   j[3].position_rad = 3.0 + 1e-9;
@@ -296,8 +311,9 @@ TEST(Supervisor, VelocityIsCheckedOnTheLoadSide) {
   ASSERT_EQ(f.sup.reason().cause, StopCause::kVelocityLimit);
   EXPECT_EQ(f.sup.reason().joint, 0);
   EXPECT_NEAR(f.sup.reason().value, 350.0 / 120.0, 1e-12);
-  EXPECT_TRUE(has(f.text(), "cycle 11: velocity beyond limit on joint 1 (node 1 on can0): 2.917 "
-                            "rad/s > 2.88 rad/s (load side)"))
+  EXPECT_TRUE(has(f.text(),
+                  "cycle 11: velocity beyond limit on joint 1 (node 1 on can0): 2.917 "
+                  "rad/s > 2.88 rad/s (load side)"))
       << f.text();
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
 }
@@ -312,8 +328,9 @@ TEST(Supervisor, TorqueActualMayExceedItsLimitOnlyByTheMargin) {
   f.sup.check_control(2, j);
   ASSERT_EQ(f.sup.reason().cause, StopCause::kTorqueLimit);
   EXPECT_EQ(f.sup.reason().joint, 5);
-  EXPECT_TRUE(has(f.text(), "cycle 2: torque beyond limit on joint 6 (node 6 on can1): 1.545 Nm > "
-                            "1.5 Nm"))
+  EXPECT_TRUE(has(f.text(),
+                  "cycle 2: torque beyond limit on joint 6 (node 6 on can1): 1.545 Nm > "
+                  "1.5 Nm"))
       << f.text();
 }
 
@@ -337,8 +354,9 @@ TEST(Supervisor, OverrunsBelowTheLimitAreSurvivedTheLimitStops) {
   f.sup.check_overruns(50, n);
   ASSERT_EQ(f.sup.reason().cause, StopCause::kOverruns);
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
-  EXPECT_EQ(f.text(), "cycle 50: consecutive overruns: 10 in a row (limit 10) — controlled halt "
-                      "(hold position, then quick stop)");
+  EXPECT_EQ(f.text(),
+            "cycle 50: consecutive overruns: 10 in a row (limit 10) — controlled halt "
+            "(hold position, then quick stop)");
   // A custom limit; 0 switches the check off.
   rt::SupervisorOptions o;
   o.max_consecutive_overruns = 3;
@@ -357,8 +375,9 @@ TEST(Supervisor, OperatorStopAndEnableTimeoutMessages) {
   Fixture f;
   f.sup.trip({StopCause::kOperator, rt::kNoJoint, 0, 2.0, 0, 77});
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
-  EXPECT_EQ(f.text(), "cycle 77: operator stop: signal 2 — controlled halt (hold position, then "
-                      "quick stop)");
+  EXPECT_EQ(f.text(),
+            "cycle 77: operator stop: signal 2 — controlled halt (hold position, then "
+            "quick stop)");
   rt::Supervisor s(f.cfg);
   s.trip({StopCause::kEnableTimeout, 2, 0, 0x0231, 2000, 2001});
   EXPECT_EQ(s.reason().category(), StopCategory::kImmediate);
