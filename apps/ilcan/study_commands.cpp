@@ -210,7 +210,7 @@ void add_study_commands(CLI::App& app) {
                 bus = "sim", trajectory;
     int iterations = 10, jobs = 2;
     std::uint64_t seed = 1;
-    double mismatch = 1.0;
+    double mismatch = 1.0, q_cutoff_scale = 0.5;
   };
   auto xa = std::make_shared<ExArgs>();
   ex->add_option("--config", xa->config, "Robot configuration (YAML)")->capture_default_str();
@@ -225,6 +225,9 @@ void add_study_commands(CLI::App& app) {
   ex->add_option("--bus", xa->bus, "sim (in-process lockstep; the only bus this command drives)")
       ->capture_default_str();
   ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
+  ex->add_option("--q-cutoff", xa->q_cutoff_scale,
+                 "Q-filter cut-off per joint, as a multiple of its first anti-resonance")
+      ->capture_default_str();
   ex->add_option("--trajectory", xa->trajectory, "Trajectory file (default: the square)");
   ex->callback([xa] {
     if (xa->bus != "sim")
@@ -241,6 +244,7 @@ void add_study_commands(CLI::App& app) {
     o.mismatch = xa->mismatch;
     o.out_dir = xa->out;
     o.jobs = xa->jobs;
+    o.q_cutoff_scale = xa->q_cutoff_scale;
     o.trajectory = trajectory_of(xa->trajectory);
     o.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); std::fflush(stdout); };
     const auto r = study::run_experiment(cfg, o);

@@ -1,6 +1,7 @@
 // F1/F2 (eq. 7–8), the initial updates (eq. 9–13) and the tables made from learned updates.
 #include "ilcan/ilc/feedforward.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <sstream>
@@ -201,8 +202,10 @@ InitialUpdates initial_updates(const config::RobotConfig& cfg, const model::Robo
 
 control::Tables make_tables(const config::RobotConfig& cfg, const NominalJoints& joints,
                             const model::JointTrajectory& traj, const JointSeries& r_q,
-                            const JointSeries& tau_nl, std::uint32_t iteration) {
+                            const JointSeries& tau_nl, std::uint32_t iteration,
+                            std::size_t* clamped) {
   check_period(cfg, traj.period_s);
+  if (clamped != nullptr) *clamped = 0;
   const MotorFeedforward ff = motor_feedforward(joints, traj);
   const Eigen::Index n = traj.derivative[0].cols();
   if (r_q.cols() != n || tau_nl.cols() != n) {
@@ -231,7 +234,15 @@ control::Tables make_tables(const config::RobotConfig& cfg, const NominalJoints&
       const double tmax = jc.limits.torque_Nm;
       const std::size_t at = t.at(static_cast<std::size_t>(c), static_cast<std::size_t>(i));
       const double q = qref(i, c);
-      const double tau = tauff(i, c);
+      double tau = tauff(i, c);
+      double tau_nl_ic = tau_nl(i, c);
+      if (clamped != nullptr && std::isfinite(tau) && std::abs(tau) > tmax) {
+        // Saturate as the drive would (0x6072), and record the τ_nl that gives the played value.
+        const double sat = std::clamp(tau, -tmax, tmax);
+        tau_nl_ic += sat - tau;
+        tau = sat;
+        ++*clamped;
+      }
       if (!std::isfinite(q) || q < lo || q > hi) {
         std::ostringstream m;
         m << "tables of iteration " << iteration << ": joint " << jc.name << " (" << i + 1
@@ -252,7 +263,7 @@ control::Tables make_tables(const config::RobotConfig& cfg, const NominalJoints&
       t.reference_rad[at] = q;
       t.feedforward_Nm[at] = tau;
       t.r_q_rad[at] = r_q(i, c);
-      t.tau_nl_Nm[at] = tau_nl(i, c);
+      t.tau_nl_Nm[at] = tau_nl_ic;
     }
   }
   control::check_tables(t, cfg);

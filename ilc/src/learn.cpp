@@ -205,7 +205,9 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
                           "switch the guard off");
   }
   out.state.iteration = k + 1;
-  out.tables = make_tables(cfg, joints, traj, out.r_q, out.tau_nl, k + 1);
+  out.tables = make_tables(cfg, joints, traj, out.r_q, out.tau_nl, k + 1,
+                           options.clamp_feedforward ? &out.clamped_samples : nullptr);
+  if (options.clamp_feedforward) out.tau_nl = series_from_column(out.tables.tau_nl_Nm, out.tables.header.samples);
   out.report.convergence = check_convergence(
       cfg, joints, q, load, load_inertia_range(robot, traj, options.inertia_stride));
   return out;

@@ -16,6 +16,7 @@
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learn_state.hpp"
+#include "ilcan/model/elastic_joint.hpp"
 #include "ilcan/model/robot_model.hpp"
 #include "ilcan/model/trajectory.hpp"
 #include "ilcan/study/lockstep.hpp"
@@ -71,6 +72,11 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::RobotMod
   ilc::LearnState state = ilc::initial_learn_state(setting);
   ilc::LearnOptions lo;
   lo.divergence_guard = o.divergence_guard;
+  lo.clamp_feedforward = true;  // the drive saturates anyway; the study records how often
+  const auto nominal = model::elastic_joints(cfg);
+  for (int j = 0; j < model::kJoints; ++j)
+    lo.q_cutoff_hz[static_cast<std::size_t>(j)] =
+        o.q_cutoff_scale * nominal[static_cast<std::size_t>(j)].anti_resonance_hz();
   for (int k = 0; k <= o.iterations; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     RunSummary rs;

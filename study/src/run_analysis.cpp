@@ -62,12 +62,11 @@ RunAnalysis analyse_run(const config::RobotConfig& cfg, const model::RobotModel&
   estimation::EstimatorInput in;
   in.period_s = T;
   in.q_m = s.q_m;
-  // τ_m of eq. (35): the drives' torque actual 0x6077 (the paper: "command or measured"). It is
-  // the torque that acts from SYNC j to j+1 — including the clamp at the torque limit — which is
-  // what the estimator assumes (rough_estimate.hpp); the lockstep drives apply a command one
-  // period after trace_samples says (tau_act(j) = tau_cmd(j−1) is the acting torque), so
-  // tau_cmd would pair the torque with the wrong motor acceleration.
-  in.tau_m = s.tau_act;
+  // τ_m of eq. (35): the commanded torque (the paper: "command or measured"), the torque that
+  // acts from SYNC j to j+1 — a CiA 402 drive in CST applies the RPDO received before SYNC j at
+  // SYNC j (sim/robot_physics.hpp; the drive's torque actual in the TPDO of SYNC j is the one of
+  // the period before, tau_act(j) = tau_cmd(j−1)).
+  in.tau_m = s.tau_cmd;
   in.qdd_md = second_difference(ilc::series_from_column(tables.reference_rad, M), T);
   in.f_S = s.f_S;
   in.w_S = s.w_S;

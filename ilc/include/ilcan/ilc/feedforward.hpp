@@ -124,12 +124,15 @@ struct InitialUpdates {
 //! @throws std::invalid_argument when sizes differ, the configuration does not have kJoints
 //!         joints, or traj.period_s differs from the configured control period;
 //! @throws LimitError naming the joint and sample of the first qref outside the motor-side
-//!         position limits (load-side limits × N) or |tauff| above the torque limit.
+//!         position limits (load-side limits × N) or |tauff| above the torque limit — unless
+//!         `clamped` is given: then tauff is saturated at ±limit (as the drive's 0x6072 would),
+//!         τ_nl recorded so that it reproduces the played value, and *clamped counts the samples.
 [[nodiscard]] control::Tables make_tables(const config::RobotConfig& cfg,
                                           const NominalJoints& joints,
                                           const model::JointTrajectory& traj,
                                           const JointSeries& r_q, const JointSeries& tau_nl,
-                                          std::uint32_t iteration);
+                                          std::uint32_t iteration,
+                                          std::size_t* clamped = nullptr);
 
 //! Iteration-0 tables: make_tables with r_q,0 and τ_nl,0 of initial_updates, so that tauff is
 //! τ_ff,0 of eq. (13). @throws as initial_updates and make_tables (LimitError names joint and

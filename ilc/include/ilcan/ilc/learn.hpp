@@ -60,6 +60,9 @@ struct LearnOptions {
   bool divergence_guard = true;    //!< refuse to learn from a diverged run
   double divergence_factor = 2.0;  //!< diverged: RMS error > factor × best RMS so far [1]
   std::size_t inertia_stride = 10;  //!< every n-th sample for the inertia range of β [samples]
+  //! Saturate a learned feedforward beyond a joint's torque limit (counted in
+  //! LearnResult::clamped_samples) instead of refusing the step with a LimitError.
+  bool clamp_feedforward = false;
 };
 
 //! The Q filters of all joints for the options (defaults at the anti-resonances).
@@ -95,6 +98,7 @@ struct LearnResult {
   control::Tables tables;  //!< T_k+1 (iteration k+1)
   LearnState state;       //!< state after this step (iteration k+1)
   LearnReport report;     //!< report of run k
+  std::size_t clamped_samples = 0;  //!< joint·samples of T_k+1 saturated at the torque limit
 };
 
 //! The guard refused: what() names every diverged joint with its RMS error, the best RMS and

@@ -26,6 +26,12 @@ struct ExperimentOptions {
   std::string out_dir = "ilcan-study"; //!< everything goes here
   int jobs = 2;                        //!< settings run in parallel
   bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
+  //! Q-filter cut-off of each joint as a multiple of its first anti-resonance [1]. The paper
+  //! puts it "beyond or around" the anti-resonance; at 1.0 the wrist joints (which the 3-axis
+  //! accelerometer barely observes, so their load-side estimate is the noisiest) learn noise
+  //! and stop on a following error within 3–4 iterations (seed 1), at 0.5 every setting runs
+  //! its 10 iterations.
+  double q_cutoff_scale = 0.5;
   config::TrajectorySpec trajectory = config::default_square();
   //! Progress: called (from any thread, serialized) with one line per finished run.
   std::function<void(const std::string&)> progress;
