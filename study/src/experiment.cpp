@@ -60,10 +60,13 @@ std::string json_string(const std::string& s) {
 }
 
 //! One setting's sequence of runs.
-SettingSummary run_setting(const config::RobotConfig& cfg, const model::RobotModel& robot,
-                           const model::JointTrajectory& traj, ilc::Setting setting,
-                           const ExperimentOptions& o,
+SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTrajectory& traj,
+                           ilc::Setting setting, const ExperimentOptions& o,
                            const std::function<void(const std::string&)>& progress) {
+  // A model of this thread's own: a RobotModel and its copies share one KDL chain, whose joints
+  // cache their last pose in mutable members (KDL::Joint), so one model used by two threads
+  // races (seen: different results.json for the same seed with --jobs 2).
+  const model::RobotModel robot = model::RobotModel::from_config(cfg);
   SettingSummary out;
   out.setting = setting;
   const fs::path dir = fs::path(o.out_dir) / setting_dir(setting);
@@ -176,7 +179,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg, const Experiment
         i = next++;
       }
       try {
-        r.settings[i] = run_setting(cfg, robot, traj, settings[i], o, progress);
+        r.settings[i] = run_setting(cfg, traj, settings[i], o, progress);
       } catch (const std::exception& e) {
         errors[i] = std::string(ilc::to_string(settings[i])) + ": " + e.what();
       }

@@ -14,6 +14,9 @@
 //                          URDF inertial frame into L (I_L = R_LI I_I R_LIᵀ).
 //   KDL joint "inertia" (rotor term) stays 0: the motor side is modelled in elastic_joint.hpp.
 // The base link's own inertial is ignored (it does not move); W is the base link frame.
+// Threads: a RobotModel and its copies share one KDL chain, and KDL::Joint caches its last pose
+// in mutable members, so a model (with its copies) must stay on one thread; build one per
+// thread with from_config / from_urdf_file.
 #pragma once
 
 #include <array>
