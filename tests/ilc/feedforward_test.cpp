@@ -116,12 +116,13 @@ TEST(InitialTables, FollowEquations9To13) {
       const auto r = static_cast<Eigen::Index>(i);
       const double v = t.qd()(r, col);
       const double tau_ld = tau_rigid(r) + j.load_damping * v +
-                            j.load_coulomb * ((v > 0) - (v < 0));
+                            j.load_coulomb * std::tanh(v / 0.01);  // smoothed sgn, 0.01 rad/s
       const double rq = j.gear_ratio / j.stiffness *
                         (tau_ld - j.load_inertia * t.qdd()(r, col) - j.load_damping * v);
       const double vm = ff.qd_md(r, col);
       const double tff = j.motor_inertia * ff.qdd_md(r, col) + j.motor_damping * vm +
-                         j.motor_coulomb * ((vm > 0) - (vm < 0)) + tau_ld / j.gear_ratio;
+                         j.motor_coulomb * std::tanh(vm / (j.gear_ratio * 0.01)) +
+                         tau_ld / j.gear_ratio;
       EXPECT_NEAR(tab.r_q_rad[tab.at(c, i)], rq, 1e-9 * (1 + std::abs(rq))) << c << " " << i;
       EXPECT_NEAR(tab.reference_rad[tab.at(c, i)], ff.q_md(r, col) + rq, 1e-9) << c << " " << i;
       EXPECT_NEAR(tab.feedforward_Nm[tab.at(c, i)], tff, 1e-9 * (1 + std::abs(tff)))

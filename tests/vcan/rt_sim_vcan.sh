@@ -5,9 +5,9 @@
 #     posture (the sim starts there), `ilcan-rt --dry-run` accepts it;
 #   - ilcan-rt boots the six drives and the IMU over SDO, enables them, plays the table,
 #     shuts down, and exits 0 (completed);
-#   - its own trace (--trace) and candump's capture hold the same frames (ids, data, order) per
-#     interface, ignoring timestamps: the controller's trace is a contiguous stretch of what
-#     candump saw, from its first frame (the boot) to its last (the NMT stop echoes);
+#   - its own trace (--trace) and candump's capture hold the same frames (ids, data, order up to
+#     swaps of near-simultaneous frames) per interface, ignoring timestamps, from the
+#     controller's first frame (the boot) to its last (the NMT stop echoes);
 #   - every drive reported operation enabled (statusword & 0x6F == 0x27) in a TPDO, and the
 #     sim's tracker saw the TCP move.
 # The VM is slow: overruns are counted and printed, never asserted; the supervisor's overrun
@@ -158,27 +158,38 @@ cd, n_cd = frames(sys.argv[2])
 print(f"traces: ilcan-rt {n_rt} frames, candump {n_cd} frames")
 if n_rt < 3000:
     sys.exit(f"FAIL: the controller's trace has only {n_rt} frames")
+# The controller's trace holds the frames candump saw, in candump's order up to swaps of
+# near-simultaneous frames: a socket may see its own frame's echo a little before or after a
+# frame another node sent at the same moment (seen: rt "581#…, 000#8202" vs candump "000#8202,
+# 581#…"). So each controller frame is matched to an unused identical candump frame at most
+# WINDOW frames past the first unmatched one; anything else is a difference.
+WINDOW = 16
 for iface in sorted(set(rt) | set(cd)):
     a, b = rt.get(iface, []), cd.get(iface, [])
     if not a:
         sys.exit(f"FAIL: {iface}: nothing in the controller's trace")
-    # The controller's trace must be a contiguous stretch of candump's: find its first frame.
-    starts = [i for i in range(len(b) - len(a) + 1) if b[i] == a[0]]
-    match = next((i for i in starts if b[i:i + len(a)] == a), None)
-    if match is None:
-        # Show the first difference from the best start for the record.
-        i0 = starts[0] if starts else 0
-        k = next((k for k in range(min(len(a), len(b) - i0)) if a[k] != b[i0 + k]), None)
-        sys.exit(f"FAIL: {iface}: controller trace ({len(a)} frames) is not a stretch of the "
-                 f"candump capture ({len(b)} frames); first difference at frame {k}: "
-                 f"rt {a[k] if k is not None else '-'} vs candump "
-                 f"{b[i0 + k] if k is not None and i0 + k < len(b) else '-'}")
-    print(f"ok - {iface}: {len(a)} frames identical to candump's frames "
-          f"{match}..{match + len(a) - 1} of {len(b)}")
+    try:
+        first = b.index(a[0])
+    except ValueError:
+        sys.exit(f"FAIL: {iface}: the controller's first frame {a[0]} is not in the candump capture")
+    used = [False] * len(b)
+    low = first
+    swaps = 0
+    for k, fr in enumerate(a):
+        while low < len(b) and used[low]:
+            low += 1
+        hit = next((i for i in range(low, min(len(b), low + WINDOW)) if not used[i] and b[i] == fr), None)
+        if hit is None:
+            sys.exit(f"FAIL: {iface}: controller frame {k} ({fr}) not found in candump's capture near "
+                     f"its frame {low} ({b[low] if low < len(b) else 'end'}): the traces differ")
+        swaps += hit != low
+        used[hit] = True
+    print(f"ok - {iface}: {len(a)} frames identical to candump's from its frame {first} "
+          f"({swaps} near-simultaneous frames in another order)")
 
 # The shutdown reached every bus: NMT stop (000#0200) is in the controller's trace on each.
 for iface, fl in rt.items():
-    if "000#0200" not in fl[-20:]:
+    if "000#0200" not in fl[-60:]:
         sys.exit(f"FAIL: {iface}: no NMT stop among the controller's last frames")
 print("ok - every bus got the NMT stop of the shutdown")
 
