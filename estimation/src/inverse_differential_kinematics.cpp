@@ -35,12 +35,53 @@ IdkStep min_norm_acceleration(const model::TranslationalJacobian& A, const model
   return step;
 }
 
+IdkStep min_norm_acceleration6(const Eigen::Matrix<double, 6, model::kJoints>& A,
+                               const Eigen::Matrix<double, 6, 1>& b,
+                               const model::JointVector& qdd_desired,
+                               const IdkOptions& options) noexcept {
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  IdkStep step;
+  const Matrix6d AAt = A * A.transpose();
+  Eigen::SelfAdjointEigenSolver<Matrix6d> es(AAt, Eigen::EigenvaluesOnly);
+  const double ev_min = std::max(es.eigenvalues()(0), 0.0);
+  const double ev_max = es.eigenvalues()(5);
+  step.condition_number =
+      ev_min > 0 ? ev_max / ev_min : std::numeric_limits<double>::infinity();
+  const double sigma_min = std::sqrt(ev_min);
+  const double eps = options.singular_value_threshold;
+  double lambda2 = 0;
+  if (sigma_min < eps) {
+    const double r = sigma_min / eps;
+    lambda2 = options.max_damping * options.max_damping * (1.0 - r * r);
+  }
+  step.damping = std::sqrt(lambda2);
+  const Vector6d residual = b - A * qdd_desired;
+  const Matrix6d G = AAt + lambda2 * Matrix6d::Identity();
+  const Vector6d y = G.llt().solve(residual);
+  step.qdd = qdd_desired + A.transpose() * y;
+  return step;
+}
+
 IdkResult inverse_differential_kinematics(const model::RobotModel& model,
                                           model::ModelWorkspace& ws, double period_s,
                                           const model::JointSeries& q_l_rough,
                                           const model::JointSeries& qd_l_rough,
                                           const model::PointSeries& f_S,
                                           const IdkOptions& options) {
+  return inverse_differential_kinematics(model, ws, period_s, q_l_rough, qd_l_rough, f_S,
+                                         model::PointSeries(3, 0), options);
+}
+
+IdkResult inverse_differential_kinematics(const model::RobotModel& model,
+                                          model::ModelWorkspace& ws, double period_s,
+                                          const model::JointSeries& q_l_rough,
+                                          const model::JointSeries& qd_l_rough,
+                                          const model::PointSeries& f_S,
+                                          const model::PointSeries& w_S,
+                                          const IdkOptions& options) {
+  const bool gyro = options.use_gyroscope && w_S.cols() == q_l_rough.cols() && w_S.cols() > 0;
+  const double ell = options.gyro_row_scale_m;
   const Eigen::Index n = q_l_rough.cols();
   IdkResult r;
   r.qdd_l.resize(model::kJoints, n);
@@ -49,6 +90,17 @@ IdkResult inverse_differential_kinematics(const model::RobotModel& model,
   r.condition_number.resize(n);
   if (n == 0) return r;
   model::JointVector qd_prev = qd_l_rough.col(0);        // q̂̇_l(j−1), eq. (37)
+  if (gyro) {
+    // Start the integration on the gyroscope too: q̂̇_l(−1) = the minimum-norm change of
+    // q̂̇_l^o(0) with J_ω q̇ = ω_WS(0) (else the first q̂̈_l carries the rough velocity's error
+    // divided by Δt, a velocity step the KKF would take as real).
+    const model::ImuKinematics k0 =
+        model::imu_kinematics(model, ws, q_l_rough.col(0), qd_l_rough.col(0));
+    const auto Jw = k0.J_WS.bottomRows<3>();
+    const model::Matrix3d G = Jw * Jw.transpose();
+    const model::Vector3d res = k0.R_WS() * w_S.col(0) - Jw * qd_prev;
+    if (G.determinant() > 1e-12) qd_prev += Jw.transpose() * G.llt().solve(res);
+  }
   model::JointVector qd_rough_prev = qd_l_rough.col(0);  // q̂̇_l^o(j−1)
   for (Eigen::Index j = 0; j < n; ++j) {
     const model::JointVector q = q_l_rough.col(j);
@@ -58,7 +110,20 @@ IdkResult inverse_differential_kinematics(const model::RobotModel& model,
     const model::Vector3d b = pdd - k.Jbar_dot_qdot_WS();
     const model::JointVector& base = options.literal_increment ? qd_rough_prev : qd_prev;
     const model::JointVector increment = (qd - base) / period_s;  // Δq̂̇_l(j), eq. (38)
-    const IdkStep step = min_norm_acceleration(k.Jbar_WS(), b, increment, options);
+    IdkStep step;
+    if (gyro) {
+      // Eq. (40) stacked with J_ω q̈ = (ω_WS(j) − J_ω q̂̇_l(j−1))/Δt (header, "Gyroscope").
+      Eigen::Matrix<double, 6, model::kJoints> A6;
+      Eigen::Matrix<double, 6, 1> b6;
+      const auto Jw = k.J_WS.bottomRows<3>();
+      A6.topRows<3>() = k.Jbar_WS();
+      A6.bottomRows<3>() = ell * Jw;
+      b6.head<3>() = b;
+      b6.tail<3>() = ell * (k.R_WS() * w_S.col(j) - Jw * qd_prev) / period_s;
+      step = min_norm_acceleration6(A6, b6, increment, options);
+    } else {
+      step = min_norm_acceleration(k.Jbar_WS(), b, increment, options);
+    }
     r.qdd_l.col(j) = step.qdd;
     qd_prev += step.qdd * period_s;
     r.qd_l.col(j) = qd_prev;

@@ -1,6 +1,7 @@
 // The estimation pipeline of eq. (35)–(43). See load_estimator.hpp.
 #include "ilcan/estimation/load_estimator.hpp"
 
+#include <Eigen/Cholesky>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -49,6 +50,24 @@ model::PointSeries tcp_positions(const model::RobotModel& m, model::ModelWorkspa
   return p;
 }
 
+// Input bias of load_estimator.hpp: least squares y − S ≈ a + b t + c t²/2, returns −c.
+double fit_input_bias(double dt, const Eigen::VectorXd& y, const Eigen::VectorXd& u) {
+  const Eigen::Index n = y.size();
+  Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
+  double P = 0, V = 0;  // S(j) and its velocity, eq. (42a) from zero
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double t = static_cast<double>(j) * dt;
+    const Eigen::Vector3d phi(1.0, t, 0.5 * t * t);
+    N += phi * phi.transpose();
+    r += phi * (y(j) - P);
+    P += V * dt + 0.5 * dt * dt * u(j);
+    V += dt * u(j);
+  }
+  const Eigen::Vector3d c = N.ldlt().solve(r);
+  return std::isfinite(c(2)) ? -c(2) : 0.0;
+}
+
 }  // namespace
 
 void validate_input(const EstimatorInput& in) {
@@ -95,7 +114,8 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   t0 = Clock::now();
   model::ModelWorkspace ws(model);
   IdkResult idk =
-      inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S, options.idk);
+      inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S, input.w_S,
+                                      options.idk);
   r.idk_s = seconds_since(t0);
 
   // Eq. (42)–(43), one joint at a time.
@@ -118,6 +138,9 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   for (int i = 0; i < model::kJoints; ++i) {
     y = rough.q_l.row(i).transpose();
     u = idk.qdd_l.row(i).transpose();
+    const double bias = options.remove_input_bias ? fit_input_bias(dt, y, u) : 0.0;
+    u.array() -= bias;
+    idk.qdd_l.row(i) = u.transpose();
     KalmanParams p0 = start;
     p0.x1 << y(0), idk.qd_l(i, 0);
     const EmFit fit = fit_em(kkf, p0, y.data(), u.data(), T, options.em);
@@ -130,6 +153,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     jf.R = fit.params.R;
     jf.x1 = fit.params.x1;
     jf.P1 = fit.params.P1;
+    jf.input_bias = bias;
     for (std::size_t t = 0; t < T; ++t) {
       const auto j = static_cast<Eigen::Index>(t);
       r.q_l(i, j) = fit.smoother.x_smooth[t](0);

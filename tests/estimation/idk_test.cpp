@@ -137,5 +137,51 @@ TEST(Idk, RunWithExactRoughStatesReproducesTheMotion) {
   }
 }
 
+TEST(Idk, GyroscopeFixesTheDirectionsTheAccelerometerLeavesFree) {
+  const model::RobotModel& m = mt::m16ib20();
+  model::ModelWorkspace ws(m);
+  const double dt = 1e-3;
+  const int n = 1000;
+  model::JointSeries q(model::kJoints, n), qd(model::kJoints, n), qdd(model::kJoints, n);
+  model::PointSeries f_S(3, n), w_S(3, n);
+  JointVector q0;
+  q0 << 0.1, 0.2, -0.1, 0.3, -1.4, 0.2;
+  for (int j = 0; j < n; ++j) {
+    const double t = j * dt;
+    for (int i = 0; i < model::kJoints; ++i) {
+      const double w = 2 * std::numbers::pi * (0.5 + 0.3 * i);
+      const double a = 0.2 / (1 + i);
+      q(i, j) = q0(i) + a * std::sin(w * t);
+      qd(i, j) = a * w * std::cos(w * t);
+      qdd(i, j) = -a * w * w * std::sin(w * t);
+    }
+    f_S.col(j) = model::specific_force_S(m, ws, q.col(j), qd.col(j), qdd.col(j));
+    w_S.col(j) = model::angular_velocity_S(m, ws, q.col(j), qd.col(j));
+  }
+  // A rough velocity off by 0.5 rad/s noise: the accelerometer-only IDK copies its derivative
+  // into the free directions, the gyro-aided one follows the true velocity.
+  std::mt19937_64 g(7);
+  std::normal_distribution<double> nz(0, 0.5);
+  model::JointSeries qd_noisy = qd;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < model::kJoints; ++i) qd_noisy(i, j) += nz(g);
+  IdkOptions paper;
+  paper.use_gyroscope = false;
+  const IdkResult a = inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, w_S, paper);
+  const IdkResult r = inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, w_S, {});
+  EXPECT_EQ(r.damped_samples, 0u);
+  for (int j = 0; j < n; j += 37) {
+    const model::ImuKinematics k = model::imu_kinematics(m, ws, q.col(j), qd_noisy.col(j));
+    EXPECT_LT((k.Jbar_WS() * (r.qdd_l.col(j) - a.qdd_l.col(j))).norm(), 1e-8);  // eq. (40) kept
+    EXPECT_LT((k.J_WS.bottomRows<3>() * r.qd_l.col(j) - k.R_WS() * w_S.col(j)).norm(), 1e-9);
+  }
+  // (The translational part still integrates b_j, whose J̄̇q̇ uses the noisy rough velocity as
+  // eq. (40) does, so q̂̇_l is not exact in those directions.)
+  // Without w_S the gyro option has nothing to fuse: the paper's form.
+  const IdkResult none =
+      inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, model::PointSeries(3, 0), {});
+  EXPECT_LT((none.qdd_l - a.qdd_l).cwiseAbs().maxCoeff(), 1e-12);
+}
+
 }  // namespace
 }  // namespace ilcan::estimation

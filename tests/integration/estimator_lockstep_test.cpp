@@ -102,6 +102,12 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
 
   study::AnalysisOptions ao;
   ao.play_start = static_cast<std::size_t>(truth.play_start);
+  // The paper's accelerometer-only eq. (38)–(43) on the same run, for the before/after table.
+  study::AnalysisOptions ao_paper = ao;
+  ao_paper.estimator.idk.use_gyroscope = false;
+  ao_paper.estimator.remove_input_bias = false;
+  const study::RunAnalysis rp = study::analyse_run(cfg, robot, traj, tables, dir + "/trace.log",
+                                                   dir + "/tracker.csv", ao_paper);
   const study::RunAnalysis ra =
       study::analyse_run(cfg, robot, traj, tables, dir + "/trace.log", dir + "/tracker.csv", ao);
   const auto& est = ra.estimate;
@@ -157,11 +163,35 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
       }
       std::printf("f_S trace(i) vs ideal(truth i%+d): rms %.4g m/s2\n", sh, std::sqrt(sq / cnt));
     }
+    // Before (paper, accelerometer only) / after (gyroscope + input bias), against the truth.
     for (int k = 0; k < model::kJoints; ++k) {
-      const Eigen::VectorXd e = (est.qdd_l.row(k) - qdd_true.row(k)).segment(5, M - 10).transpose();
+      const auto seg = [&](const model::JointSeries& x) {
+        return Eigen::VectorXd((x.row(k) - qdd_true.row(k)).segment(5, M - 10).transpose());
+      };
       const Eigen::VectorXd t0 = qdd_true.row(k).segment(5, M - 10).transpose();
-      std::printf("joint %d: qdd idk err rms %.4g, true qdd rms %.4g rad/s2\n", k + 1, rms(e), rms(t0));
+      const double qdd_paper = rms(seg(rp.estimate.qdd_l));
+      const double qdd_now = rms(seg(est.qdd_l));
+      const double q_paper =
+          rms((rp.estimate.q_l.row(k) - q_true.row(k)).transpose());
+      const double q_now = rms((est.q_l.row(k) - q_true.row(k)).transpose());
+      const double q_rough = rms((est.q_l_rough.row(k) - q_true.row(k)).transpose());
+      std::printf("joint %d: qdd err rms paper %.4g -> gyro %.4g rad/s2 (true qdd rms %.4g); "
+                  "q err rms rough %.3g, KKF paper %.3g -> gyro %.3g mrad\n",
+                  k + 1, qdd_paper, qdd_now, rms(t0), 1e3 * q_rough, 1e3 * q_paper, 1e3 * q_now);
+      // Measured: paper 37–2100, gyro 2.1–12.6 rad/s² (joints 4–6 carry the gyro's white
+      // noise differenced over one period).
+      EXPECT_LT(qdd_now, 20.0) << "joint " << k + 1 << ": IDK acceleration vs the truth";
+      EXPECT_LT(qdd_now, 0.2 * qdd_paper) << "joint " << k + 1;
+      // Fused position never worse than the rough one by more than 5 % (joint 3: 0.237 →
+      // 0.237 mrad), and the wrist joints gain (measured 4.72 → 2.37, 4.79 → 3.84 mrad; with
+      // concurrent sim changes 4.43 → 2.93, 5.08 → 4.52).
+      EXPECT_LT(q_now, 1.05 * q_rough) << "joint " << k + 1;
     }
+    const auto q_err = [&](const model::JointSeries& x, int k) {
+      return rms((x.row(k) - q_true.row(k)).transpose());
+    };
+    EXPECT_LT(q_err(est.q_l, 3), 0.75 * q_err(est.q_l_rough, 3));  // measured 0.50–0.66
+    EXPECT_LT(q_err(est.q_l, 5), 0.95 * q_err(est.q_l_rough, 5));  // measured 0.80–0.89
   }
   // shift scan: rough estimate vs truth shifted by s samples
   for (int s = -3; s <= 3; ++s) {
@@ -170,8 +200,10 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
       for (Eigen::Index j = 5; j + 5 < M; ++j) sq += std::pow(est.q_l_rough(k, j) - q_true(k, j + s), 2);
     std::printf("shift %d: rough rms %.4g mrad\n", s, 1e3 * std::sqrt(sq / (6.0 * (M - 10))));
   }
-  std::printf("TCP rms: tracker-ref %.3f mm, KKF-EM %.3f mm, motor-only %.3f mm\n",
-              ra.errors.tcp_rms_mm, ra.errors.kkf_tcp_rms_mm, ra.errors.motor_tcp_rms_mm);
+  std::printf("TCP rms: tracker-ref %.3f mm, KKF-EM %.3f mm (paper's accelerometer-only IDK "
+              "%.3f mm), motor-only %.3f mm\n",
+              ra.errors.tcp_rms_mm, ra.errors.kkf_tcp_rms_mm, rp.errors.kkf_tcp_rms_mm,
+              ra.errors.motor_tcp_rms_mm);
   // (Was 130–770 mrad on joints 4–6.) Before the fixes: motor-only 28.1 mm, KKF-EM 24.8 mm (wrist joints' q̂_l^o off by up to
   // 4 rad: τ_m's motor-loop chatter read as joint torque with q̈_md, and τ_cmd one period early).
   for (int k = 0; k < model::kJoints; ++k) {
@@ -180,6 +212,11 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   }
   EXPECT_LT(ra.errors.motor_tcp_rms_mm, 2.0);
   EXPECT_LT(ra.errors.kkf_tcp_rms_mm, ra.errors.motor_tcp_rms_mm);
+  // Measured 0.694 / 0.863 = 0.80 (paper's form 0.698 mm), after concurrent sim changes
+  // 0.695 / 0.845 = 0.82 (paper's form 0.695 mm): the gyro does not move the TCP. The remainder is the rough
+  // estimate's near-constant offset on joints 2, 3 and 6 (error at the first sample ≈ its rms),
+  // which neither the accelerometer (bias-limited tilt) nor the gyroscope (rates) observes.
+  EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.9 * ra.errors.motor_tcp_rms_mm);
   // Target of issue 6/8 (not met yet): KKF-EM <= 1/5 of motor-only.
   if (ra.errors.kkf_tcp_rms_mm > 0.2 * ra.errors.motor_tcp_rms_mm)
     std::printf("open: KKF-EM/motor-only = %.2f (target 0.2)\n",

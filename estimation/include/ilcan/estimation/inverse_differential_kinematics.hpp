@@ -17,6 +17,24 @@
 // increment, no feedback of the accumulated error) is IdkOptions::literal_increment.
 // Eq. (37): q̂̇_l(j) = q̂̇_l(j−1) + q̂̈_l(j) Δt, starting from q̂̇_l(−1) = q̂̇_l^o(0).
 //
+// Gyroscope (DEVIATION from the paper, IdkOptions::use_gyroscope, default on when the caller
+// passes w_S): the 3-axis accelerometer constrains only 3 of the 6 joint directions; in the
+// other 3 (the null space of J̄) eq. (39) copies Δq̂̇_l(j), i.e. the derivative of the rough
+// velocity, which on the lockstep square is noise of 1.5–1.8 rad/s rms on joints 4 and 6 — the
+// q̂̈_l error was 37–2100 rad/s² rms per joint against true accelerations of 2–24 rad/s², so
+// EM learnt a large Q and the smoother followed the rough estimate (TCP: KKF-EM 0.70 mm vs
+// motor-only 0.86 mm). The IMU's gyroscope gives ω_WS = R_WS w_S = J_ω q̇_l (the rotational
+// rows of the IMU Jacobian): 3 more equations, at the velocity level, and for a non-singular
+// 6-joint arm [J̄; J_ω] is square and invertible, so they fix exactly the 3 directions the
+// accelerometer leaves free. They enter eq. (38) as 3 more constraints on q̂̈_l(j), that the
+// integrated velocity of eq. (37) matches the gyroscope at sample j:
+//   J_ω (q̂̇_l(j−1) + q̂̈_l(j) Δt) = R_WS w_S(j)   ⇔   J_ω q̂̈_l(j) = (ω_WS(j) − J_ω q̂̇_l(j−1))/Δt,
+// stacked with eq. (40) (rotational rows times ℓ = gyro_row_scale_m) and solved by the same
+// damped minimum-norm step around Δq̂̇_l(j) (which now only matters when damped). The gyro's
+// white noise (0.5 °/s) differenced over one period is ~12 rad/s² in q̂̈_l, but it does not
+// accumulate: the integrated velocity is the gyro's to 0.01 rad/s. Figures: see the lockstep
+// test (tests/integration/estimator_lockstep_test.cpp) and load_estimator.hpp.
+//
 // Near a singularity of A_j the inverse is damped (damped least squares, Nakamura–Hanafusa /
 // Maciejewski–Klein): (A Aᵀ + λ² I)⁻¹ with λ² = λ_max² (1 − (σ_min/ε)²) when σ_min < ε, else 0,
 // σ_min the smallest singular value of A_j. Damping gives up the constraint exactly there.
@@ -48,6 +66,12 @@ struct IdkOptions {
   double max_damping = 0.02;
   //! Use the literal Δq̂̇_l(j) = (q̂̇_l^o(j) − q̂̇_l^o(j−1))/Δt instead of the default reading.
   bool literal_increment = false;
+  //! Fuse the gyroscope (see "Gyroscope" in the file comment) when w_S is given. false, or no
+  //! w_S, is the paper's accelerometer-only eq. (38)–(40).
+  bool use_gyroscope = true;
+  //! ℓ: the rotational rows of the stacked 6 × 6 system are scaled by this length so both row
+  //! blocks are in [m/rad]; it only matters where the damping engages [m].
+  double gyro_row_scale_m = 0.5;
 };
 
 //! Eq. (39) at one sample.
@@ -63,6 +87,14 @@ struct IdkStep {
                                             const model::Vector3d& b,
                                             const model::JointVector& qdd_desired,
                                             const IdkOptions& options = {}) noexcept;
+
+//! The gyro-aided step (file comment "Gyroscope"): minimum-norm change of `qdd_desired`
+//! [rad/s²] that satisfies the stacked A qdd = b (A 6 × 6 [m/rad], b [m/s²]), damped as eq.
+//! (39) with σ_min of the 6 × 6 A. No allocation, no throw.
+[[nodiscard]] IdkStep min_norm_acceleration6(const Eigen::Matrix<double, 6, model::kJoints>& A,
+                                             const Eigen::Matrix<double, 6, 1>& b,
+                                             const model::JointVector& qdd_desired,
+                                             const IdkOptions& options = {}) noexcept;
 
 //! Eq. (37)–(41) over a run.
 struct IdkResult {
@@ -84,5 +116,16 @@ struct IdkResult {
                                                         const model::JointSeries& qd_l_rough,
                                                         const model::PointSeries& f_S,
                                                         const IdkOptions& options = {});
+
+//! The same with the gyroscope w_S [rad/s] in S (3 × M, or empty: accelerometer only), fused
+//! as in the file comment when options.use_gyroscope.
+[[nodiscard]] IdkResult inverse_differential_kinematics(const model::RobotModel& model,
+                                                        model::ModelWorkspace& ws,
+                                                        double period_s,
+                                                        const model::JointSeries& q_l_rough,
+                                                        const model::JointSeries& qd_l_rough,
+                                                        const model::PointSeries& f_S,
+                                                        const model::PointSeries& w_S,
+                                                        const IdkOptions& options);
 
 }  // namespace ilcan::estimation

@@ -6,6 +6,13 @@
 // Outputs follow the paper's step 4: q_l, q̇_l are the smoothed KKF states x̂_{j|T} of the last
 // EM iteration, q̈_l is q̂̈_l of eq. (39). TCP positions p_WE are forward kinematics of the
 // fused and of the rough joint estimates.
+//
+// Input bias (DEVIATION, EstimatorOptions::remove_input_bias): the accelerometer has a constant
+// bias (ADIS1640x: up to 20 mg per axis, 0.2 m/s²) that eq. (39) passes into q̂̈_l of the
+// joints the translational rows move; eq. (42) models w as white, so the only way EM can
+// explain a constant input error is a large Q. Per joint the constant c is fitted by least
+// squares, y(j) − S(j) ≈ a + b t_j + c t_j²/2 with S the double integral of u by eq. (42a)
+// (zero start), and u − (−c) is used. The fitted value is JointFit::input_bias.
 #pragma once
 
 #include <array>
@@ -34,7 +41,7 @@ struct EstimatorInput {
   model::JointSeries tau_m;     //!< motor torque (command or measured) [Nm], motor side
   model::JointSeries qdd_md;    //!< desired motor acceleration [rad/s²], motor side
   model::PointSeries f_S;       //!< accelerometer specific force in S [m/s²]
-  model::PointSeries w_S;       //!< gyroscope in S [rad/s]; 3 × M or empty (not used by 35–43)
+  model::PointSeries w_S;       //!< gyroscope in S [rad/s]; 3 × M or empty (fused in eq. 38–39 unless idk.use_gyroscope is false)
 };
 
 //! Starting point of EM, per joint, in physical units.
@@ -50,6 +57,9 @@ struct EstimatorOptions {
   IdkOptions idk;              //!< eq. (38)–(39)
   EmOptions em;                //!< eq. (43); em.max_iterations = 0 runs the KKF at `start`
   KkfStart start;              //!< EM's starting parameters
+  //! Remove a constant bias from each joint's KKF input u = q̂̈_l before EM (file comment,
+  //! "Input bias"); false is the paper's eq. (42) with u = q̂̈_l of eq. (39) as it is.
+  bool remove_input_bias = true;
 };
 
 //! EM fit of one joint's KKF.
@@ -62,13 +72,15 @@ struct JointFit {
   double R = 0;                                //!< measurement noise [rad²]
   Eigen::Vector2d x1{Eigen::Vector2d::Zero()};    //!< initial state [rad; rad/s]
   Eigen::Matrix2d P1{Eigen::Matrix2d::Zero()};    //!< initial covariance
+  double input_bias = 0;  //!< bias removed from u (u used = q̂̈_l − input_bias) [rad/s²]
 };
 
 struct EstimatorResult {
   double period_s = 0;             //!< sample period [s]
   model::JointSeries q_l;          //!< fused load position x̂_{j|T}(0) [rad]
   model::JointSeries qd_l;         //!< fused load velocity x̂_{j|T}(1) [rad/s]
-  model::JointSeries qdd_l;        //!< load acceleration q̂̈_l of eq. (39) [rad/s²]
+  model::JointSeries qdd_l;        //!< load acceleration q̂̈_l of eq. (39), the KKF input
+                                   //!< (input bias removed when enabled) [rad/s²]
   model::JointSeries q_l_rough;    //!< q̂_l^o of eq. (35) [rad]
   model::JointSeries qd_l_rough;   //!< q̂̇_l^o (Euler) [rad/s]
   model::JointSeries qd_l_idk;     //!< q̂̇_l of eq. (37), integrated eq. (39) [rad/s]
