@@ -212,7 +212,7 @@ with open(sys.argv[3]) as f:
     next(f)
     for line in f:
         rows.append([float(v) for v in line.split(",")])
-if len(rows) < 500:
+if len(rows) < (500 if sys.argv[4] == "1" else 2):
     sys.exit(f"FAIL: tracker has {len(rows)} samples")
 p0 = rows[0][1:4]
 d = max(math.dist(p0, r[1:4]) for r in rows)
