@@ -187,11 +187,22 @@ for iface in sorted(set(rt) | set(cd)):
     print(f"ok - {iface}: {len(a)} frames identical to candump's from its frame {first} "
           f"({swaps} near-simultaneous frames in another order)")
 
-# The shutdown reached every bus: NMT stop (000#0200) is in the controller's trace on each.
+# The shutdown reached every bus: the controller's last transmitted frame on each is the NMT
+# stop (000#0200). Its own frames are told by COB-ID function (CiA 301): NMT 0x000, SYNC 0x080,
+# RPDOs 0x200/0x300/0x400/0x500 + node, SDO requests 0x600 + node. Nodes' frames may follow it
+# (a stalled sim answers the SYNCs still queued in its socket), the controller's may not.
+def sent_by_controller(fr):
+    cid = int(fr.partition("#")[0], 16)
+    return (cid in (0x000, 0x080) or (0x200 <= cid < 0x580 and not cid & 0x80)
+            or 0x600 <= cid < 0x680)
+
 for iface, fl in rt.items():
-    if "000#0200" not in fl[-60:]:
-        sys.exit(f"FAIL: {iface}: no NMT stop among the controller's last frames")
-print("ok - every bus got the NMT stop of the shutdown")
+    own = [fr for fr in fl if sent_by_controller(fr)]
+    if not own or own[-1] != "000#0200":
+        sys.exit(f"FAIL: {iface}: the controller's last frame is {own[-1] if own else 'none'}, "
+                 "expected the NMT stop 000#0200")
+    after = len(fl) - 1 - max(i for i, fr in enumerate(fl) if fr == "000#0200")
+    print(f"ok - {iface}: the controller's last frame is the NMT stop ({after} node frames after it)")
 
 # Every drive reported operation enabled (TPDO1 0x180+n: statusword first, little endian).
 enabled = set()
