@@ -77,7 +77,8 @@ std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
                                                 const LearnOptions& options, double period_s) {
   auto make = [&](std::size_t i) {
     double fc = options.q_cutoff_hz[i];
-    if (fc == 0) fc = model::anti_resonance(model::P_mu(joints[i])).frequency_hz;
+    if (fc == 0)
+      fc = kDefaultQCutoffScale[i] * model::anti_resonance(model::P_mu(joints[i])).frequency_hz;
     try {
       return ZeroPhaseLowPass(fc, period_s);
     } catch (const std::invalid_argument& e) {

@@ -59,6 +59,59 @@ std::string json_string(const std::string& s) {
   return o + "\"";
 }
 
+//! The truth row of table sample j: trace sample i = first + j is tracker/truth row i − 1.
+const TruthSample& truth_at(const std::vector<TruthSample>& truth, std::size_t first,
+                            std::size_t j) {
+  const std::size_t i = first + j;
+  if (i == 0 || i - 1 >= truth.size())
+    throw std::runtime_error("ground truth: no row for trace sample " + std::to_string(i) +
+                             " (" + std::to_string(truth.size()) + " rows)");
+  return truth[i - 1];
+}
+
+void joint_truth(const model::JointTrajectory& traj, const RunAnalysis& ra,
+                 const std::vector<TruthSample>& truth, RunSummary& rs) {
+  const std::size_t M = traj.samples();
+  std::array<double, model::kJoints> e{}, est{};
+  for (std::size_t j = 0; j < M; ++j) {
+    const TruthSample& t = truth_at(truth, ra.samples.first_sample, j);
+    const auto c = static_cast<Eigen::Index>(j);
+    for (int i = 0; i < model::kJoints; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      e[u] += std::pow(traj.q()(i, c) - t.q_l(i), 2);
+      est[u] += std::pow(ra.estimate.q_l(i, c) - t.q_l(i), 2);
+    }
+  }
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    rs.true_rms_rad[i] = std::sqrt(e[i] / static_cast<double>(M));
+    rs.estimate_rms_rad[i] = std::sqrt(est[i] / static_cast<double>(M));
+  }
+}
+
+//! joints.csv: per table sample the desired, the true and the estimated load angles [rad].
+void write_joints_csv(const std::string& path, const model::JointTrajectory& traj,
+                      const RunAnalysis& ra, const std::vector<TruthSample>& truth) {
+  std::string b = "t_s";
+  for (const char* what : {"q_ld", "q_l_true", "q_l_est"})
+    for (int i = 1; i <= model::kJoints; ++i) b += "," + std::string(what) + "_" + std::to_string(i);
+  b += "\n";
+  char buf[32];
+  auto put = [&](double v) {
+    const int n = std::snprintf(buf, sizeof buf, ",%.9g", v);
+    b.append(buf, static_cast<std::size_t>(n));
+  };
+  for (std::size_t j = 0; j < traj.samples(); ++j) {
+    const TruthSample& t = truth_at(truth, ra.samples.first_sample, j);
+    const auto c = static_cast<Eigen::Index>(j);
+    b += std::to_string(static_cast<double>(j) * traj.period_s);
+    for (int i = 0; i < model::kJoints; ++i) put(traj.q()(i, c));
+    for (int i = 0; i < model::kJoints; ++i) put(t.q_l(i));
+    for (int i = 0; i < model::kJoints; ++i) put(ra.estimate.q_l(i, c));
+    b += "\n";
+  }
+  drivers::write_file_atomically(path, b);
+}
+
 //! One setting's sequence of runs.
 SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTrajectory& traj,
                            ilc::Setting setting, const ExperimentOptions& o,
@@ -94,6 +147,7 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
     lso.physics.initial_q_l = traj.derivative[0].col(0);
     lso.trace_path = (it / "trace.log").string();
     lso.tracker_path = (it / "tracker.csv").string();
+    lso.record_truth = true;
     const LockstepResult lr = run_lockstep(cfg, tables, lso);
     if (!lr.completed) {
       rs.failure = "run stopped: " + lr.stop_text;
@@ -106,6 +160,8 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
             analyse_run(cfg, robot, traj, tables, lso.trace_path, lso.tracker_path, ao);
         estimation::write_estimate_csv((it / "estimate.csv").string(), ra.estimate);
         write_run_csv((it / "run.csv").string(), traj, robot, ra);
+        joint_truth(traj, ra, lr.truth, rs);
+        write_joints_csv((it / "joints.csv").string(), traj, ra, lr.truth);
         rs.ok = true;
         rs.tcp_rms_mm = ra.errors.tcp_rms_mm;
         rs.tcp_max_mm = ra.errors.tcp_max_mm;
@@ -201,6 +257,15 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg, const Experiment
   return r;
 }
 
+namespace {
+std::string json_mrad(bool ok, const std::array<double, model::kJoints>& v) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < v.size(); ++i)
+    out += (i ? ", " : "") + json_number(ok ? 1e3 * v[i] : kNaN);
+  return out + "]";
+}
+}  // namespace
+
 std::string results_json(const ExperimentResult& r) {
   std::ostringstream s;
   s << "{\n  \"seed\": " << r.seed << ",\n  \"mismatch\": " << json_number(r.mismatch)
@@ -218,6 +283,8 @@ std::string results_json(const ExperimentResult& r) {
         << ", \"imu_rms_mps2\": " << json_number(rs.ok ? rs.imu_rms_mps2 : kNaN)
         << ", \"kkf_tcp_rms_mm\": " << json_number(rs.ok ? rs.kkf_tcp_rms_mm : kNaN)
         << ", \"motor_tcp_rms_mm\": " << json_number(rs.ok ? rs.motor_tcp_rms_mm : kNaN)
+        << ", \"true_joint_rms_mrad\": " << json_mrad(rs.ok, rs.true_rms_rad)
+        << ", \"estimate_joint_rms_mrad\": " << json_mrad(rs.ok, rs.estimate_rms_rad)
         << ", \"gamma_u\": " << json_number(rs.gamma_u)
         << ", \"gamma_r\": " << json_number(rs.gamma_r)
         << ", \"failure\": " << (rs.failure.empty() ? "null" : json_string(rs.failure)) << "}";

@@ -57,9 +57,19 @@ LockstepResult run_lockstep(const config::RobotConfig& cfg, const control::Table
   std::int64_t t = rig.network().now_ns();
   controller.activate(t);
   LockstepResult r;
+  sim::RobotPhysics& physics = *rig.physics();
+  if (options.record_truth) r.truth.reserve(max_cycles + 2016);
+  const double T = static_cast<double>(period_ns) * 1e-9;
+  auto record_truth = [&] {
+    while (options.record_truth && r.truth.size() < physics.steps()) {
+      const sim::PlantState& ps = physics.plant().state();
+      r.truth.push_back({static_cast<double>(r.truth.size() + 1) * T, ps.q_l, ps.q_m});
+    }
+  };
   while (!controller.done() && controller.cycles() < max_cycles) {
     t += period_ns;
     rig.run_until(t);
+    record_truth();
     (void)controller.cycle(t);
     if (trace && (controller.cycles() & 63) == 0) trace->drain();
   }
@@ -68,6 +78,7 @@ LockstepResult run_lockstep(const config::RobotConfig& cfg, const control::Table
     for (int k = 0; k < 2000 && !controller.done(); ++k) {
       t += period_ns;
       rig.run_until(t);
+      record_truth();
       (void)controller.cycle(t);
     }
   }

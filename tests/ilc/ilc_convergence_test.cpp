@@ -75,6 +75,10 @@ TEST(IlcConvergence, HybridLoadSideCutsTheLoadErrorFivefoldInTenIterations) {
   const Setting setting = Setting::kHybridLoad;
   LearnOptions options;
   options.divergence_guard = std::getenv("ILCAN_ILC_GUARD_OFF") == nullptr;
+  // Q at each joint's anti-resonance (the paper's choice; the default is lower, for the
+  // estimator's sake — kDefaultQCutoffScale): this linear plant has no estimator.
+  for (std::size_t i = 0; i < 6; ++i)
+    options.q_cutoff_hz[i] = model::anti_resonance(model::P_mu(nominal[i])).frequency_hz;
   const auto q = q_filters(nominal, options, traj.period_s);
   for (std::size_t i = 0; i < 6; ++i) {  // β predicted for this very mismatch
     model::ElasticJoint actual = nominal[i];

@@ -8,7 +8,8 @@
 //   τ_nl,k+1 = Q τ_nl,k + γ_u,k L_u Q e_p,k                  (29)
 //   r_q,k+1  = Q r_q,k  + γ_r,k L_r Q e_k                    (30)
 // with Q the joint's zero-phase filter (q_filter.hpp), cut-off LearnOptions::q_cutoff_hz or by
-// default the joint's first anti-resonance (model::anti_resonance of the nominal P_mu).
+// default kDefaultQCutoffScale × the joint's first anti-resonance (model::anti_resonance of the
+// nominal P_mu).
 //
 // Edge window: the offline operators (Q padding, steady-state filter starts, central
 // differences) take a signal as having held its first and last value forever, while the plant
@@ -53,9 +54,20 @@ struct Measurements {
   JointSeries tau_cmd_Nm;  //!< commanded motor torque (PID + feedforward) [Nm]
 };
 
+//! Default Q cut-off of each joint as a multiple of its first anti-resonance [1]: 0.5 for every
+//! joint, below the paper's "beyond or around" the anti-resonance. Measured on the virtual robot
+//! (the square, mismatch 1, RefILC(L)+TrqILC(L), 10 iterations, TCP rms of run 10 / run 0):
+//! at 0.5 the hybrid converges for seeds 1–6 to 32–47 %; with 1× on the main axes and 0.75× on
+//! the wrist seed 1 reaches 25 % but seeds 2, 4, 5, 6 stall at 65–98 % or stop on a following
+//! error. The learning's floor per joint is the estimator's error there: the wrist joints'
+//! load-side estimates are the worst (joint 6's estimate error exceeds its true tracking
+//! error) and learning them at a higher bandwidth makes their 3–8 Hz error grow.
+inline constexpr std::array<double, model::kJoints> kDefaultQCutoffScale = {0.5, 0.5, 0.5,
+                                                                            0.5, 0.5, 0.5};
+
 //! Options of the learning.
 struct LearnOptions {
-  //! Cut-off f_c of each joint's Q1 [Hz]; 0 = the joint's first anti-resonance.
+  //! Cut-off f_c of each joint's Q1 [Hz]; 0 = kDefaultQCutoffScale × its first anti-resonance.
   std::array<double, model::kJoints> q_cutoff_hz{};
   bool divergence_guard = true;    //!< refuse to learn from a diverged run
   double divergence_factor = 2.0;  //!< diverged: RMS error > factor × best RMS so far [1]
@@ -65,7 +77,7 @@ struct LearnOptions {
   bool clamp_feedforward = false;
 };
 
-//! The Q filters of all joints for the options (defaults at the anti-resonances).
+//! The Q filters of all joints for the options (defaults: kDefaultQCutoffScale).
 //! @throws std::invalid_argument as ZeroPhaseLowPass, naming the joint.
 [[nodiscard]] std::array<ZeroPhaseLowPass, model::kJoints> q_filters(const NominalJoints& joints,
                                                                      const LearnOptions& options,

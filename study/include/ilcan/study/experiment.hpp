@@ -5,6 +5,7 @@
 // Settings run in parallel threads (--jobs). Same seed → the same results, bit for bit.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -14,6 +15,7 @@
 
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/config/trajectory_config.hpp"
+#include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learning.hpp"
 
 namespace ilcan::study {
@@ -26,12 +28,9 @@ struct ExperimentOptions {
   std::string out_dir = "ilcan-study"; //!< everything goes here
   int jobs = 2;                        //!< settings run in parallel
   bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
-  //! Q-filter cut-off of each joint as a multiple of its first anti-resonance [1]. The paper
-  //! puts it "beyond or around" the anti-resonance; at 1.0 the wrist joints (which the 3-axis
-  //! accelerometer barely observes, so their load-side estimate is the noisiest) learn noise
-  //! and stop on a following error within 3–4 iterations (seed 1), at 0.5 every setting runs
-  //! its 10 iterations.
-  double q_cutoff_scale = 0.5;
+  //! Q-filter cut-off of every joint as a multiple of its first anti-resonance [1]; the default
+  //! is `ilcan learn`'s (ilc::kDefaultQCutoffScale, where the choice is explained).
+  double q_cutoff_scale = ilc::kDefaultQCutoffScale[0];
   config::TrajectorySpec trajectory = config::default_square();
   //! Progress: called (from any thread, serialized) with one line per finished run.
   std::function<void(const std::string&)> progress;
@@ -47,6 +46,10 @@ struct RunSummary {
   double imu_rms_mps2 = 0;
   double kkf_tcp_rms_mm = 0;
   double motor_tcp_rms_mm = 0;
+  //! Per joint, from the simulator's ground truth (never used by the learning): RMS of the
+  //! true load-side tracking error q_ld − q_l, and of the estimator's error q̂_l − q_l [rad].
+  std::array<double, model::kJoints> true_rms_rad{};
+  std::array<double, model::kJoints> estimate_rms_rad{};
   double gamma_u = 0;       //!< mean over joints of the gains used to learn from this run
   double gamma_r = 0;
   double wall_s = 0;        //!< run + analysis + learn [s]

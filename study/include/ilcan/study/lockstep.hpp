@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/control/tables.hpp"
@@ -23,6 +24,15 @@ struct LockstepOptions {
   std::string trace_path;                 //!< candump trace to write ("" = none)
   std::string tracker_path;               //!< tracker CSV to write ("" = none)
   std::uint64_t max_cycles = 0;           //!< safety bound (0: table + generous margin)
+  bool record_truth = false;              //!< keep the true joint states (LockstepResult::truth)
+};
+
+//! The true joint state after one plant period: simulator ground truth, never on the bus (for
+//! diagnostics of the estimator and the learning, like the tracker CSV).
+struct TruthSample {
+  double t_s = 0;          //!< simulated time of the SYNC that started the period [s]
+  sim::JointVector q_l;    //!< load angles [rad]
+  sim::JointVector q_m;    //!< motor angles, motor side [rad]
 };
 
 struct LockstepResult {
@@ -36,6 +46,9 @@ struct LockstepResult {
   std::uint64_t tracker_samples = 0; //!< tracker rows
   double wall_s = 0;                 //!< wall time of the run [s]
   double simulated_s = 0;            //!< simulated time [s]
+  //! With record_truth: one row per plant period, row r aligned with tracker row r (the state
+  //! at SYNC r + 1, i.e. trace sample r + 1).
+  std::vector<TruthSample> truth;
 };
 
 //! Runs the tables on the virtual robot. The plant starts at rest at physics.initial_q_l (the
