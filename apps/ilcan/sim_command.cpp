@@ -8,6 +8,17 @@
 //   monotonic time, then physics.update(drives, imu). SIGINT/SIGTERM (or --duration) end it;
 //   the tracker CSV is written then.
 //
+// Catch-up after a stall (this process not scheduled for tens or hundreds of ms: a backlog of
+// SYNCs and RPDOs waits in the sockets): a device handles one SYNC per step and keeps the rest
+// buffered (canopen_device.hpp), and no device handles a SYNC more than one ahead of the
+// slowest device, so the loop steps devices and plant again at once, without sleeping, while
+// frames wait: every SYNC of the backlog is answered with the state of its own period and the
+// plant steps once per SYNC with that SYNC's torques — the robot sees the controller's commands
+// late, as after a real delay, but in order and each for one period. (Before, one step answered
+// the whole backlog with one stale state and then stepped the plant N periods with the last
+// torque: a position jump that made the controller's derivative kick.) A hold is lifted when
+// the slowest device saw no SYNC for 10 control periods (it lost one: a socket overflow).
+//
 // --write-table makes the tables file of a gravity-compensated joint move from the start
 // posture instead (the nominal model's G(q), reference N (q + K⁻¹ G), feedforward G/N), for a
 // first run or a test; it opens no bus.
@@ -26,6 +37,7 @@
 #include <cstdio>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +49,7 @@
 #include "ilcan/model/dynamics.hpp"
 #include "ilcan/model/kinematics.hpp"
 #include "ilcan/model/robot_model.hpp"
+#include "ilcan/rt/rt_setup.hpp"
 #include "ilcan/sim/drive_emulator.hpp"
 #include "ilcan/sim/imu_node.hpp"
 #include "ilcan/sim/robot_physics.hpp"
@@ -72,6 +85,9 @@ struct SimOptions {
   double duration_s = 0;
   std::vector<double> start_deg;
   std::int64_t step_us = 100;
+  std::optional<std::uint64_t> noise_seed;
+  int priority = 0;  // SCHED_FIFO priority of the loop (0 = leave the policy alone)
+  int cpu = -1;      // CPU to pin the loop to (-1 = none)
   std::string table_path;
   double table_s = 2.0;
   double move_deg = 3.0;
@@ -148,6 +164,7 @@ int run_sim(const SimOptions& o) {
   sim::PhysicsOptions po;
   po.seed = o.seed;
   po.mismatch_scale = o.mismatch;
+  po.noise_seed = o.noise_seed;
   po.initial_q_l = start_posture(o);
   po.tracker.capacity =
       static_cast<std::size_t>((o.duration_s > 0 ? o.duration_s : 600.0) * rate_hz) + 16;
@@ -213,6 +230,19 @@ int run_sim(const SimOptions& o) {
               o.duration_s > 0 ? (" for " + std::to_string(o.duration_s) + " s").c_str() : "");
   std::fflush(stdout);
 
+  // Real drives never wait for the controller's CPU: with --priority (and --cpu, the
+  // controller's), the virtual robot answers each SYNC before the controller runs again.
+  if (o.priority > 0) {
+    const rt::SetupResult r = rt::set_sched_fifo(o.priority);
+    std::printf("sim: SCHED_FIFO %d: %s\n", o.priority, r.message.c_str());
+  }
+  if (o.cpu >= 0) {
+    const rt::SetupResult r = rt::set_cpu_affinity(o.cpu);
+    std::printf("sim: CPU %d: %s\n", o.cpu, r.message.c_str());
+    if (!r.ok && !r.warning()) throw UserError("--cpu " + std::to_string(o.cpu) + ": " + r.message);
+  }
+  std::fflush(stdout);
+
   struct sigaction sa {};
   sa.sa_handler = on_sim_signal;
   sigemptyset(&sa.sa_mask);
@@ -227,14 +257,31 @@ int run_sim(const SimOptions& o) {
       o.duration_s > 0 ? t0 + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
   std::int64_t next = t0;
   std::int64_t next_status = t0 + 1'000'000'000;
-  std::uint64_t steps = 0, late = 0;
+  std::uint64_t steps = 0, late = 0, catchup_steps = 0, hold_lifts = 0;
   std::int64_t max_late_ns = 0;
+  std::uint64_t max_catchup = 0;  // most steps back to back after one wake-up
   auto min_syncs = [&] {
     std::uint64_t s = UINT64_MAX;
     for (const auto* d : drive_ptrs) s = std::min(s, d->device().stats().syncs);
     if (imu) s = std::min(s, imu->device().stats().syncs);
     return s;
   };
+  std::vector<sim::CanopenDevice*> devices;
+  for (auto* d : drive_ptrs) devices.push_back(&d->device());
+  if (imu) devices.push_back(&imu->device());
+  auto handled = [&] {  // frames handled so far, all devices
+    std::uint64_t n = 0;
+    for (const auto* d : devices) n += d->stats().rx_frames;
+    return n;
+  };
+  auto buffered = [&] {
+    for (const auto* d : devices)
+      if (d->rx_buffered()) return true;
+    return false;
+  };
+  const std::int64_t hold_ns = 10 * static_cast<std::int64_t>(cfg.control_period_us) * 1000;
+  std::uint64_t last_min = 0;
+  std::int64_t held_since_ns = -1;  // since when a device holds frames while the min stands
   while (g_sim_signal.load(std::memory_order_relaxed) == 0) {
     next += step_ns;
     std::int64_t now = mono_ns();
@@ -248,14 +295,36 @@ int run_sim(const SimOptions& o) {
     }
     // Step the devices when a frame waits or a device timer is due (one poll() instead of a
     // receive per socket: the step grid stays, idle steps cost one system call).
-    bool due = ::poll(pfds.data(), static_cast<nfds_t>(pfds.size()), 0) > 0;
+    bool due = buffered() || ::poll(pfds.data(), static_cast<nfds_t>(pfds.size()), 0) > 0;
     for (const auto* d : drive_ptrs) due = due || d->next_wakeup_ns() <= now;
     if (imu) due = due || imu->next_wakeup_ns() <= now;
-    if (due) {
+    // Steps back to back while frames wait and the last step handled some (file comment).
+    for (std::uint64_t burst = 0; due; ++burst) {
+      const std::uint64_t m = min_syncs();
+      if (m != last_min) {
+        last_min = m;
+        held_since_ns = -1;
+      }
+      const bool lift = held_since_ns >= 0 && now - held_since_ns > hold_ns;
+      if (lift) ++hold_lifts;
+      for (auto* d : devices) d->set_sync_limit(lift ? UINT64_MAX : m + 1);
+      const std::uint64_t before = handled();
       for (auto* d : drive_ptrs) d->step(now);
       if (imu) imu->step(now);
       physics.update(drive_ptrs, imu.get());
       ++steps;
+      max_catchup = std::max(max_catchup, burst);
+      const bool progress = handled() != before;
+      const bool waiting = buffered();
+      due = progress && (waiting || ::poll(pfds.data(), static_cast<nfds_t>(pfds.size()), 0) > 0);
+      if (due) {
+        ++catchup_steps;
+        now = mono_ns();
+      } else if (!waiting) {
+        held_since_ns = -1;
+      } else if (held_since_ns < 0) {
+        held_since_ns = now;
+      }
     }
     if (now >= t_end) break;
     if (now >= next_status) {
@@ -279,6 +348,10 @@ int run_sim(const SimOptions& o) {
               sig != 0 ? ("signal " + std::to_string(sig)).c_str() : "duration",
               static_cast<double>(mono_ns() - t0) * 1e-9, steps, late,
               static_cast<double>(max_late_ns) / 1000.0, min_syncs(), physics.steps());
+  std::printf("sim: catch-up: %" PRIu64 " steps back to back (at most %" PRIu64
+              " after one wake-up), at most %" PRIu64
+              " plant period(s) in one update, %" PRIu64 " hold(s) lifted\n",
+              catchup_steps, max_catchup, physics.max_steps_per_update(), hold_lifts);
   for (std::size_t b = 0; b < sockets.size(); ++b) {
     const auto& k = sockets[b]->counters(0);
     if (k.rx_dropped + k.tx_enobufs + k.tx_eagain + k.os_errors > 0)
@@ -321,6 +394,9 @@ void add_sim_command(CLI::App& app) {
                   "true vs nominal parameters scale (0 = the nominal robot)")
       ->capture_default_str();
   cmd->add_option("--tracker", o.tracker_path, "write the ground-truth TCP tracker CSV here");
+  cmd->add_option("--noise-seed", o.noise_seed,
+                  "selects the sensor noise draws alone (default: --seed); a study gives every "
+                  "run its own");
   cmd->add_option("--duration", o.duration_s, "stop after S seconds (default: run until a signal)");
   cmd->add_option("--start", o.start_deg,
                   "start posture q1,...,q6 [deg] at rest (default: home, q5 = -90)")
@@ -330,6 +406,11 @@ void add_sim_command(CLI::App& app) {
                "devices receive every frame (no acceptance filters: NMT, SYNC, own RPDOs/SDO, "
                "heartbeats)");
   cmd->add_option("--step-us", o.step_us, "device step period [us]")->capture_default_str();
+  cmd->add_option("--priority", o.priority,
+                  "SCHED_FIFO priority of the sim loop (0 = leave it alone); above the "
+                  "controller's, so that the virtual drives answer as real ones, never starved")
+      ->capture_default_str();
+  cmd->add_option("--cpu", o.cpu, "pin the sim loop to this CPU");
   cmd->add_option("--write-table", o.table_path,
                   "write a tables file instead of running: every joint moves by --move-deg "
                   "over --move-s from the start posture, then holds, --table-s in all");

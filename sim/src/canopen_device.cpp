@@ -15,6 +15,12 @@ namespace {
 
 constexpr std::int64_t kNsPerMs = 1'000'000;
 
+//! A frame handle() takes as SYNC: 0x080, classic data frame, no or a 1-byte counter.
+bool is_sync(const CanFrame& f) noexcept {
+  return f.id == co::kSyncId && f.len <= 1 && !f.error() && !f.remote() && !f.extended() &&
+         !f.fd();
+}
+
 [[noreturn]] void config_error(const DeviceConfig& c, const std::string& what) {
   throw std::invalid_argument("CANopen device (node " + std::to_string(c.node_id) + "): " + what);
 }
@@ -177,16 +183,30 @@ void CanopenDevice::step(std::int64_t now_ns) noexcept {
   }
   if (!booted_) boot(BootKind::kPowerOn);
   app_->advance(now_);
+  // The frames left from the last step first, then the bus until a short batch (it is empty),
+  // stopping before a second SYNC (file comment): the rest stays in rx_ for the next step.
+  bool read = true;  // this step may still receive from the bus
+  bool synced = false;
   for (;;) {
-    const std::size_t got = bus_->receive(rx_);
-    for (std::size_t i = 0; i < got; ++i) {
-      const drivers::RxFrame& r = rx_[i];
-      if (r.tx_echo || r.iface != config_.iface) continue;
-      ++stats_.rx_frames;
-      if (!powered_) continue;  // a frame may not power the node off, but stay safe
-      handle(r.frame);
+    if (rx_next_ == rx_count_) {
+      if (!read) break;
+      rx_count_ = bus_->receive(rx_);
+      rx_next_ = 0;
+      read = rx_count_ == rx_.size();
+      if (rx_count_ == 0) break;
     }
-    if (got < rx_.size()) break;
+    const drivers::RxFrame& r = rx_[rx_next_];
+    if (r.tx_echo || r.iface != config_.iface) {
+      ++rx_next_;
+      continue;
+    }
+    if (is_sync(r.frame) && (synced || stats_.syncs >= sync_limit_)) break;
+    ++rx_next_;
+    ++stats_.rx_frames;
+    if (!powered_) continue;  // a frame may not power the node off, but stay safe
+    const std::uint64_t syncs = stats_.syncs;
+    handle(r.frame);
+    synced = synced || stats_.syncs != syncs;
   }
   run_timers();
 }
@@ -206,6 +226,7 @@ std::int64_t CanopenDevice::next_wakeup_ns() const noexcept {
 }
 
 void CanopenDevice::drain() noexcept {
+  rx_next_ = rx_count_ = 0;
   while (bus_->receive(rx_) == rx_.size()) {
   }
 }
@@ -454,8 +475,10 @@ void CanopenDevice::run_timers() noexcept {
     if (heartbeat_next_ns_ <= now_) heartbeat_next_ns_ = after_ms(now_, ms);  // fell behind
   }
 
+  // A consumer is judged only when the device caught up with what it received: a heartbeat
+  // may wait in the batch behind a SYNC of a backlog (one SYNC per step).
   for (Consumer& c : consumers_) {
-    if (!c.active || now_ <= c.deadline_ns) continue;
+    if (!c.active || now_ <= c.deadline_ns || rx_buffered()) continue;
     c.active = false;  // monitoring resumes with the next heartbeat heard
     ++stats_.heartbeats_lost;
     app_->heartbeat_lost(c.node, now_);

@@ -44,11 +44,14 @@ void RobotPhysics::update(std::span<DriveEmulator* const> drives, ImuNode* imu) 
   // The torque each drive applied at this SYNC (its RPDO), now — not at the drive's next
   // advance(), which would hold the previous period's torque over this step (one period late).
   for (std::size_t j = 0; j < drives.size(); ++j) plant_.set_drive_torque(j, drives[j]->torque_Nm());
+  std::uint64_t n = 0;
   while (sync_base_ + steps_ < syncs) {
     plant_.step(period_s_);
     ++steps_;
+    ++n;
     tracker_.record(plant_);
   }
+  max_per_update_ = std::max(max_per_update_, n);
 }
 
 }  // namespace ilcan::sim

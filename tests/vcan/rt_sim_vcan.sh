@@ -69,13 +69,18 @@ echo "config: $cfg ($(grep '^control_period_us' "$cfg"))"
 grep -q "dry run: nothing opened" "$work/dry-run.out" || fail "dry run output"
 ok "table written, ilcan-rt --dry-run accepts it ($(elapsed))"
 
-# Under emulation two vCPUs carry the sim (seven sockets stepped every 100 us), candump and the
-# controller: a SCHED_FIFO controller would starve the sim, so there it runs SCHED_OTHER.
+# Under emulation two vCPUs carry the sim (seven sockets stepped every 250 us), candump and the
+# controller. Real drives never wait for the controller's CPU; a starved sim does: the guest
+# stalls for 30-780 ms at times, and when the sim is not scheduled while the controller is, the
+# controller runs those cycles blind (its feedback late by as many cycles) and the loop goes
+# unstable. So there the sim runs SCHED_FIFO and the controller SCHED_OTHER, both on vCPU 0:
+# a stall of that vCPU stops both, and the sim answers each SYNC before the controller's next
+# cycle.
 rt_args=()
 sim_args=()
 if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
-  rt_args+=(--priority 0)
-  sim_args+=(--step-us 250)
+  rt_args+=(--priority 0 --cpu 0)
+  sim_args+=(--step-us 250 --priority 10 --cpu 0)
   # Larger socket buffers (we are root in the guest): a late step must not overflow a device.
   echo 4194304 >/proc/sys/net/core/rmem_max 2>/dev/null || true
 fi
@@ -117,9 +122,10 @@ echo "--- ilcan sim output (last lines)"
 tail -n 5 "$work/sim.out"
 echo "---"
 # On an idle machine the run completes (exit 0). Under a loaded emulator the guest stalls for
-# 30-780 ms (measured), the sim then steps the plant over many SYNCs with one stale torque, and
-# the supervisor halts the robot (following error): that is the supervisor working, so a stop
-# is accepted when it is reported with its reason and the shutdown reached the drives (the NMT
+# 30-780 ms (measured, up to seconds when the host is overloaded); the sim catches up one SYNC
+# at a time, but a controller that ran while the sim did not has run blind, and the supervisor
+# halts the robot (following error, velocity): that is the supervisor working, so a stop is
+# accepted when it is reported with its reason and the shutdown reached the drives (the NMT
 # stop is checked in the traces below). Anything else fails.
 completed=0
 if [[ $rc == 0 ]]; then

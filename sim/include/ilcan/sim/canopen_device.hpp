@@ -25,6 +25,17 @@
 // (SDO timeout, heartbeats, heartbeat consumers, event timers). next_wakeup_ns() tells a
 // virtual-time loop when the next timer is due. Nothing here sleeps or reads a clock.
 //
+// One SYNC per step: a step handles the frames waiting up to and including the first SYNC and
+// the frames after it up to the next SYNC; that SYNC and what follows stay in the device's
+// receive batch (fixed size, rx_buffered()) for the next step. So when a backlog of SYNCs
+// waits (a process that stalled), the physics behind the device can advance one period per
+// SYNC between steps, and every TPDO carries the state of its own SYNC, every applied RPDO its
+// own torque — as on a real node, which answers each SYNC as it comes. set_sync_limit() also
+// holds a device back from SYNCs beyond a count (several devices kept on the same SYNC). While
+// frames wait in the batch, heartbeat consumers are not judged (the heartbeat may be among
+// them). A loop that stepped the device at most once per SYNC anyway (the in-process lockstep)
+// sees no difference.
+//
 // Configure time (constructor, od().add, finish_configuration) allocates and throws
 // std::invalid_argument with what was expected and found; step() and the rest are noexcept and
 // allocation-free.
@@ -155,7 +166,14 @@ class CanopenDevice final : private SdoWriter {
   //! earlier time is taken as the last one).
   void step(std::int64_t now_ns) noexcept;
   //! When the next timer is due [ns] (kNever if none); the last step time before booting.
+  //! Frames held in the receive batch are not a timer: see rx_buffered().
   [[nodiscard]] std::int64_t next_wakeup_ns() const noexcept;
+  //! Received frames wait in the device's batch for the next step (a SYNC beyond this step's
+  //! one, or beyond the sync limit, and what came after it).
+  [[nodiscard]] bool rx_buffered() const noexcept { return rx_next_ < rx_count_; }
+  //! A step handles a SYNC only while stats().syncs < limit (default: no limit); a SYNC beyond
+  //! it waits in the receive batch, with every frame behind it.
+  void set_sync_limit(std::uint64_t limit) noexcept { sync_limit_ = limit; }
 
   //! Sends EMCY code with error register reg (pre-operational and operational only).
   //! Returns false when not sent (state, mute, bus refused).
@@ -261,6 +279,9 @@ class CanopenDevice final : private SdoWriter {
   std::array<Pdo, kPdoCount> rpdo_{};
   std::array<Pdo, kPdoCount> tpdo_{};
   std::array<drivers::RxFrame, 16> rx_{};  //!< receive batch
+  std::size_t rx_next_ = 0;                //!< first frame of rx_ not handled yet
+  std::size_t rx_count_ = 0;               //!< frames in rx_
+  std::uint64_t sync_limit_ = std::numeric_limits<std::uint64_t>::max();  //!< see set_sync_limit
 };
 
 }  // namespace ilcan::sim

@@ -6,7 +6,11 @@
 // samples its TPDOs (the state at t_k) and the drives apply the torque commanded before SYNC k
 // (canopen_device.hpp); once every drive and the IMU have seen SYNC k, update() steps the plant
 // by one period with those torques, so the TPDOs of SYNC k+1 carry the state at t_k + T, and
-// records the tracker. Without SYNC the physics stands still (a paused simulation). Brakes: a
+// records the tracker. Several SYNCs counted since the last update (a loop that let the devices
+// answer a backlog at once) step the plant several periods with the torques of the last one;
+// the devices handle one SYNC per step so that a loop stepping them back to back avoids that
+// (ilcan sim after a stall), and max_steps_per_update() tells whether it happened. Without
+// SYNC the physics stands still (a paused simulation). Brakes: a
 // joint's holding brake is engaged whenever its drive is not in operation enabled (and not
 // braking in quick stop active), as on a real arm; so the robot does not fall while the
 // controller boots the drives, and a stop leaves it held.
@@ -66,6 +70,8 @@ class RobotPhysics {
   [[nodiscard]] const model::RobotModel& model() const noexcept { return model_; }
   [[nodiscard]] const PlantParams& true_params() const noexcept { return plant_.params(); }
   [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }  //!< plant periods run
+  //! Most plant periods one update() ran (1 when every SYNC got its own update).
+  [[nodiscard]] std::uint64_t max_steps_per_update() const noexcept { return max_per_update_; }
 
  private:
   model::RobotModel model_;
@@ -75,6 +81,7 @@ class RobotPhysics {
   PlantImuSource imu_;
   TcpTracker tracker_;
   std::uint64_t steps_ = 0;
+  std::uint64_t max_per_update_ = 0;
   std::uint64_t sync_base_ = 0;  //!< min SYNC count when the first update saw the devices
   bool based_ = false;
 };
