@@ -9,9 +9,6 @@
 namespace ilcan::drivers {
 namespace {
 
-// Longest classic SOF..CRC stream: 29-bit id, 8 data bytes: 39 + 64 + 15 bits.
-constexpr std::size_t kMaxClassicStreamBits = 39 + 64 + 15;
-
 constexpr std::uint32_t kClassicStdStuffable = 34;  // SOF..CRC without data, 11-bit id [bit]
 constexpr std::uint32_t kClassicExtStuffable = 54;  // SOF..CRC without data, 29-bit id [bit]
 constexpr std::uint32_t kFdStdHeader = 22;          // SOF..DLC, 11-bit id [bit]
@@ -58,47 +55,105 @@ constexpr std::array<std::uint16_t, 256> make_crc15_table() noexcept {
 }
 constexpr std::array<std::uint16_t, 256> kCrc15Table = make_crc15_table();
 
-struct BitStream {
-  std::array<std::uint8_t, kMaxClassicStreamBits> bits{};  //!< one bit per byte, SOF first
-  std::size_t n = 0;                                       //!< bits used
-  std::uint16_t crc = 0;                                   //!< CRC-15 of SOF..data
+// Bit stuffing, a byte at a time. The stuffing state after any prefix of the stream is the
+// last bit on the wire and the length of its run (0..4; a stuff bit starts a run of 1), coded
+// last * 5 + run; the start state 0 (run 0) lets the first bit start a run whatever it is. One
+// table entry is eight steps of stuff_bit_count's rule from a state: the next state and the
+// stuff bits inserted (at most 2: a stuff bit needs 4 more equal bits to trigger the next).
+struct StuffStep {
+  std::uint8_t state = 0;    //!< state after the byte
+  std::uint8_t stuffed = 0;  //!< stuff bits inserted in (or right after) the byte
+};
+constexpr int kStuffStates = 10;
+
+constexpr StuffStep stuff_bits_step(std::uint32_t state, std::uint32_t value,
+                                    unsigned width) noexcept {
+  std::uint32_t last = state / 5;
+  std::uint32_t run = state % 5;
+  std::uint32_t stuffed = 0;
+  for (unsigned i = width; i-- > 0;) {
+    const std::uint32_t b = (value >> i) & 1U;
+    run = b == last ? run + 1 : 1;
+    last = b;
+    if (run == 5) {  // a stuff bit of !b follows: it is the last bit now, a run of 1
+      ++stuffed;
+      last ^= 1U;
+      run = 1;
+    }
+  }
+  return {static_cast<std::uint8_t>(last * 5 + run), static_cast<std::uint8_t>(stuffed)};
+}
+
+constexpr std::array<std::array<StuffStep, 256>, kStuffStates> make_stuff_table() noexcept {
+  std::array<std::array<StuffStep, 256>, kStuffStates> t{};
+  for (std::uint32_t s = 0; s < kStuffStates; ++s)
+    for (std::uint32_t v = 0; v < 256; ++v) t[s][v] = stuff_bits_step(s, v, 8);
+  return t;
+}
+constexpr std::array<std::array<StuffStep, 256>, kStuffStates> kStuffTable = make_stuff_table();
+
+//! Counts the stuff bits of a stream fed MSB first in fields of up to 32 bits: whole bytes
+//! through kStuffTable, the last < 8 bits one by one. Same count as stuff_bit_count on the
+//! stream's bits (tests/drivers/bus_load_test.cpp checks it on random frames).
+class StuffCounter {
+ public:
+  void put(std::uint32_t value, unsigned width) noexcept {
+    const std::uint64_t v = width == 32 ? value : value & ((1U << width) - 1U);
+    acc_ = (acc_ << width) | v;
+    n_ += width;
+    while (n_ >= 8) {
+      n_ -= 8;
+      const StuffStep e = kStuffTable[state_][(acc_ >> n_) & 0xFFU];
+      state_ = e.state;
+      stuffed_ += e.stuffed;
+    }
+    acc_ &= (1U << n_) - 1U;
+  }
+  [[nodiscard]] std::uint32_t finish() const noexcept {
+    return stuffed_ + stuff_bits_step(state_, static_cast<std::uint32_t>(acc_), n_).stuffed;
+  }
+
+ private:
+  std::uint64_t acc_ = 0;  //!< the last n_ < 8 bits fed, not yet counted
+  unsigned n_ = 0;
+  std::uint32_t state_ = 0;
+  std::uint32_t stuffed_ = 0;
 };
 
-// SOF..CRC sequence of a classic frame, as transmitted (before stuffing). The CRC runs bit by
-// bit over SOF..DLC and byte by byte over the data bytes (they are the next 8 message bits).
-BitStream classic_stream(const CanFrame& f) noexcept {
-  BitStream s;
-  std::uint8_t* out = s.bits.data();
-  std::size_t n = 0;
-  const auto put = [&](std::uint32_t value, unsigned width) noexcept {
-    for (unsigned i = width; i-- > 0;) out[n++] = static_cast<std::uint8_t>((value >> i) & 1U);
-  };
-  const std::uint32_t rtr = f.remote() ? 1U : 0U;
-  put(0, 1);  // SOF
+//! CRC-15 register after `bytes` message bytes v (most significant first) from register crc.
+constexpr std::uint32_t crc15_bytes(std::uint32_t crc, std::uint64_t v, unsigned bytes) noexcept {
+  for (unsigned i = bytes; i-- > 0;) {
+    const auto byte = static_cast<std::uint32_t>((v >> (8 * i)) & 0xFFU);
+    crc = (kCrc15Table[((crc >> 7) ^ byte) & 0xFFU] ^ (crc << 8)) & 0x7FFFU;
+  }
+  return crc;
+}
+
+//! SOF..DLC of a classic frame as one number (SOF the most significant bit) and its width.
+struct Header {
+  std::uint64_t bits = 0;
+  unsigned width = 0;
+};
+
+Header classic_header(const CanFrame& f) noexcept {
+  const std::uint64_t rtr = f.remote() ? 1U : 0U;
+  const std::uint64_t dlc = classic_dlc(f);
   if (f.extended()) {
-    const std::uint32_t id = f.id & kExtendedIdMask;
-    put(id >> 18, 11);  // base id
-    put(1, 1);          // SRR (recessive)
-    put(1, 1);          // IDE (recessive: extended)
-    put(id & 0x3FFFFU, 18);
-    put(rtr, 1);
-    put(0, 2);  // r1, r0
-  } else {
-    put(f.id & kStandardIdMask, 11);
-    put(rtr, 1);
-    put(0, 2);  // IDE (dominant: standard), r0
+    const std::uint64_t id = f.id & kExtendedIdMask;
+    // SOF, base id (11), SRR = 1, IDE = 1 (extended), id extension (18), RTR, r1, r0, DLC (4)
+    return {((id >> 18) << 27) | (3ULL << 25) | ((id & 0x3FFFFU) << 7) | (rtr << 6) | dlc, 39};
   }
-  put(classic_dlc(f), 4);
-  std::uint32_t crc = can_crc15(out, n);
+  // SOF, id (11), RTR, IDE = 0 (standard), r0, DLC (4)
+  return {(static_cast<std::uint64_t>(f.id & kStandardIdMask) << 7) | (rtr << 6) | dlc, 19};
+}
+
+// CRC-15 of SOF..data: a zero register stays zero over leading zero bits, so the header runs
+// through the byte table padded to whole bytes on the left; the data bytes follow.
+std::uint32_t classic_crc(const CanFrame& f, const Header& hd) noexcept {
+  std::uint32_t crc = crc15_bytes(0, hd.bits, (hd.width + 7) / 8);
   const std::uint32_t bytes = classic_data_bytes(f);
-  for (std::uint32_t i = 0; i < bytes; ++i) {
-    put(f.data[i], 8);
-    crc = (kCrc15Table[((crc >> 7) ^ f.data[i]) & 0xFFU] ^ (crc << 8)) & 0x7FFFU;
-  }
-  s.crc = static_cast<std::uint16_t>(crc);
-  put(crc, 15);
-  s.n = n;
-  return s;
+  for (std::uint32_t i = 0; i < bytes; ++i) crc = crc15_bytes(crc, f.data[i], 1);
+  return crc;
 }
 
 }  // namespace
@@ -133,11 +188,21 @@ std::uint32_t stuff_bit_count(const std::uint8_t* bits, std::size_t n) noexcept 
   return stuffed;
 }
 
-std::uint16_t classic_frame_crc(const CanFrame& f) noexcept { return classic_stream(f).crc; }
+std::uint16_t classic_frame_crc(const CanFrame& f) noexcept {
+  return static_cast<std::uint16_t>(classic_crc(f, classic_header(f)));
+}
 
+// The simulated bus asks this for every frame it carries: the byte-table path above, not the
+// one-bit-per-byte stream of stuff_bit_count (≈ 10× the work).
 std::uint32_t classic_stuff_bits(const CanFrame& f) noexcept {
-  const BitStream s = classic_stream(f);
-  return stuff_bit_count(s.bits.data(), s.n);
+  const Header hd = classic_header(f);
+  StuffCounter sc;
+  sc.put(static_cast<std::uint32_t>(hd.bits >> 32), hd.width > 32 ? hd.width - 32 : 0);
+  sc.put(static_cast<std::uint32_t>(hd.bits), hd.width > 32 ? 32 : hd.width);
+  const std::uint32_t bytes = classic_data_bytes(f);
+  for (std::uint32_t i = 0; i < bytes; ++i) sc.put(f.data[i], 8);
+  sc.put(classic_crc(f, hd), 15);
+  return sc.finish();
 }
 
 FrameBits unstuffed_bits(const CanFrame& f) noexcept {

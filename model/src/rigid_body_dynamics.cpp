@@ -101,6 +101,10 @@ RigidBodyDynamics::RigidBodyDynamics(const RobotModel& model, double payload_kg)
                     std::to_string(k + 1));
   }
   p_BE_ = X_acc.translation();  // the chain's tip E in the last body frame
+  R_BE_ = X_acc.linear();
+  const Isometry3d X_BS = X_acc * model.X_ES();
+  p_BS_ = X_BS.translation();
+  R_BS_ = X_BS.linear();
   last_without_payload_ = bodies_.back();
   set_payload(payload_kg);
 }
@@ -231,6 +235,58 @@ void RigidBodyDynamics::mass_matrix_and_bias(const JointVector& q, const JointVe
   rotations(q, R);
   crba(R, M);
   rnea(R, qd, nullptr, gravity, h);
+}
+
+void RigidBodyDynamics::last_body_motion(const Rotations& R, const JointVector& qd,
+                                         const JointVector& qdd, Vector3d& w, Vector3d& wd,
+                                         Vector3d& a) const noexcept {
+  w.setZero();
+  wd.setZero();
+  a = -gravity_W();
+  for (std::size_t k = 0; k < static_cast<std::size_t>(kJoints); ++k) {
+    const Joint& J = joints_[k];
+    const Vector3d a_o = a + wd.cross(J.p) + w.cross(w.cross(J.p));
+    const Vector3d w_in = R[k].transpose() * w;
+    const Vector3d wqd = J.a * qd(static_cast<int>(k));
+    wd = R[k].transpose() * wd + w_in.cross(wqd) + J.a * qdd(static_cast<int>(k));
+    w = w_in + wqd;
+    a = R[k].transpose() * a_o;
+  }
+}
+
+Isometry3d RigidBodyDynamics::pose_WE(const JointVector& q) const noexcept {
+  Rotations R;
+  rotations(q, R);
+  Matrix3d R_WB = Matrix3d::Identity();
+  Vector3d p_WB = Vector3d::Zero();
+  for (std::size_t k = 0; k < static_cast<std::size_t>(kJoints); ++k) {
+    p_WB += R_WB * joints_[k].p;
+    R_WB = R_WB * R[k];
+  }
+  Isometry3d X = Isometry3d::Identity();
+  X.linear() = R_WB * R_BE_;
+  X.translation() = p_WB + R_WB * p_BE_;
+  return X;
+}
+
+Vector3d RigidBodyDynamics::specific_force_S(const JointVector& q, const JointVector& qd,
+                                             const JointVector& qdd) const noexcept {
+  Rotations R;
+  rotations(q, R);
+  Vector3d w, wd, a;
+  last_body_motion(R, qd, qdd, w, wd, a);
+  // S rides on the last body: a_S = a_B + ω̇ × p_BS + ω × (ω × p_BS), −g_W already in a_B.
+  return R_BS_.transpose() * (a + wd.cross(p_BS_) + w.cross(w.cross(p_BS_)));
+}
+
+Vector3d RigidBodyDynamics::angular_velocity_S(const JointVector& q,
+                                               const JointVector& qd) const noexcept {
+  Rotations R;
+  rotations(q, R);
+  Vector3d w = Vector3d::Zero();
+  for (std::size_t k = 0; k < static_cast<std::size_t>(kJoints); ++k)
+    w = R[k].transpose() * w + joints_[k].a * qd(static_cast<int>(k));
+  return R_BS_.transpose() * w;
 }
 
 }  // namespace ilcan::model

@@ -1,7 +1,6 @@
 // The elastic-joint plant of eq. (1); see plant.hpp for the equations and the integrator.
 #include "ilcan/sim/plant.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -105,6 +104,10 @@ PlantParams true_params(const config::RobotConfig& cfg, std::uint64_t seed, doub
 ElasticPlant::ElasticPlant(const model::RobotModel& model, const PlantParams& params)
     : model_(model), ws_(model_), rbd_(model_), p_(params) {
   validate(p_);
+  inv_gear_ = p_.gear_ratio.cwiseInverse();
+  inv_motor_inertia_ = p_.motor_inertia.cwiseInverse();
+  inv_motor_vs_ = (p_.gear_ratio * p_.friction_velocity_rad_s).cwiseInverse();
+  inv_vs_ = 1.0 / p_.friction_velocity_rad_s;
   rbd_.set_payload(p_.payload_kg);
   set_state(PlantState{});
 }
@@ -137,33 +140,90 @@ JointVector ElasticPlant::joint_torque() const noexcept {
          p_.joint_damping.cwiseProduct(x_.qd_m.cwiseQuotient(N) - x_.qd_l);
 }
 
+namespace {
+
+//! M = L Lᵀ in place for a symmetric positive-definite M: L in the lower triangle, its diagonal
+//! stored inverted (the solve multiplies). Fixed 6×6 and unrolled by the compiler: ≈ 3× less
+//! than Eigen::LLT's general loop, which was ~9 % of a lockstep run.
+void cholesky_in_place(model::JointMatrix& M) noexcept {
+  for (int j = 0; j < kJoints; ++j) {
+    double d = M(j, j);
+    for (int k = 0; k < j; ++k) d -= M(j, k) * M(j, k);
+    const double inv = 1.0 / std::sqrt(d);
+    M(j, j) = inv;
+    for (int i = j + 1; i < kJoints; ++i) {
+      double s = M(i, j);
+      for (int k = 0; k < j; ++k) s -= M(i, k) * M(j, k);
+      M(i, j) = s * inv;
+    }
+  }
+}
+
+//! Solves L Lᵀ x = b in place, L from cholesky_in_place.
+void cholesky_solve(const model::JointMatrix& L, JointVector& b) noexcept {
+  for (int i = 0; i < kJoints; ++i) {
+    double s = b(i);
+    for (int k = 0; k < i; ++k) s -= L(i, k) * b(k);
+    b(i) = s * L(i, i);
+  }
+  for (int i = kJoints; i-- > 0;) {
+    double s = b(i);
+    for (int k = i + 1; k < kJoints; ++k) s -= L(k, i) * b(k);
+    b(i) = s * L(i, i);
+  }
+}
+
+//! tanh from one exp (glibc's tanh goes through expm1 and was ~7 % of a lockstep run). Exactly
+//! ±1 beyond |x| = 20 (tanh 20 = 1 − 8e-18 rounds to 1), x below 2^-27 (x − x³/3 rounds to x);
+//! in between (1 − e)/(1 + e), e = exp(−2|x|): absolute error ≲ 2e-16, relative ≲ 1e-16/|x|.
+double smooth_sign(double x) noexcept {
+  const double a = std::abs(x);
+  if (a > 20.0) return std::copysign(1.0, x);
+  if (a < 0x1p-27) return x;
+  const double e = std::exp(-2.0 * a);
+  return std::copysign((1.0 - e) / (1.0 + e), x);
+}
+
+}  // namespace
+
 void ElasticPlant::derivative(const PlantState& x, PlantState& dx) noexcept {
-  const JointVector& N = p_.gear_ratio;
-  const double vs = p_.friction_velocity_rad_s;
+  const JointVector& iN = inv_gear_;
   // Joint torque through the gear (eq. 1, right-hand side of the load equation).
-  const JointVector tau_J = p_.stiffness.cwiseProduct(x.q_m.cwiseQuotient(N) - x.q_l) +
-                            p_.joint_damping.cwiseProduct(x.qd_m.cwiseQuotient(N) - x.qd_l);
+  const JointVector tau_J = p_.stiffness.cwiseProduct(x.q_m.cwiseProduct(iN) - x.q_l) +
+                            p_.joint_damping.cwiseProduct(x.qd_m.cwiseProduct(iN) - x.qd_l);
   const JointVector u = u_cmd_.cwiseMax(-p_.torque_limit).cwiseMin(p_.torque_limit);
 
   // Motor side: M_m θ̈ = u − τ_J/N − D_m θ̇ − F_mc tanh(θ̇ / (N v_l)).
   for (int j = 0; j < kJoints; ++j) {
     const double w = x.qd_m(j);
-    const double fric = p_.motor_coulomb(j) * std::tanh(w / (N(j) * vs));
-    dx.qd_m(j) = brake_(j) != 0.0 ? 0.0
-                 : (u(j) - tau_J(j) / N(j) - p_.motor_damping(j) * w - fric) / p_.motor_inertia(j);
+    const double fric = p_.motor_coulomb(j) * smooth_sign(w * inv_motor_vs_(j));
+    dx.qd_m(j) = brake_(j) != 0.0
+                     ? 0.0
+                     : (u(j) - tau_J(j) * iN(j) - p_.motor_damping(j) * w - fric) *
+                           inv_motor_inertia_(j);
   }
   dx.q_m = x.qd_m;
 
   // Load side: M q̈ = τ_J + Jᵀ f_ext − C q̇ − G − D_l q̇ − F_lc tanh(q̇ / v_l). The payload (a point
   // mass m at E's origin: m J̄ᵀJ̄ in M, m J̄ᵀ (J̄̇ q̇ − g_W) in C q̇ + G) is one of rbd_'s bodies.
-  model::JointMatrix M;
-  JointVector h;  // C q̇ + G
-  rbd_.mass_matrix_and_bias(x.q_l, x.qd_l, p_.gravity, M, h);
-  JointVector rhs = tau_J - h - p_.load_damping.cwiseProduct(x.qd_l);
-  for (int j = 0; j < kJoints; ++j) rhs(j) -= p_.load_coulomb(j) * std::tanh(x.qd_l(j) / vs);
+  // Everything but τ_J and the wrench depends on (q_l, q̇_l) only: kept for the last state
+  // evaluated, so the first RK4 stage of a step reuses the evaluation that ended the previous
+  // step (set-points change between steps, the load state does not).
+  if (!(rigid_.valid && x.q_l == rigid_.q_l && x.qd_l == rigid_.qd_l)) {
+    JointVector h;  // C q̇ + G
+    rbd_.mass_matrix_and_bias(x.q_l, x.qd_l, p_.gravity, rigid_.L, h);
+    cholesky_in_place(rigid_.L);
+    rigid_.rhs = -h - p_.load_damping.cwiseProduct(x.qd_l);
+    for (int j = 0; j < kJoints; ++j)
+      rigid_.rhs(j) -= p_.load_coulomb(j) * smooth_sign(x.qd_l(j) * inv_vs_);
+    rigid_.q_l = x.q_l;
+    rigid_.qd_l = x.qd_l;
+    rigid_.valid = true;
+  }
+  JointVector rhs = tau_J + rigid_.rhs;
   if (!f_ext_W_.isZero(0.0)) rhs += model::jacobian_WE(model_, ws_, x.q_l).transpose() * f_ext_W_;
-  const Eigen::LLT<model::JointMatrix> llt(M);
-  dx.qd_l = llt.solve(rhs);
+  cholesky_solve(rigid_.L, rhs);
+  dx.qd_l = rhs;
   dx.q_l = x.qd_l;
   qdd_l_ = dx.qd_l;
 }
@@ -241,16 +301,16 @@ double ElasticPlant::highest_mode_hz() {
   return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())) / (2.0 * std::numbers::pi);
 }
 
+// The sensors go through rbd_'s joint rotations, not KDL's solvers (those were ~14 % of a
+// lockstep run: the IMU is sampled every control period).
 model::Vector3d ElasticPlant::imu_specific_force_S() noexcept {
-  return model::specific_force_S(model_, ws_, x_.q_l, x_.qd_l, qdd_l_);
+  return rbd_.specific_force_S(x_.q_l, x_.qd_l, qdd_l_);
 }
 
 model::Vector3d ElasticPlant::imu_angular_velocity_S() noexcept {
-  return model::angular_velocity_S(model_, ws_, x_.q_l, x_.qd_l);
+  return rbd_.angular_velocity_S(x_.q_l, x_.qd_l);
 }
 
-model::Isometry3d ElasticPlant::tcp_pose_WE() noexcept {
-  return model::pose_WE(model_, ws_, x_.q_l);
-}
+model::Isometry3d ElasticPlant::tcp_pose_WE() noexcept { return rbd_.pose_WE(x_.q_l); }
 
 }  // namespace ilcan::sim

@@ -131,6 +131,35 @@ TEST_P(FastDynamics, EqualsKdlWithoutPayload) {
             << worst_id << "\n";
 }
 
+TEST_P(FastDynamics, SensorsEqualKdlKinematics) {
+  // The simulator's IMU and tracker: X_WE, the specific force and the angular rate of S.
+  const RobotModel& m = *model;
+  const RigidBodyDynamics rbd(m, 3.0);  // the payload must not matter here
+  auto g = testing::rng(GetParam() ? 831 : 830);
+  double worst_p = 0, worst_R = 0, worst_f = 0, worst_w = 0;
+  for (std::uint64_t c = 0; c < testing::cases(); ++c) {
+    const JointVector q = testing::random_q(m, g);
+    const JointVector qd = testing::random_vec(g, 2.0);
+    const JointVector qdd = testing::random_vec(g, 10.0);
+    const Isometry3d X_ref = pose_WE(m, *ws, q);
+    const Vector3d f_ref = specific_force_S(m, *ws, q, qd, qdd);
+    const Vector3d w_ref = angular_velocity_S(m, *ws, q, qd);
+    const Isometry3d X = rbd.pose_WE(q);
+    worst_p = std::max(worst_p, (X.translation() - X_ref.translation()).cwiseAbs().maxCoeff());
+    worst_R = std::max(worst_R, (X.linear() - X_ref.linear()).cwiseAbs().maxCoeff());
+    worst_f = std::max(worst_f, rel_err(rbd.specific_force_S(q, qd, qdd), f_ref, kStandardGravity));
+    worst_w = std::max(worst_w, rel_err(rbd.angular_velocity_S(q, qd), w_ref, 1e-6));
+    ASSERT_LT(worst_p, 1e-12) << "case " << c << " [m]";
+    ASSERT_LT(worst_R, 1e-12) << "case " << c;
+    ASSERT_LT(worst_f, kTol) << "case " << c << "\nf " << rbd.specific_force_S(q, qd, qdd).transpose()
+                             << "\nKDL " << f_ref.transpose();
+    ASSERT_LT(worst_w, kTol) << "case " << c;
+  }
+  std::cout << "[ fast rbd ] " << (GetParam() ? "synthetic" : "shipped") << " sensors: worst error "
+            << "p_WE " << worst_p << " m, R_WE " << worst_R << ", specific force (relative) "
+            << worst_f << ", angular rate (relative) " << worst_w << "\n";
+}
+
 TEST_P(FastDynamics, PayloadEqualsKdlPlusPointMass) {
   const RobotModel& m = *model;
   auto g = testing::rng(GetParam() ? 821 : 820);
@@ -235,6 +264,8 @@ TEST(FastDynamicsNoAllocation, ManyCallsAllocateNothing) {
     sink += tau(3);
     rbd.mass_matrix_and_bias(q[c], qd[c], c % 2 == 0, M, h);
     sink += M(5, 5) + h(4);
+    sink += rbd.pose_WE(q[c]).translation().x() + rbd.specific_force_S(q[c], qd[c], qd[c]).y() +
+            rbd.angular_velocity_S(q[c], qd[c]).z();
   }
   const std::size_t news = g_news - start;
   g_news_armed = false;

@@ -58,6 +58,18 @@ class RigidBodyDynamics {
   void mass_matrix_and_bias(const JointVector& q, const JointVector& qd, bool gravity,
                             JointMatrix& M, JointVector& h) const noexcept;
 
+  // Sensors of the simulator, through the same joint rotations (not KDL's solvers: ≈ 20× less;
+  // tests/model/rigid_body_dynamics_test.cpp checks them against kinematics.hpp).
+  //! Pose X_WE(q) of the chain's tip E.
+  [[nodiscard]] Isometry3d pose_WE(const JointVector& q) const noexcept;
+  //! Specific force of the IMU frame S (fixed in E at the model's X_ES) in S [m/s^2]:
+  //! R_WSᵀ (p̈_WS − g_W) at (q, q̇, q̈), as kinematics.hpp's specific_force_S (eq. 41).
+  [[nodiscard]] Vector3d specific_force_S(const JointVector& q, const JointVector& qd,
+                                          const JointVector& qdd) const noexcept;
+  //! Angular velocity of S in S [rad/s].
+  [[nodiscard]] Vector3d angular_velocity_S(const JointVector& q,
+                                            const JointVector& qd) const noexcept;
+
   //! One lumped body: mass properties about its frame's origin, in its frame's axes.
   struct Body {
     double m = 0;                      //!< mass [kg]
@@ -86,11 +98,18 @@ class RigidBodyDynamics {
   void rnea(const Rotations& R, const JointVector& qd, const JointVector* qdd, bool gravity,
             JointVector& tau) const noexcept;
   void crba(const Rotations& R, JointMatrix& M) const noexcept;
+  //! ω, ω̇ [rad/s, rad/s^2] and the origin's classical acceleration minus g [m/s^2] of the last
+  //! body, in its axes (RNEA's forward pass with gravity as a base acceleration).
+  void last_body_motion(const Rotations& R, const JointVector& qd, const JointVector& qdd,
+                        Vector3d& w, Vector3d& wd, Vector3d& a) const noexcept;
 
   std::array<Joint, kJoints> joints_{};
   std::array<Body, kJoints> bodies_{};  //!< payload folded into the last one
   Body last_without_payload_;           //!< bodies_.back() before the payload
   Vector3d p_BE_{0, 0, 0};              //!< E's origin in the last body frame [m]
+  Matrix3d R_BE_{Matrix3d::Identity()};  //!< E's axes in the last body frame
+  Vector3d p_BS_{0, 0, 0};              //!< the IMU frame S's origin in the last body frame [m]
+  Matrix3d R_BS_{Matrix3d::Identity()};  //!< S's axes in the last body frame
   double payload_kg_ = 0.0;
 };
 

@@ -21,7 +21,9 @@
 // ωh ≈ 0.04 at 5 kHz; the tanh friction slope F_c/(v_s M) stays ≤ ~1600 1/s (joint 6 load
 // side), h·1600 ≈ 0.3, inside RK4's real-axis limit. highest_mode_hz() recomputes the mode for
 // any parameters. Cost: four rigid-body evaluations per substep: M and C q̇ + G (payload folded
-// in) by model::RigidBodyDynamics, the fast path; KDL's J_WE only while a wrench is applied.
+// in) by model::RigidBodyDynamics, the fast path, and a fixed 6×6 Cholesky; the first stage of
+// a step reuses the evaluation that ended the previous one (same load state); KDL's J_WE only
+// while a wrench is applied.
 // Lifecycle: construct (allocates the model workspace once, throws on bad input), then
 // set_drive_torque()/PlantMotor::apply_torque() and step() cyclically: noexcept, no allocation.
 #pragma once
@@ -160,6 +162,20 @@ class ElasticPlant {
   model::Vector6 f_ext_W_ = model::Vector6::Zero();
   JointVector qdd_l_ = JointVector::Zero();
   double t_s_ = 0.0;
+  // Reciprocals of the parameters the derivative divides by (multiplications are cheaper).
+  JointVector inv_gear_ = JointVector::Ones();           //!< 1/N
+  JointVector inv_motor_inertia_ = JointVector::Ones();  //!< 1/M_m [1/(kg m^2)]
+  JointVector inv_motor_vs_ = JointVector::Ones();       //!< 1/(N v_l) [s/rad] (motor side)
+  double inv_vs_ = 1.0;                                  //!< 1/v_l [s/rad]
+  //! The load-side terms of the last state derivative() evaluated: they depend on (q_l, q̇_l)
+  //! only, and a step's first RK4 stage is at the state the previous step ended on.
+  struct RigidTerms {
+    bool valid = false;
+    JointVector q_l = JointVector::Zero();   //!< where they were evaluated [rad]
+    JointVector qd_l = JointVector::Zero();  //!< [rad/s]
+    model::JointMatrix L = model::JointMatrix::Identity();  //!< Cholesky factor of M(q_l)
+    JointVector rhs = JointVector::Zero();  //!< −C q̇ − G − D_l q̇ − F_lc tanh(q̇/v_l) [Nm]
+  } rigid_;
 };
 
 //! One joint of the plant seen by a DriveEmulator. apply_torque(τ, dt) stores τ as the joint's
