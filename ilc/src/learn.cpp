@@ -80,7 +80,7 @@ std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
     if (fc == 0)
       fc = kDefaultQCutoffScale[i] * model::anti_resonance(model::P_mu(joints[i])).frequency_hz;
     try {
-      return ZeroPhaseLowPass(fc, period_s);
+      return ZeroPhaseLowPass(fc, period_s, options.q_order);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("Q filter of joint " + std::to_string(i + 1) + ": " + e.what());
     }

@@ -130,6 +130,7 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
   lo.divergence_guard = o.divergence_guard;
   lo.clamp_feedforward = true;  // the drive saturates anyway; the study records how often
   const auto nominal = model::elastic_joints(cfg);
+  lo.q_order = o.q_order;
   for (int j = 0; j < model::kJoints; ++j)
     lo.q_cutoff_hz[static_cast<std::size_t>(j)] =
         o.q_cutoff_scale * nominal[static_cast<std::size_t>(j)].anti_resonance_hz();

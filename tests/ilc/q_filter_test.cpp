@@ -32,8 +32,29 @@ TEST(ZeroPhaseLowPass, DesignIsThePrewarpedButterworth) {
   }
 }
 
-TEST(ZeroPhaseLowPass, SinusoidsComeOutInPhaseScaledByQ1Squared) {
-  const ZeroPhaseLowPass q(10.0, kT);
+TEST(ZeroPhaseLowPass, FourthOrderIsThePrewarpedButterworth) {
+  for (double fc : {2.0, 9.0, 16.0, 60.0}) {
+    const ZeroPhaseLowPass q(fc, kT, 4);
+    EXPECT_EQ(q.order(), 4);
+    EXPECT_NEAR(q.response(fc), 0.5, 1e-10) << fc;
+    EXPECT_NEAR(q.response(0), 1.0, 1e-10) << fc;
+    const double k = 2 * kPi * fc / std::tan(kPi * fc * kT);
+    for (double f = 0.1; f < 450; f *= 1.3) {
+      const double omega = k * std::tan(kPi * f * kT) / (2 * kPi * fc);
+      EXPECT_NEAR(q.response(f), 1.0 / (1.0 + std::pow(omega, 8)), 1e-10) << fc << " " << f;
+    }
+  }
+  // What it is for: more of the band below f_c passes (what stays unlearned is 1 − Q).
+  const ZeroPhaseLowPass q2(9.0, kT), q4(9.0, kT, 4);
+  EXPECT_GT(q4.response(6.0), 0.95);
+  EXPECT_LT(q2.response(6.0), 0.85);
+  EXPECT_LT(q4.response(18.0), q2.response(18.0));
+}
+
+class ZeroPhaseSinusoids : public ::testing::TestWithParam<int> {};
+
+TEST_P(ZeroPhaseSinusoids, ComeOutInPhaseScaledByQ1Squared) {
+  const ZeroPhaseLowPass q(10.0, kT, GetParam());
   const Eigen::Index n = 20000;
   for (double f : {0.5, 3.0, 7.0, 10.0, 14.0, 25.0}) {
     Eigen::VectorXd x(n);
@@ -56,6 +77,33 @@ TEST(ZeroPhaseLowPass, SinusoidsComeOutInPhaseScaledByQ1Squared) {
     EXPECT_NEAR(a, std::norm(q.q1_response(f)), 1e-6) << f;
     EXPECT_NEAR(b, 0.0, 1e-6) << f << ": phase";
   }
+}
+
+INSTANTIATE_TEST_SUITE_P(Orders, ZeroPhaseSinusoids, ::testing::Values(2, 4));
+
+TEST(ZeroPhaseLowPass, FourthOrderEdgePolicyIsBoundaryValuePadding) {
+  // Oracle as below, with the two biquads in cascade each way.
+  const ZeroPhaseLowPass q(12.0, kT, 4);
+  std::vector<model::DiscreteTransferFunction> h;
+  for (std::size_t i = 0; i < 2; ++i) {
+    const Biquad& b = q.section(i);
+    h.emplace_back(std::vector<double>{b.b0, b.b1, b.b2}, std::vector<double>{1.0, b.a1, b.a2}, kT);
+  }
+  const Eigen::Index n = 1500;
+  Eigen::VectorXd x(n);
+  for (Eigen::Index j = 0; j < n; ++j)
+    x(j) = 0.3 + 0.7 * std::sin(2 * kPi * 4.0 * static_cast<double>(j) * kT + 0.4);
+  const std::size_t pad = 30000;
+  std::vector<double> w(pad, x(0));
+  for (Eigen::Index j = 0; j < n; ++j) w.push_back(x(j));
+  w.insert(w.end(), pad, x(n - 1));
+  for (const auto& s : h) w = s.filter(w);
+  std::reverse(w.begin(), w.end());
+  for (const auto& s : h) w = s.filter(w);
+  std::reverse(w.begin(), w.end());
+  const Eigen::VectorXd y = q.apply(x);
+  for (Eigen::Index j = 0; j < n; ++j)
+    ASSERT_NEAR(y(j), w[pad + static_cast<std::size_t>(j)], 1e-10) << "sample " << j;
 }
 
 TEST(ZeroPhaseLowPass, UnityDcAndConstantEndsStayPut) {
@@ -106,6 +154,8 @@ TEST(ZeroPhaseLowPass, RejectsBadDesigns) {
   EXPECT_THROW(ZeroPhaseLowPass(0.0, kT), std::invalid_argument);
   EXPECT_THROW(ZeroPhaseLowPass(460.0, kT), std::invalid_argument);
   EXPECT_THROW(ZeroPhaseLowPass(10.0, 0.0), std::invalid_argument);
+  EXPECT_THROW(ZeroPhaseLowPass(10.0, kT, 3), std::invalid_argument);
+  EXPECT_THROW(ZeroPhaseLowPass(10.0, kT, 6), std::invalid_argument);
 }
 
 TEST(CentralDifferences, ExactOnQuadraticsInside) {

@@ -65,10 +65,14 @@ struct Measurements {
 inline constexpr std::array<double, model::kJoints> kDefaultQCutoffScale = {0.5, 0.5, 0.5,
                                                                             0.5, 0.5, 0.5};
 
+//! Default Butterworth order of Q1 (q_filter.hpp).
+inline constexpr int kDefaultQOrder = 2;
+
 //! Options of the learning.
 struct LearnOptions {
   //! Cut-off f_c of each joint's Q1 [Hz]; 0 = kDefaultQCutoffScale × its first anti-resonance.
   std::array<double, model::kJoints> q_cutoff_hz{};
+  int q_order = kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4 (q_filter.hpp)
   bool divergence_guard = true;    //!< refuse to learn from a diverged run
   double divergence_factor = 2.0;  //!< diverged: RMS error > factor × best RMS so far [1]
   std::size_t inertia_stride = 10;  //!< every n-th sample for the inertia range of β [samples]

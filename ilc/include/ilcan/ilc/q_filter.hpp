@@ -1,9 +1,12 @@
 // Zero-phase Q filters of the ILC updates (eq. 15, 29, 30) and the signal helpers the offline
 // operators share.
 //
-//   Q(z) = Q1(z⁻¹) Q1(z),   Q1 = 2nd-order Butterworth low-pass by the bilinear transform,
-//   prewarped so |Q1(e^{j2πf_cT})| = 1/√2 exactly. Then Q(e^{jωT}) = |Q1(e^{jωT})|² is real
-//   and ≥ 0 (zero phase), Q = 1 at DC and Q = 1/2 at the cut-off f_c.
+//   Q(z) = Q1(z⁻¹) Q1(z),   Q1 = Butterworth low-pass of order 2 or 4 (one or two biquads) by
+//   the bilinear transform, prewarped so |Q1(e^{j2πf_cT})| = 1/√2 exactly. Then
+//   Q(e^{jωT}) = |Q1(e^{jωT})|² is real and ≥ 0 (zero phase), Q = 1 at DC and Q = 1/2 at the
+//   cut-off f_c. The 4th order passes more below f_c (|Q| = 0.96 at 0.67 f_c, 0.83 for the 2nd)
+//   and stops more above it: what stays unlearned, (1 − Q) of the error, is smaller for the
+//   same noise band.
 //
 // Realization: Q1 run forward, then backward over the whole signal (acausal, offline).
 // Edge policy — pad with the boundary value: the signal is extended to the left by x(0) and to
@@ -16,6 +19,7 @@
 // unchanged; so is each constant end.
 #pragma once
 
+#include <array>
 #include <complex>
 #include <cstddef>
 #include <span>
@@ -41,12 +45,17 @@ class ZeroPhaseLowPass {
  public:
   //! @param cutoff_hz  cut-off f_c of Q1 [Hz] (where |Q1| = 1/√2, |Q| = 1/2)
   //! @param period_s   sample period T [s]
-  //! @throws std::invalid_argument when T is not finite and > 0 or f_c not in (0, 0.45/T).
-  ZeroPhaseLowPass(double cutoff_hz, double period_s);
+  //! @param order      Butterworth order of Q1: 2 or 4
+  //! @throws std::invalid_argument when T is not finite and > 0, f_c not in (0, 0.45/T) or the
+  //!         order is not 2 or 4.
+  ZeroPhaseLowPass(double cutoff_hz, double period_s, int order = 2);
 
   [[nodiscard]] double cutoff_hz() const noexcept { return cutoff_hz_; }  //!< f_c [Hz]
   [[nodiscard]] double period_s() const noexcept { return period_s_; }    //!< T [s]
-  [[nodiscard]] const Biquad& q1() const noexcept { return q1_; }         //!< the causal Q1
+  [[nodiscard]] int order() const noexcept { return 2 * sections_; }     //!< of Q1
+  //! The causal Q1 of order 2 (of order 4: its first biquad; section(1) is the second).
+  [[nodiscard]] const Biquad& q1() const noexcept { return q1_[0]; }
+  [[nodiscard]] const Biquad& section(std::size_t i) const noexcept { return q1_[i]; }
   //! Samples of boundary-value padding each side (the transient decays below 1e-13 in them).
   [[nodiscard]] std::size_t padding() const noexcept { return padding_; }
 
@@ -62,7 +71,8 @@ class ZeroPhaseLowPass {
  private:
   double cutoff_hz_;
   double period_s_;
-  Biquad q1_;
+  std::array<Biquad, 2> q1_{};
+  int sections_ = 1;
   std::size_t padding_ = 0;
 };
 

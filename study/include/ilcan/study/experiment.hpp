@@ -31,6 +31,7 @@ struct ExperimentOptions {
   //! Q-filter cut-off of every joint as a multiple of its first anti-resonance [1]; the default
   //! is `ilcan learn`'s (ilc::kDefaultQCutoffScale, where the choice is explained).
   double q_cutoff_scale = ilc::kDefaultQCutoffScale[0];
+  int q_order = ilc::kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4
   config::TrajectorySpec trajectory = config::default_square();
   //! Progress: called (from any thread, serialized) with one line per finished run.
   std::function<void(const std::string&)> progress;
