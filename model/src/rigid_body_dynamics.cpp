@@ -128,6 +128,14 @@ void RigidBodyDynamics::rotations(const JointVector& q, Rotations& R) const noex
   }
 }
 
+void RigidBodyDynamics::rotations(const JointVector& cos_q, const JointVector& sin_q,
+                                  Rotations& R) const noexcept {
+  for (int k = 0; k < kJoints; ++k) {
+    const Joint& J = joints_[static_cast<std::size_t>(k)];
+    R[static_cast<std::size_t>(k)].noalias() = J.A + cos_q(k) * J.B + sin_q(k) * J.C;
+  }
+}
+
 // Recursive Newton–Euler in body coordinates. Per body, about its origin O: with the classical
 // acceleration a of O, angular velocity ω and acceleration ω̇,
 //   f = m a + ω̇ × h + ω × (ω × h),   n = I ω̇ + ω × (I ω) + h × a,
@@ -233,6 +241,15 @@ void RigidBodyDynamics::mass_matrix_and_bias(const JointVector& q, const JointVe
                                              JointVector& h) const noexcept {
   Rotations R;
   rotations(q, R);
+  crba(R, M);
+  rnea(R, qd, nullptr, gravity, h);
+}
+
+void RigidBodyDynamics::mass_matrix_and_bias(const JointVector& cos_q, const JointVector& sin_q,
+                                             const JointVector& qd, bool gravity, JointMatrix& M,
+                                             JointVector& h) const noexcept {
+  Rotations R;
+  rotations(cos_q, sin_q, R);
   crba(R, M);
   rnea(R, qd, nullptr, gravity, h);
 }

@@ -114,7 +114,7 @@ ElasticPlant::ElasticPlant(const model::RobotModel& model, const PlantParams& pa
 
 void ElasticPlant::set_state(const PlantState& s) noexcept {
   x_ = s;
-  derivative(x_, k_[0]);
+  derivative(x_, k_[0], true);
 }
 
 void ElasticPlant::set_equilibrium(const JointVector& q_l) noexcept {
@@ -173,6 +173,27 @@ void cholesky_solve(const model::JointMatrix& L, JointVector& b) noexcept {
   }
 }
 
+//! cos and sin of q = q0 + δ from c0 = cos q0, s0 = sin q0 by the addition theorem, with
+//! sin δ and 1 − cos δ from their Taylor series (to δ^7 and δ^8: below 1e-18 relative for
+//! |δ| <= 0.05). An RK4 stage moves a joint by h/2·q̇ (≈ 1e-4 rad); a larger step falls back to
+//! cos/sin. Error a few ulp of c0, s0 (sincos: half an ulp); ≈ 4× cheaper than sincos.
+void angles_near(const JointVector& q, const JointVector& q0, const JointVector& c0,
+                 const JointVector& s0, JointVector& c, JointVector& s) noexcept {
+  for (int j = 0; j < kJoints; ++j) {
+    const double d = q(j) - q0(j);
+    if (std::abs(d) > 0.05) {
+      c(j) = std::cos(q(j));
+      s(j) = std::sin(q(j));
+      continue;
+    }
+    const double d2 = d * d;
+    const double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+    const double omc = d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    c(j) = c0(j) - (c0(j) * omc + s0(j) * sd);
+    s(j) = s0(j) + (c0(j) * sd - s0(j) * omc);
+  }
+}
+
 //! tanh from one exp (glibc's tanh goes through expm1 and was ~7 % of a lockstep run). Exactly
 //! ±1 beyond |x| = 20 (tanh 20 = 1 − 8e-18 rounds to 1), x below 2^-27 (x − x³/3 rounds to x);
 //! in between (1 − e)/(1 + e), e = exp(−2|x|): absolute error ≲ 2e-16, relative ≲ 1e-16/|x|.
@@ -186,8 +207,15 @@ double smooth_sign(double x) noexcept {
 
 }  // namespace
 
-void ElasticPlant::derivative(const PlantState& x, PlantState& dx) noexcept {
+void ElasticPlant::derivative(const PlantState& x, PlantState& dx, bool at_base) noexcept {
   const JointVector& iN = inv_gear_;
+  if (at_base && !(x.q_l == base_.q)) {
+    base_.q = x.q_l;
+    for (int j = 0; j < kJoints; ++j) {
+      base_.c(j) = std::cos(x.q_l(j));
+      base_.s(j) = std::sin(x.q_l(j));
+    }
+  }
   // Joint torque through the gear (eq. 1, right-hand side of the load equation).
   const JointVector tau_J = p_.stiffness.cwiseProduct(x.q_m.cwiseProduct(iN) - x.q_l) +
                             p_.joint_damping.cwiseProduct(x.qd_m.cwiseProduct(iN) - x.qd_l);
@@ -197,10 +225,9 @@ void ElasticPlant::derivative(const PlantState& x, PlantState& dx) noexcept {
   for (int j = 0; j < kJoints; ++j) {
     const double w = x.qd_m(j);
     const double fric = p_.motor_coulomb(j) * smooth_sign(w * inv_motor_vs_(j));
-    dx.qd_m(j) = brake_(j) != 0.0
-                     ? 0.0
-                     : (u(j) - tau_J(j) * iN(j) - p_.motor_damping(j) * w - fric) *
-                           inv_motor_inertia_(j);
+    dx.qd_m(j) = brake_(j) != 0.0 ? 0.0
+                                  : (u(j) - tau_J(j) * iN(j) - p_.motor_damping(j) * w - fric) *
+                                        inv_motor_inertia_(j);
   }
   dx.q_m = x.qd_m;
 
@@ -211,7 +238,13 @@ void ElasticPlant::derivative(const PlantState& x, PlantState& dx) noexcept {
   // step (set-points change between steps, the load state does not).
   if (!(rigid_.valid && x.q_l == rigid_.q_l && x.qd_l == rigid_.qd_l)) {
     JointVector h;  // C q̇ + G
-    rbd_.mass_matrix_and_bias(x.q_l, x.qd_l, p_.gravity, rigid_.L, h);
+    if (at_base) {
+      rbd_.mass_matrix_and_bias(base_.c, base_.s, x.qd_l, p_.gravity, rigid_.L, h);
+    } else {
+      JointVector c, s;
+      angles_near(x.q_l, base_.q, base_.c, base_.s, c, s);
+      rbd_.mass_matrix_and_bias(c, s, x.qd_l, p_.gravity, rigid_.L, h);
+    }
     cholesky_in_place(rigid_.L);
     rigid_.rhs = -h - p_.load_damping.cwiseProduct(x.qd_l);
     for (int j = 0; j < kJoints; ++j)
@@ -240,13 +273,13 @@ void ElasticPlant::step(double dt_s) noexcept {
     tmp_.qd_l = x_.qd_l + a * k.qd_l;
   };
   for (int i = 0; i < n; ++i) {
-    derivative(x_, k_[0]);
+    derivative(x_, k_[0], true);
     axpy(k_[0], 0.5 * h);
-    derivative(tmp_, k_[1]);
+    derivative(tmp_, k_[1], false);
     axpy(k_[1], 0.5 * h);
-    derivative(tmp_, k_[2]);
+    derivative(tmp_, k_[2], false);
     axpy(k_[2], h);
-    derivative(tmp_, k_[3]);
+    derivative(tmp_, k_[3], false);
     const double c = h / 6.0;
     x_.q_m += c * (k_[0].q_m + 2.0 * k_[1].q_m + 2.0 * k_[2].q_m + k_[3].q_m);
     x_.qd_m += c * (k_[0].qd_m + 2.0 * k_[1].qd_m + 2.0 * k_[2].qd_m + k_[3].qd_m);
@@ -254,7 +287,7 @@ void ElasticPlant::step(double dt_s) noexcept {
     x_.qd_l += c * (k_[0].qd_l + 2.0 * k_[1].qd_l + 2.0 * k_[2].qd_l + k_[3].qd_l);
   }
   t_s_ += dt_s;
-  derivative(x_, k_[0]);  // q̈_l at the new state, for the IMU
+  derivative(x_, k_[0], true);  // q̈_l at the new state, for the IMU
 }
 
 double ElasticPlant::energy_J() noexcept {

@@ -283,6 +283,32 @@ TEST(BusLoad, ExactLiesBetweenUnstuffedAndWorstCaseAndMatchesSecondEncoder) {
   }
 }
 
+TEST(BusLoad, ByteTableStuffingEqualsTheBitwiseCount) {
+  // classic_stuff_bits / classic_frame_crc go a byte at a time (the simulated bus calls them per
+  // frame); the one-bit-per-byte primitives on the second encoder's stream are the reference.
+  std::mt19937_64 rng(test::seed() + 17);
+  for (std::uint64_t k = 0; k < 20 * test::count(); ++k) {
+    const bool ext = (rng() & 1U) != 0;
+    const bool rtr = rng() % 8 == 0;
+    const auto n = static_cast<std::uint8_t>(rng() % 9);
+    std::vector<std::uint8_t> data(n);
+    const unsigned style = static_cast<unsigned>(rng() % 3);  // random, 00/FF-heavy, sparse
+    for (auto& b : data) {
+      const auto r = static_cast<std::uint8_t>(rng());
+      b = style == 0 ? r : style == 1 ? ((r & 1U) != 0 ? 0xFF : 0x00) : (r & 0x11U);
+    }
+    const std::uint32_t id =
+        static_cast<std::uint32_t>(rng() & (ext ? kExtendedIdMask : kStandardIdMask));
+    CanFrame f = classic(id, data, ext, rtr);
+    if (n == 8 && rng() % 2 == 0) f.len8_dlc = static_cast<std::uint8_t>(9 + rng() % 7);
+    const std::string s = stream_sof_to_crc(f);
+    const std::vector<std::uint8_t> bits = bits_of(s);
+    ASSERT_EQ(classic_stuff_bits(f), stuff_bit_count(bits.data(), bits.size()))
+        << "case " << k << " stream " << s;
+    ASSERT_EQ(classic_frame_crc(f), can_crc15(bits.data(), bits.size() - 15)) << "case " << k;
+  }
+}
+
 TEST(BusLoad, RawDlcAbove8IsOnTheWireButDataStaysAt8Bytes) {
   CanFrame f = classic(0x123, {1, 2, 3, 4, 5, 6, 7, 8});
   f.len8_dlc = 15;

@@ -101,6 +101,10 @@ TEST_P(FastDynamics, EqualsKdlWithoutPayload) {
     rbd.gravity_torque(q, G);
     rbd.inverse_dynamics(q, qd, qdd, tau);
     rbd.mass_matrix_and_bias(q, qd, true, M2, h2);
+    JointMatrix M3;
+    JointVector h3;
+    rbd.mass_matrix_and_bias(q.array().cos().matrix(), q.array().sin().matrix(), qd, true, M3, h3);
+    ASSERT_TRUE(M3 == M2 && h3 == h2) << "case " << c << ": the cos/sin call differs";
 
     const JointVector h_ref = C_ref + G_ref;
     // Scales: a torque error is judged against the largest torque of the case.
@@ -151,8 +155,9 @@ TEST_P(FastDynamics, SensorsEqualKdlKinematics) {
     worst_w = std::max(worst_w, rel_err(rbd.angular_velocity_S(q, qd), w_ref, 1e-6));
     ASSERT_LT(worst_p, 1e-12) << "case " << c << " [m]";
     ASSERT_LT(worst_R, 1e-12) << "case " << c;
-    ASSERT_LT(worst_f, kTol) << "case " << c << "\nf " << rbd.specific_force_S(q, qd, qdd).transpose()
-                             << "\nKDL " << f_ref.transpose();
+    ASSERT_LT(worst_f, kTol) << "case " << c << "\nf "
+                             << rbd.specific_force_S(q, qd, qdd).transpose() << "\nKDL "
+                             << f_ref.transpose();
     ASSERT_LT(worst_w, kTol) << "case " << c;
   }
   std::cout << "[ fast rbd ] " << (GetParam() ? "synthetic" : "shipped") << " sensors: worst error "

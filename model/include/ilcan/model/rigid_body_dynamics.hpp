@@ -57,6 +57,11 @@ class RigidBodyDynamics {
   //! M(q) and h(q, q̇) together, sharing the joint rotations: what a forward-dynamics step needs.
   void mass_matrix_and_bias(const JointVector& q, const JointVector& qd, bool gravity,
                             JointMatrix& M, JointVector& h) const noexcept;
+  //! The same from cos q and sin q instead of q: a caller that moves q by small increments (the
+  //! plant's RK4 stages) can update them without a sincos per joint.
+  void mass_matrix_and_bias(const JointVector& cos_q, const JointVector& sin_q,
+                            const JointVector& qd, bool gravity, JointMatrix& M,
+                            JointVector& h) const noexcept;
 
   // Sensors of the simulator, through the same joint rotations (not KDL's solvers: ≈ 20× less;
   // tests/model/rigid_body_dynamics_test.cpp checks them against kinematics.hpp).
@@ -95,6 +100,7 @@ class RigidBodyDynamics {
   using Rotations = std::array<Matrix3d, kJoints>;
 
   void rotations(const JointVector& q, Rotations& R) const noexcept;
+  void rotations(const JointVector& cos_q, const JointVector& sin_q, Rotations& R) const noexcept;
   void rnea(const Rotations& R, const JointVector& qd, const JointVector* qdd, bool gravity,
             JointVector& tau) const noexcept;
   void crba(const Rotations& R, JointMatrix& M) const noexcept;
@@ -104,11 +110,11 @@ class RigidBodyDynamics {
                         Vector3d& w, Vector3d& wd, Vector3d& a) const noexcept;
 
   std::array<Joint, kJoints> joints_{};
-  std::array<Body, kJoints> bodies_{};  //!< payload folded into the last one
-  Body last_without_payload_;           //!< bodies_.back() before the payload
-  Vector3d p_BE_{0, 0, 0};              //!< E's origin in the last body frame [m]
+  std::array<Body, kJoints> bodies_{};   //!< payload folded into the last one
+  Body last_without_payload_;            //!< bodies_.back() before the payload
+  Vector3d p_BE_{0, 0, 0};               //!< E's origin in the last body frame [m]
   Matrix3d R_BE_{Matrix3d::Identity()};  //!< E's axes in the last body frame
-  Vector3d p_BS_{0, 0, 0};              //!< the IMU frame S's origin in the last body frame [m]
+  Vector3d p_BS_{0, 0, 0};               //!< the IMU frame S's origin in the last body frame [m]
   Matrix3d R_BS_{Matrix3d::Identity()};  //!< S's axes in the last body frame
   double payload_kg_ = 0.0;
 };

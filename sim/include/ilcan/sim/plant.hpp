@@ -31,6 +31,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/model/rigid_body_dynamics.hpp"
@@ -147,8 +148,10 @@ class ElasticPlant {
   [[nodiscard]] const model::RobotModel& robot() const noexcept { return model_; }
 
  private:
-  //! ẋ of the state x under the held inputs; fills qdd (load acceleration).
-  void derivative(const PlantState& x, PlantState& dx) noexcept;
+  //! ẋ of the state x under the held inputs; fills qdd (load acceleration). at_base: x is the
+  //! substep's start (cos/sin of q_l computed and kept); otherwise an RK4 stage near it (cos/sin
+  //! updated from the start's by the addition theorem).
+  void derivative(const PlantState& x, PlantState& dx, bool at_base) noexcept;
 
   model::RobotModel model_;
   model::ModelWorkspace ws_;
@@ -171,11 +174,17 @@ class ElasticPlant {
   //! only, and a step's first RK4 stage is at the state the previous step ended on.
   struct RigidTerms {
     bool valid = false;
-    JointVector q_l = JointVector::Zero();   //!< where they were evaluated [rad]
-    JointVector qd_l = JointVector::Zero();  //!< [rad/s]
+    JointVector q_l = JointVector::Zero();                  //!< where they were evaluated [rad]
+    JointVector qd_l = JointVector::Zero();                 //!< [rad/s]
     model::JointMatrix L = model::JointMatrix::Identity();  //!< Cholesky factor of M(q_l)
     JointVector rhs = JointVector::Zero();  //!< −C q̇ − G − D_l q̇ − F_lc tanh(q̇/v_l) [Nm]
   } rigid_;
+  //! cos and sin of the load angles at the current substep's start.
+  struct BaseAngles {
+    JointVector q = JointVector::Constant(std::numeric_limits<double>::quiet_NaN());  //!< [rad]
+    JointVector c = JointVector::Ones();
+    JointVector s = JointVector::Zero();
+  } base_;
 };
 
 //! One joint of the plant seen by a DriveEmulator. apply_torque(τ, dt) stores τ as the joint's
