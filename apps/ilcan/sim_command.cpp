@@ -88,6 +88,7 @@ struct SimOptions {
   std::optional<std::uint64_t> noise_seed;
   int priority = 0;  // SCHED_FIFO priority of the loop (0 = leave the policy alone)
   int cpu = -1;      // CPU to pin the loop to (-1 = none)
+  std::int64_t rx_settle_us = 0;  // wait this long after frames first appear before stepping
   std::string table_path;
   double table_s = 2.0;
   double move_deg = 3.0;
@@ -279,6 +280,7 @@ int run_sim(const SimOptions& o) {
       if (d->rx_buffered()) return true;
     return false;
   };
+  const std::int64_t settle_ns = o.rx_settle_us * 1000;
   const std::int64_t hold_ns = 10 * static_cast<std::int64_t>(cfg.control_period_us) * 1000;
   std::uint64_t last_min = 0;
   std::int64_t held_since_ns = -1;  // since when a device holds frames while the min stands
@@ -295,7 +297,14 @@ int run_sim(const SimOptions& o) {
     }
     // Step the devices when a frame waits or a device timer is due (one poll() instead of a
     // receive per socket: the step grid stays, idle steps cost one system call).
-    bool due = buffered() || ::poll(pfds.data(), static_cast<nfds_t>(pfds.size()), 0) > 0;
+    const bool heard = ::poll(pfds.data(), static_cast<nfds_t>(pfds.size()), 0) > 0;
+    if (heard && settle_ns > 0 && !buffered()) {
+      // Let the sender finish its burst (a controller on this CPU below us: its RPDOs and the
+      // SYNCs of every bus) before answering: the SYNCs of one cycle stay together on the buses.
+      sleep_until_ns(now + settle_ns);
+      now = mono_ns();
+    }
+    bool due = heard || buffered();
     for (const auto* d : drive_ptrs) due = due || d->next_wakeup_ns() <= now;
     if (imu) due = due || imu->next_wakeup_ns() <= now;
     // Steps back to back while frames wait and the last step handled some (file comment).
@@ -411,6 +420,11 @@ void add_sim_command(CLI::App& app) {
                   "controller's, so that the virtual drives answer as real ones, never starved")
       ->capture_default_str();
   cmd->add_option("--cpu", o.cpu, "pin the sim loop to this CPU");
+  cmd->add_option("--rx-settle-us", o.rx_settle_us,
+                  "when frames appear after a quiet step, wait this long before handling them "
+                  "(with --priority and a controller on the same CPU: it finishes sending its "
+                  "cycle first, so the SYNCs of one cycle stay together on the buses)")
+      ->capture_default_str();
   cmd->add_option("--write-table", o.table_path,
                   "write a tables file instead of running: every joint moves by --move-deg "
                   "over --move-s from the start posture, then holds, --table-s in all");

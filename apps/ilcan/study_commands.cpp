@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "vcan_experiment.hpp"
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/config/trajectory_config.hpp"
 #include "ilcan/control/tables.hpp"
@@ -31,6 +32,13 @@ std::vector<std::string> split(const std::string& s) {
   std::string item;
   while (std::getline(ss, item, ','))
     if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+std::vector<std::string> split_words(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream ss(s);
+  for (std::string w; ss >> w;) out.push_back(w);
   return out;
 }
 
@@ -207,10 +215,10 @@ void add_study_commands(CLI::App& app) {
       "tracker CSV, tables and estimate to --out.");
   struct ExArgs {
     std::string config = "config/default.yaml", settings = "all", out = "ilcan-study",
-                bus = "sim", trajectory;
+                bus = "sim", trajectory, rt, rt_args, sim_args;
     int iterations = 10, jobs = 2;
     std::uint64_t seed = 1;
-    double mismatch = 1.0, q_cutoff_scale = 0.5;
+    double mismatch = 1.0, q_cutoff_scale = 0.5, run_timeout_s = 300;
   };
   auto xa = std::make_shared<ExArgs>();
   ex->add_option("--config", xa->config, "Robot configuration (YAML)")->capture_default_str();
@@ -222,7 +230,22 @@ void add_study_commands(CLI::App& app) {
   ex->add_option("--mismatch", xa->mismatch, "True-vs-nominal mismatch scale (0 = nominal)")
       ->capture_default_str();
   ex->add_option("--out", xa->out, "Output directory")->capture_default_str();
-  ex->add_option("--bus", xa->bus, "sim (in-process lockstep; the only bus this command drives)")
+  ex->add_option("--bus", xa->bus,
+                 "sim: the in-process lockstep (bit-for-bit repeatable); or the interfaces of "
+                 "the configured buses, in order (vcan0,vcan1,vcan2): every run with real "
+                 "processes there — `ilcan sim`, `candump -l`, `ilcan-rt` — and the learn step "
+                 "on candump's capture; runs are sequential")
+      ->capture_default_str();
+  ex->add_option("--rt", xa->rt,
+                 "with --bus <interfaces>: the ilcan-rt executable (default: beside ilcan, or "
+                 "the build tree's, or PATH)");
+  ex->add_option("--rt-args", xa->rt_args,
+                 "with --bus <interfaces>: extra ilcan-rt arguments, space separated (e.g. "
+                 "\"--priority 0 --feedback-timeout 100\")");
+  ex->add_option("--sim-args", xa->sim_args,
+                 "with --bus <interfaces>: extra `ilcan sim` arguments, space separated");
+  ex->add_option("--run-timeout", xa->run_timeout_s,
+                 "with --bus <interfaces>: interrupt ilcan-rt after this long [s]")
       ->capture_default_str();
   ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
   ex->add_option("--q-cutoff", xa->q_cutoff_scale,
@@ -230,11 +253,6 @@ void add_study_commands(CLI::App& app) {
       ->capture_default_str();
   ex->add_option("--trajectory", xa->trajectory, "Trajectory file (default: the square)");
   ex->callback([xa] {
-    if (xa->bus != "sim")
-      throw UserError("--bus " + xa->bus +
-                      ": this build runs the study on the in-process bus only (--bus sim); on "
-                      "vcan, run `ilcan sim`, `ilcan-rt`, `candump -l` and `ilcan learn` as "
-                      "separate processes (README, 'The study on vcan')");
     const auto cfg = config::load_robot_config(xa->config);
     study::ExperimentOptions o;
     if (xa->settings != "all")
@@ -247,7 +265,26 @@ void add_study_commands(CLI::App& app) {
     o.q_cutoff_scale = xa->q_cutoff_scale;
     o.trajectory = trajectory_of(xa->trajectory);
     o.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); std::fflush(stdout); };
-    const auto r = study::run_experiment(cfg, o);
+    study::ExperimentResult r;
+    if (xa->bus == "sim") {
+      r = study::run_experiment(cfg, o);
+    } else {
+      VcanExperimentOptions vo;
+      vo.study = o;
+      vo.config_path = std::filesystem::absolute(xa->config).string();
+      vo.buses = split(xa->bus);
+      vo.ilcan_rt = xa->rt;
+      vo.rt_args = split_words(xa->rt_args);
+      vo.sim_args = split_words(xa->sim_args);
+      vo.run_timeout_s = xa->run_timeout_s;
+      std::printf("experiment on %s: ilcan sim + candump -l + ilcan-rt per run, sequential\n",
+                  xa->bus.c_str());
+      try {
+        r = run_vcan_experiment(cfg, vo);
+      } catch (const std::runtime_error& e) {
+        throw UserError(std::string("experiment --bus ") + xa->bus + ": " + e.what());
+      }
+    }
     std::printf("\n%s", study::results_table(r).c_str());
     std::printf("results: %s/results.json (plots: /usr/bin/python3 scripts/plot_study.py %s)\n",
                 xa->out.c_str(), xa->out.c_str());

@@ -122,4 +122,14 @@ if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/rt_sim_vcan.sh $<TARGET_FILE:ilcan>
             $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
     BUSES 3 FD_BUSES 0 TIMEOUT 600)
+  # `ilcan experiment --bus vcan0,vcan1,vcan2`, shortened (one setting, one learn step, a short
+  # line): ilcan sim + candump -l + ilcan-rt per run, the learn step on candump's capture.
+  ilcan_add_vcan_test(NAME vcan_experiment
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/experiment_vcan.sh $<TARGET_FILE:ilcan>
+            $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 900)
+  if(TEST vcan_experiment)
+    # 77: the emulated guest was too slow for a run to learn from (experiment_vcan.sh).
+    set_tests_properties(vcan_experiment PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
 endif()

@@ -1,0 +1,192 @@
+#!/usr/bin/env bash
+# `ilcan experiment --bus vcan0,vcan1,vcan2` on real SocketCAN, shortened: one setting
+# (RefILC(L)), one learning iteration, a short slow line instead of the square. Every run is real
+# processes — `ilcan sim` on the three buses, `candump -l` on them, `ilcan-rt` playing the
+# tables — and the learn step reads candump's capture. Proves the pipeline:
+#   - run 0 completed and both of its traces exist (candump's trace.log, ilcan-rt's rt.log);
+#   - the learn step wrote learn_state.yaml and iter_1/tables.csv, and those tables differ from
+#     run 0's (something was learned);
+#   - run 1 played the learned tables and left both traces;
+#   - results.json has the sim study's schema (study::results_json) with run 0's TCP errors
+#     from the sim's tracker CSV.
+# What is accepted under VM stalls (the guest stalls for 30-780 ms at times, measured; seconds
+# when the host is overloaded): run 1 may end in a supervisor stop reported with its reason
+# ("run stopped: cycle N: ..."), as the study reports a stopped run. Run 0 must be learned
+# from, else nothing is proven: in the VM, a run 0 that a stall stopped or whose trace the
+# analysis refused (the starved sim answered SYNCs late: "defective sample(s)") is retried, at
+# most 3 attempts; if none is learned from, the test exits 77 (ctest: skipped, not passed) after
+# checking what did run. Natively (a Linux box with vcan) there is no retry and no skip.
+#
+#   scripts/vcan-vm.sh --buses 3 --fd-buses 0 -- bash tests/vcan/experiment_vcan.sh \
+#       build/apps/ilcan build/apps/ilcan-rt .      (ctest: vcan_experiment)
+set -euo pipefail
+
+ilcan=${1:?usage: experiment_vcan.sh ILCAN ILCAN_RT SOURCE_DIR}
+ilcan_rt=${2:?}
+src=${3:?}
+cfg=$src/config/default.yaml
+
+fail() {
+  echo "FAIL: $*"
+  exit 1
+}
+ok() { echo "ok - $*"; }
+
+for dev in vcan0 vcan1 vcan2; do
+  [[ -e /sys/class/net/$dev ]] || fail "no $dev here; run this through scripts/vcan-vm.sh"
+done
+work=$(mktemp -d "${TMPDIR:-/tmp}/experiment-vcan.XXXXXX")
+t_start=$(date +%s.%N)
+elapsed() { awk -v a="$t_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f s", b - a }'; }
+
+# As rt_sim_vcan.sh: under software emulation a 2 ms control period and following-error limits
+# x4 (a copy of default.yaml; robot, buses and gains unchanged); the sim SCHED_FIFO above the
+# SCHED_OTHER controller on one vCPU, a coarser sim step, the supervisor's overrun and feedback
+# limits raised (real-time rules).
+rt_args="--feedback-timeout 100 --max-overruns 1000000"
+sim_args=""
+if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
+  cp "$src/config/default.yaml" "$src/config/m16ib20.urdf" "$work/"
+  sed -i 's/^control_period_us: 1000$/control_period_us: 2000/' "$work/default.yaml"
+  /usr/bin/python3 -c 'import re,sys; p=sys.argv[1]; t=open(p).read(); open(p,"w").write(re.sub(r"following_error_rad: ([0-9.]+)", lambda m: "following_error_rad: %g" % (4*float(m.group(1))), t))' "$work/default.yaml"
+  grep -q '^control_period_us: 2000$' "$work/default.yaml" || fail "could not set the VM period"
+  cfg=$work/default.yaml
+  rt_args+=" --priority 0 --cpu 0"
+  sim_args="--step-us 250 --priority 10 --cpu 0 --rx-settle-us 500"
+  echo 4194304 >/proc/sys/net/core/rmem_max 2>/dev/null || true
+fi
+echo "config: $cfg ($(grep '^control_period_us' "$cfg"))"
+
+# A 5 cm line through the home TCP along y at 0.25 m/s: 1.0 s with the rests.
+cat >"$work/line.yaml" <<'EOF'
+name: vcan-line
+rest_before_s: 0.2
+rest_after_s: 0.3
+limits: {velocity_m_s: 0.25, acceleration_m_s2: 2.5, jerk_m_s3: 100}
+path:
+  type: line
+  from_m: [0.89, -0.025, 1.295]
+  to_m: [0.89, 0.025, 1.295]
+EOF
+
+run_study() {
+  local out=$1
+  set +e
+  "$ilcan" experiment --config "$cfg" --bus vcan0,vcan1,vcan2 --settings "RefILC(L)" \
+    --iterations 1 --seed 2 --trajectory "$work/line.yaml" --out "$out" --rt "$ilcan_rt" \
+    --rt-args "$rt_args" --sim-args "$sim_args" --run-timeout 240 >"$out.out" 2>&1
+  local rc=$?
+  set -e
+  echo "--- ilcan experiment (exit $rc)"
+  cat "$out.out"
+  echo "---"
+  return $rc
+}
+
+# What a run 0 that taught nothing may have met, and only in the VM: a supervisor stop, or an
+# analysis that refused the trace because the starved sim answered SYNCs after the next one
+# (its TPDOs then belong to the wrong sample: "defective sample(s)"). Checked even then: the
+# processes ran, both traces exist, results.json has the schema and names the reason.
+check_unproven() {
+  /usr/bin/python3 - "$1" <<'EOF'
+import json, os, sys
+out = sys.argv[1]
+r = json.load(open(os.path.join(out, "results.json")))
+need = lambda c, w: c or sys.exit("FAIL: " + w)
+need(set(r) >= {"seed", "mismatch", "iterations", "settings", "estimation"}, f"keys {sorted(r)}")
+runs = r["settings"][0]["runs"]
+need(len(runs) == 1 and not runs[0]["ok"], f"runs {runs}")
+f = runs[0]["failure"] or ""
+need(f.startswith("run stopped: cycle ") or
+     (f.startswith("learn step refused: trace: ") and "defective sample(s)" in f),
+     f"run 0 failed for a reason that is not VM timing: {f}")
+it = os.path.join(out, "RefILC_L_", "iter_0")
+for name in ("trace.log", "rt.log", "tracker.csv", "tables.csv"):
+    need(os.path.getsize(os.path.join(it, name)) > 0, f"iter_0/{name} missing or empty")
+print(f"ok - pipeline ran (traces, tracker, results.json) but run 0 taught nothing: {f[:160]}")
+EOF
+}
+
+study=""
+for attempt in 1 2 3; do
+  out=$work/study$attempt
+  run_study "$out" || fail "ilcan experiment --bus vcan exited non-zero"
+  # ILCAN_EXP_KEEP=DIR (a writable shared folder) keeps each attempt for a look afterwards.
+  [[ -n ${ILCAN_EXP_KEEP:-} ]] && { rm -rf "$ILCAN_EXP_KEEP/$attempt"; mkdir -p "$ILCAN_EXP_KEEP"; cp -r "$out" "$ILCAN_EXP_KEEP/$attempt"; }
+  if [[ -s $out/RefILC_L_/iter_1/tables.csv ]]; then
+    study=$out
+    ok "attempt $attempt: run 0 completed and was learned from ($(elapsed))"
+    break
+  fi
+  [[ ${ILCAN_VCAN_RUNNER:-} == vm ]] || fail "attempt $attempt: run 0 taught nothing (not in a VM: no excuse)"
+  check_unproven "$out" || fail "attempt $attempt: see above"
+done
+if [[ -z $study ]]; then
+  # Not a pass: the learn step was not reached. ctest reports it as skipped (SKIP_RETURN_CODE).
+  echo "SKIP: the emulated guest was too slow for an analysable run in 3 attempts ($(elapsed)); the learn step on vcan is not proven here"
+  rm -rf "$work"
+  exit 77
+fi
+
+/usr/bin/python3 - "$study" <<'EOF'
+import json, math, os, sys
+
+out = sys.argv[1]
+r = json.load(open(os.path.join(out, "results.json")))
+def need(cond, what):
+    if not cond:
+        sys.exit("FAIL: " + what)
+
+# The schema of study::results_json.
+need(set(r) >= {"seed", "mismatch", "iterations", "settings", "estimation"}, f"top-level keys {sorted(r)}")
+need(r["seed"] == 2 and r["iterations"] == 1 and len(r["settings"]) == 1, "seed/iterations/settings")
+s = r["settings"][0]
+need(s["name"] == "RefILC(L)" and s["dir"] == "RefILC_L_", f"setting {s['name']} {s['dir']}")
+run_keys = {"iteration", "ok", "tcp_rms_mm", "tcp_max_mm", "imu_rms_mps2", "kkf_tcp_rms_mm",
+            "motor_tcp_rms_mm", "gamma_u", "gamma_r", "failure"}
+need(len(s["runs"]) == 2, f"{len(s['runs'])} runs, expected 2")
+for run in s["runs"]:
+    need(set(run) >= run_keys, f"run keys {sorted(run)}")
+need(set(r["estimation"]) == {"kkf_em_tcp_rms_mm", "motor_tcp_rms_mm"}, "estimation keys")
+r0, r1 = s["runs"]
+need(r0["ok"] and r0["failure"] is None, f"run 0: {r0}")
+for k in ("tcp_rms_mm", "tcp_max_mm", "imu_rms_mps2", "kkf_tcp_rms_mm", "motor_tcp_rms_mm"):
+    need(isinstance(r0[k], (int, float)) and math.isfinite(r0[k]) and r0[k] > 0, f"run 0 {k} = {r0[k]}")
+need(r0["tcp_max_mm"] >= r0["tcp_rms_mm"], "run 0 TCP max < rms")
+need(r0["tcp_rms_mm"] < 50, f"run 0 TCP rms {r0['tcp_rms_mm']} mm: the robot did not follow the line")
+need(r0["gamma_r"] > 0, f"run 0 learned with gamma_r = {r0['gamma_r']}")
+print(f"ok - results.json: run 0 TCP rms {r0['tcp_rms_mm']:.3f} mm, max {r0['tcp_max_mm']:.3f} mm, "
+      f"IMU {r0['imu_rms_mps2']:.3f} m/s^2, KKF-EM {r0['kkf_tcp_rms_mm']:.3f} mm, gamma_r {r0['gamma_r']:.3f}")
+
+d = os.path.join(out, "RefILC_L_")
+def frames(path):
+    n = 0
+    with open(path) as f:
+        for line in f:
+            if line.startswith("("):
+                n += 1
+    return n
+for k in (0, 1):
+    it = os.path.join(d, f"iter_{k}")
+    for name in ("trace.log", "rt.log", "tables.csv", "tracker.csv", "sim.out", "rt.out"):
+        need(os.path.isfile(os.path.join(it, name)), f"iter_{k}/{name} missing")
+    n_cd, n_rt = frames(os.path.join(it, "trace.log")), frames(os.path.join(it, "rt.log"))
+    need(n_cd > 1000 and n_rt > 1000, f"iter_{k}: traces of {n_cd} (candump) / {n_rt} (ilcan-rt) frames")
+    print(f"ok - iter_{k}: candump captured {n_cd} frames, ilcan-rt traced {n_rt}")
+need(os.path.isfile(os.path.join(d, "iter_0", "learn_state.yaml")), "iter_0/learn_state.yaml missing")
+t0 = open(os.path.join(d, "iter_0", "tables.csv")).read()
+t1 = open(os.path.join(d, "iter_1", "tables.csv")).read()
+need(t0 != t1, "the learned tables equal run 0's")
+print("ok - the learn step on candump's capture wrote new tables and its state")
+
+if r1["ok"]:
+    need(math.isfinite(r1["tcp_rms_mm"]) and r1["tcp_rms_mm"] > 0, f"run 1: {r1}")
+    print(f"ok - run 1 completed on the learned tables: TCP rms {r0['tcp_rms_mm']:.3f} -> "
+          f"{r1['tcp_rms_mm']:.3f} mm (not asserted: one iteration, VM timing)")
+else:
+    need(isinstance(r1["failure"], str) and r1["failure"].startswith("run stopped: cycle "),
+         f"run 1 neither completed nor stopped with a reported reason: {r1}")
+    print(f"ok - run 1 stopped by the supervisor with a reported reason (VM stalls; accepted): {r1['failure']}")
+EOF
+rm -rf "$work"
+echo "PASS: ilcan experiment --bus vcan0,vcan1,vcan2 on ${ILCAN_VCAN_RUNNER:-?} vcan ($(elapsed), kernel $(uname -r))"
