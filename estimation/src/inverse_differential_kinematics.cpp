@@ -88,6 +88,8 @@ IdkResult inverse_differential_kinematics(const model::RobotModel& model,
   r.qd_l.resize(model::kJoints, n);
   r.pdd_WS.resize(3, n);
   r.condition_number.resize(n);
+  if (options.bias_sensitivity) r.qdd_per_accel_bias.resize(3 * model::kJoints, n);
+  if (options.bias_sensitivity && gyro) r.qd_per_gyro_bias.resize(3 * model::kJoints, n);
   if (n == 0) return r;
   model::JointVector qd_prev = qd_l_rough.col(0);        // q̂̇_l(j−1), eq. (37)
   if (gyro) {
@@ -121,8 +123,30 @@ IdkResult inverse_differential_kinematics(const model::RobotModel& model,
       b6.head<3>() = b;
       b6.tail<3>() = ell * (k.R_WS() * w_S.col(j) - Jw * qd_prev) / period_s;
       step = min_norm_acceleration6(A6, b6, increment, options);
+      if (options.bias_sensitivity) {
+        const Eigen::Matrix<double, 6, 6> G =
+            A6 * A6.transpose() +
+            step.damping * step.damping * Eigen::Matrix<double, 6, 6>::Identity();
+        Eigen::Matrix<double, 6, 6> E = Eigen::Matrix<double, 6, 6>::Zero();
+        E.topLeftCorner<3, 3>() = k.R_WS();
+        E.bottomRightCorner<3, 3>() = ell * k.R_WS();
+        const Eigen::Matrix<double, model::kJoints, 6> sens = -A6.transpose() * G.llt().solve(E);
+        for (int i = 0; i < model::kJoints; ++i) {
+          r.qdd_per_accel_bias.block<3, 1>(3 * i, j) = sens.block<1, 3>(i, 0).transpose();
+          r.qd_per_gyro_bias.block<3, 1>(3 * i, j) = sens.block<1, 3>(i, 3).transpose();
+        }
+      }
     } else {
       step = min_norm_acceleration(k.Jbar_WS(), b, increment, options);
+      if (options.bias_sensitivity) {
+        const model::TranslationalJacobian A = k.Jbar_WS();
+        const model::Matrix3d G = A * A.transpose() + step.damping * step.damping *
+                                                          model::Matrix3d::Identity();
+        const Eigen::Matrix<double, model::kJoints, 3> sens =
+            -A.transpose() * G.llt().solve(k.R_WS());
+        for (int i = 0; i < model::kJoints; ++i)
+          r.qdd_per_accel_bias.block<3, 1>(3 * i, j) = sens.row(i).transpose();
+      }
     }
     r.qdd_l.col(j) = step.qdd;
     qd_prev += step.qdd * period_s;

@@ -2,6 +2,7 @@
 #include "ilcan/estimation/load_estimator.hpp"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -50,22 +51,97 @@ model::PointSeries tcp_positions(const model::RobotModel& m, model::ModelWorkspa
   return p;
 }
 
-// Input bias of load_estimator.hpp: least squares y − S ≈ a + b t + c t²/2, returns −c.
-double fit_input_bias(double dt, const Eigen::VectorXd& y, const Eigen::VectorXd& u) {
-  const Eigen::Index n = y.size();
-  Eigen::Matrix3d N = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d r = Eigen::Vector3d::Zero();
-  double P = 0, V = 0;  // S(j) and its velocity, eq. (42a) from zero
-  for (Eigen::Index j = 0; j < n; ++j) {
-    const double t = static_cast<double>(j) * dt;
-    const Eigen::Vector3d phi(1.0, t, 0.5 * t * t);
-    N += phi * phi.transpose();
-    r += phi * (y(j) - P);
-    P += V * dt + 0.5 * dt * dt * u(j);
-    V += dt * u(j);
+// Input bias, compliance and accelerometer bias of load_estimator.hpp: one least squares over
+// all joints, per joint i
+//   y_i − S_i ≈ a_i + b_i t + c_i t²/2 + θ_i z_i + H_i β + G_i γ,
+// S_i the double integral of u_i and H_i (1 × 3) the one of ∂q̂̈_l,i/∂b_S by eq. (42a) from zero,
+// G_i the single integral of ∂q̂̇_l,i/∂b_ω; β = b_S and γ = b_ω shared. Disabled parameters are held at zero. The normal equations are Jacobi-scaled
+// (t²/2 reaches 50 s² on a 10 s run, z is ~1e-3 rad).
+struct InputFit {
+  std::array<double, model::kJoints> c{};      //!< c_i [rad/s²]
+  std::array<double, model::kJoints> theta{};  //!< θ_i [-]
+  Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< β [m/s²]
+  Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< γ [rad/s]
+  std::array<double, model::kJoints> residual_rms{};  //!< per joint rms of the fit residual [rad]
+};
+
+constexpr int kLocal = 4;                                   // a, b, c, θ
+constexpr int kShared = 6;                                  // β, γ
+constexpr int kFitParams = kShared + kLocal * model::kJoints;  // shared, then per joint
+
+InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSeries& U,
+                    const model::JointSeries& Z, const Eigen::MatrixXd* sens,
+                    const Eigen::MatrixXd* sens_gyro, bool fit_c, bool fit_theta) {
+  using Vec = Eigen::Matrix<double, kShared + kLocal, 1>;
+  using Mat = Eigen::Matrix<double, kShared + kLocal, kShared + kLocal>;
+  using Big = Eigen::Matrix<double, kFitParams, kFitParams>;
+  const Eigen::Index n = Y.cols();
+  Big Nn = Big::Zero();
+  std::array<double, model::kJoints> yy{};  // Σ target² per joint
+  std::array<Eigen::Matrix<double, kShared + kLocal, kShared + kLocal>, model::kJoints> Nis;
+  std::array<Eigen::Matrix<double, kShared + kLocal, 1>, model::kJoints> ris;
+  Eigen::Matrix<double, kFitParams, 1> rr = Eigen::Matrix<double, kFitParams, 1>::Zero();
+  for (int i = 0; i < model::kJoints; ++i) {
+    Mat Ni = Mat::Zero();
+    Vec ri = Vec::Zero();
+    double P = 0, V = 0;  // S_i(j) and its velocity
+    Eigen::Vector3d HP = Eigen::Vector3d::Zero(), HV = Eigen::Vector3d::Zero();
+    Eigen::Vector3d GP = Eigen::Vector3d::Zero();
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const double t = static_cast<double>(j) * dt;
+      Vec phi;
+      phi << HP, GP, 1.0, t, fit_c ? 0.5 * t * t : 0.0, fit_theta ? Z(i, j) : 0.0;
+      Ni.selfadjointView<Eigen::Lower>().rankUpdate(phi);
+      ri += phi * (Y(i, j) - P);
+      yy[static_cast<std::size_t>(i)] += (Y(i, j) - P) * (Y(i, j) - P);
+      P += V * dt + 0.5 * dt * dt * U(i, j);
+      V += dt * U(i, j);
+      if (sens) {
+        const Eigen::Vector3d g = sens->block<3, 1>(3 * i, j);
+        HP += HV * dt + 0.5 * dt * dt * g;
+        HV += dt * g;
+      }
+      if (sens_gyro) GP += dt * sens_gyro->block<3, 1>(3 * i, j);
+    }
+    Ni = Ni.selfadjointView<Eigen::Lower>();
+    Nis[static_cast<std::size_t>(i)] = Ni;
+    ris[static_cast<std::size_t>(i)] = ri;
+    const int o = kShared + kLocal * i;
+    Nn.topLeftCorner<kShared, kShared>() += Ni.topLeftCorner<kShared, kShared>();
+    Nn.block<kShared, kLocal>(0, o) = Ni.topRightCorner<kShared, kLocal>();
+    Nn.block<kLocal, kShared>(o, 0) = Ni.bottomLeftCorner<kLocal, kShared>();
+    Nn.block<kLocal, kLocal>(o, o) = Ni.bottomRightCorner<kLocal, kLocal>();
+    rr.head<kShared>() += ri.head<kShared>();
+    rr.segment<kLocal>(o) = ri.tail<kLocal>();
   }
-  const Eigen::Vector3d c = N.ldlt().solve(r);
-  return std::isfinite(c(2)) ? -c(2) : 0.0;
+  // Jacobi scaling; a parameter without data (disabled) gets a unit diagonal and stays 0.
+  Eigen::Matrix<double, kFitParams, 1> d;
+  for (int k = 0; k < kFitParams; ++k) {
+    if (!(Nn(k, k) > 0)) {
+      Nn.row(k).setZero();
+      Nn.col(k).setZero();
+      Nn(k, k) = 1;
+      rr(k) = 0;
+    }
+    d(k) = 1.0 / std::sqrt(Nn(k, k));
+  }
+  const Big Ns = d.asDiagonal() * Nn * d.asDiagonal();
+  const Eigen::Matrix<double, kFitParams, 1> x =
+      d.cwiseProduct(Ns.ldlt().solve(d.cwiseProduct(rr)));
+  InputFit fit;
+  if (!x.allFinite()) return fit;
+  fit.accel_bias_S = x.head<3>();
+  fit.gyro_bias_S = x.segment<3>(3);
+  for (int i = 0; i < model::kJoints; ++i) {
+    fit.c[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 2);
+    fit.theta[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 3);
+    Vec xi;
+    xi << x.head<kShared>(), x.segment<kLocal>(kShared + kLocal * i);
+    const auto ui = static_cast<std::size_t>(i);
+    const double rss = yy[ui] - 2.0 * xi.dot(ris[ui]) + xi.dot(Nis[ui] * xi);
+    fit.residual_rms[ui] = std::sqrt(std::max(rss, 0.0) / static_cast<double>(std::max<Eigen::Index>(n, 1)));
+  }
+  return fit;
 }
 
 }  // namespace
@@ -113,9 +189,22 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   // Eq. (37)–(41).
   t0 = Clock::now();
   model::ModelWorkspace ws(model);
-  IdkResult idk =
+  IdkOptions idk_options = options.idk;
+  idk_options.bias_sensitivity =
+      idk_options.bias_sensitivity || options.fit_accel_bias || options.fit_gyro_bias;
+  const IdkResult idk =
       inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S, input.w_S,
-                                      options.idk);
+                                      idk_options);
+  // Per-joint choice between the two IDK forms (load_estimator.hpp, "IDK form per joint").
+  const bool have_gyro = input.w_S.cols() == n && n > 0;
+  const bool select = options.select_idk_per_joint && have_gyro;
+  IdkResult idk_other;
+  if (select) {
+    IdkOptions o = idk_options;
+    o.use_gyroscope = !o.use_gyroscope;
+    idk_other = inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S,
+                                                input.w_S, o);
+  }
   r.idk_s = seconds_since(t0);
 
   // Eq. (42)–(43), one joint at a time.
@@ -126,6 +215,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   r.q_l_std.resize(model::kJoints, n);
   Eigen::VectorXd y(n);
   Eigen::VectorXd u(n);
+  r.q_l_measurement.resize(model::kJoints, n);
   const KkfStart& s = options.start;
   KalmanParams start;
   start.R = s.measurement_std_rad * s.measurement_std_rad;
@@ -135,14 +225,55 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   start.P1 = Eigen::Vector2d(s.position_std_rad * s.position_std_rad,
                              s.velocity_std_rad_s * s.velocity_std_rad_s)
                  .asDiagonal();
+  // Input bias, compliance and accelerometer bias (load_estimator.hpp): z = q_m/N − q̂_l^o is
+  // the deflection eq. (35) subtracted.
+  model::JointSeries Z(model::kJoints, n);
+  for (int i = 0; i < model::kJoints; ++i)
+    Z.row(i) = input.q_m.row(i) / joints[static_cast<std::size_t>(i)].gear_ratio -
+               rough.q_l.row(i);
+  const bool any_fit =
+      options.remove_input_bias || options.fit_compliance || options.fit_accel_bias;
+  const auto fit_of = [&](const IdkResult& src) {
+    const bool gyro_fit = options.fit_gyro_bias && src.qd_per_gyro_bias.cols() == n;
+    return any_fit ? fit_inputs(dt, rough.q_l, src.qdd_l, Z,
+                                options.fit_accel_bias ? &src.qdd_per_accel_bias : nullptr,
+                                gyro_fit ? &src.qd_per_gyro_bias : nullptr,
+                                options.remove_input_bias, options.fit_compliance)
+                   : InputFit{};
+  };
+  const InputFit fit_main = fit_of(idk);
+  const InputFit fit_other = select ? fit_of(idk_other) : InputFit{};
+  r.accel_bias_S = fit_main.accel_bias_S;
+  r.gyro_bias_S = fit_main.gyro_bias_S;
+  r.qdd_l.resize(model::kJoints, n);
+  r.qd_l_idk.resize(model::kJoints, n);
   for (int i = 0; i < model::kJoints; ++i) {
-    y = rough.q_l.row(i).transpose();
-    u = idk.qdd_l.row(i).transpose();
-    const double bias = options.remove_input_bias ? fit_input_bias(dt, y, u) : 0.0;
-    u.array() -= bias;
-    idk.qdd_l.row(i) = u.transpose();
+    const auto ui = static_cast<std::size_t>(i);
+    const bool take_other = select && fit_other.residual_rms[ui] < fit_main.residual_rms[ui];
+    const IdkResult& idk_i = take_other ? idk_other : idk;
+    const InputFit& in_fit = take_other ? fit_other : fit_main;
+    const bool gyro_fit = options.fit_gyro_bias && idk_i.qd_per_gyro_bias.cols() == n;
+    y = rough.q_l.row(i).transpose() - in_fit.theta[ui] * Z.row(i).transpose();
+    u = idk_i.qdd_l.row(i).transpose();
+    u.array() += in_fit.c[ui];
+    if (options.fit_accel_bias) {
+      u += (in_fit.accel_bias_S.transpose() * idk_i.qdd_per_accel_bias.middleRows<3>(3 * i))
+               .transpose();
+    }
+    double qd0_correction = 0;  // initial velocity change from γ [rad/s]
+    if (gyro_fit) {
+      // The velocity change G'(j) γ as an input change (its difference), eq. (42a).
+      const auto Sg = idk_i.qd_per_gyro_bias.middleRows<3>(3 * i);
+      qd0_correction = Sg.col(0).dot(in_fit.gyro_bias_S);
+      for (Eigen::Index j = 0; j + 1 < n; ++j)
+        u(j) += (Sg.col(j + 1) - Sg.col(j)).dot(in_fit.gyro_bias_S) / dt;
+    }
+    const double bias = -in_fit.c[ui];
+    r.qdd_l.row(i) = u.transpose();
+    r.qd_l_idk.row(i) = idk_i.qd_l.row(i);
+    r.q_l_measurement.row(i) = y.transpose();
     KalmanParams p0 = start;
-    p0.x1 << y(0), idk.qd_l(i, 0);
+    p0.x1 << y(0), idk_i.qd_l(i, 0) + qd0_correction;
     const EmFit fit = fit_em(kkf, p0, y.data(), u.data(), T, options.em);
     JointFit& jf = r.fit[static_cast<std::size_t>(i)];
     jf.em_iterations = fit.iterations;
@@ -154,6 +285,10 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     jf.x1 = fit.params.x1;
     jf.P1 = fit.params.P1;
     jf.input_bias = bias;
+    jf.compliance_correction = in_fit.theta[ui];
+    jf.fit_residual_rad = in_fit.residual_rms[ui];
+    jf.gyro_idk = take_other ? !idk_options.use_gyroscope : idk_options.use_gyroscope;
+    jf.gyro_idk = jf.gyro_idk && have_gyro;
     for (std::size_t t = 0; t < T; ++t) {
       const auto j = static_cast<Eigen::Index>(t);
       r.q_l(i, j) = fit.smoother.x_smooth[t](0);
@@ -163,10 +298,8 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   }
   r.kkf_s = seconds_since(t0);
 
-  r.qdd_l = std::move(idk.qdd_l);
-  r.qd_l_idk = std::move(idk.qd_l);
-  r.pdd_WS = std::move(idk.pdd_WS);
-  r.condition_number = std::move(idk.condition_number);
+  r.pdd_WS = idk.pdd_WS;
+  r.condition_number = idk.condition_number;
   r.max_condition_number = idk.max_condition_number;
   r.damped_samples = idk.damped_samples;
   r.p_WE = tcp_positions(model, ws, r.q_l);
@@ -179,7 +312,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
 
 std::string summary(const EstimatorResult& r) {
   std::ostringstream o;
-  char line[256];
+  char line[320];
   std::snprintf(line, sizeof line, "load-side estimate: %ld samples at %.6g s\n",
                 static_cast<long>(r.samples()), r.period_s);
   o << line;
@@ -187,10 +320,11 @@ std::string summary(const EstimatorResult& r) {
     const JointFit& f = r.fit[static_cast<std::size_t>(i)];
     std::snprintf(line, sizeof line,
                   "  joint %d: EM %d iterations (%s), log-likelihood %.6g, sqrt(R) %.3g rad, "
-                  "sqrt(Q) diag %.3g rad, %.3g rad/s\n",
+                  "sqrt(Q) diag %.3g rad, %.3g rad/s, input bias %.3g rad/s^2, compliance "
+                  "correction %.3g\n",
                   i + 1, f.em_iterations, f.converged ? "converged" : "iteration cap",
                   f.log_likelihood, std::sqrt(f.R), std::sqrt(std::max(f.Q(0, 0), 0.0)),
-                  std::sqrt(std::max(f.Q(1, 1), 0.0)));
+                  std::sqrt(std::max(f.Q(1, 1), 0.0)), f.input_bias, f.compliance_correction);
     o << line;
   }
   double rms = 0;

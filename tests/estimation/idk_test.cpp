@@ -168,7 +168,9 @@ TEST(Idk, GyroscopeFixesTheDirectionsTheAccelerometerLeavesFree) {
   IdkOptions paper;
   paper.use_gyroscope = false;
   const IdkResult a = inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, w_S, paper);
-  const IdkResult r = inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, w_S, {});
+  IdkOptions gyro;
+  gyro.use_gyroscope = true;
+  const IdkResult r = inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, w_S, gyro);
   EXPECT_EQ(r.damped_samples, 0u);
   for (int j = 0; j < n; j += 37) {
     const model::ImuKinematics k = model::imu_kinematics(m, ws, q.col(j), qd_noisy.col(j));
@@ -179,7 +181,7 @@ TEST(Idk, GyroscopeFixesTheDirectionsTheAccelerometerLeavesFree) {
   // eq. (40) does, so q̂̇_l is not exact in those directions.)
   // Without w_S the gyro option has nothing to fuse: the paper's form.
   const IdkResult none =
-      inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, model::PointSeries(3, 0), {});
+      inverse_differential_kinematics(m, ws, dt, q, qd_noisy, f_S, model::PointSeries(3, 0), gyro);
   EXPECT_LT((none.qdd_l - a.qdd_l).cwiseAbs().maxCoeff(), 1e-12);
 }
 

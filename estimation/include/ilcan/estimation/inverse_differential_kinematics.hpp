@@ -17,8 +17,11 @@
 // increment, no feedback of the accumulated error) is IdkOptions::literal_increment.
 // Eq. (37): q̂̇_l(j) = q̂̇_l(j−1) + q̂̈_l(j) Δt, starting from q̂̇_l(−1) = q̂̇_l^o(0).
 //
-// Gyroscope (DEVIATION from the paper, IdkOptions::use_gyroscope, default on when the caller
-// passes w_S): the 3-axis accelerometer constrains only 3 of the 6 joint directions; in the
+// Gyroscope (DEVIATION from the paper, IdkOptions::use_gyroscope, OFF by default since the
+// compliance fit of load_estimator.hpp: with it the gyro-aided form gave 0.625 mm TCP on the
+// lockstep square, the paper's accelerometer-only form 0.289 mm — the gyro bias, 0.2 °/s,
+// pins the integrated velocity with a bias whose double integral drifts ~2 mrad on joints 3
+// and 5 and spoils the fit; it still wins on joints 1, 4, 6 alone): the 3-axis accelerometer constrains only 3 of the 6 joint directions; in the
 // other 3 (the null space of J̄) eq. (39) copies Δq̂̇_l(j), i.e. the derivative of the rough
 // velocity, which on the lockstep square is noise of 1.5–1.8 rad/s rms on joints 4 and 6 — the
 // q̂̈_l error was 37–2100 rad/s² rms per joint against true accelerations of 2–24 rad/s², so
@@ -66,12 +69,15 @@ struct IdkOptions {
   double max_damping = 0.02;
   //! Use the literal Δq̂̇_l(j) = (q̂̇_l^o(j) − q̂̇_l^o(j−1))/Δt instead of the default reading.
   bool literal_increment = false;
-  //! Fuse the gyroscope (see "Gyroscope" in the file comment) when w_S is given. false, or no
-  //! w_S, is the paper's accelerometer-only eq. (38)–(40).
-  bool use_gyroscope = true;
+  //! Fuse the gyroscope (see "Gyroscope" in the file comment) when w_S is given. false (the
+  //! default), or no w_S, is the paper's accelerometer-only eq. (38)–(40).
+  bool use_gyroscope = false;
   //! ℓ: the rotational rows of the stacked 6 × 6 system are scaled by this length so both row
   //! blocks are in [m/rad]; it only matters where the damping engages [m].
   double gyro_row_scale_m = 0.5;
+  //! Also return IdkResult::qdd_per_accel_bias (for the accelerometer bias fit of
+  //! load_estimator.hpp).
+  bool bias_sensitivity = false;
 };
 
 //! Eq. (39) at one sample.
@@ -104,6 +110,15 @@ struct IdkResult {
   Eigen::VectorXd condition_number; //!< cond(A_j A_jᵀ) per sample [-]
   double max_condition_number = 1;  //!< its maximum over the run [-]
   std::size_t damped_samples = 0;   //!< samples where λ > 0 [-]
+  //! With IdkOptions::bias_sensitivity: ∂q̂̈_l(j)/∂b_S, the change of eq. (39)'s solution per
+  //! accelerometer bias b_S [m/s²] in S (f_S − b_S used in eq. 41), −Aᵀ(A Aᵀ + λ²I)⁻¹ [R_WS; 0],
+  //! rows 3i … 3i+2 of column j = joint i [rad/s² per m/s²] (18 × M; else empty).
+  Eigen::MatrixXd qdd_per_accel_bias;
+  //! With IdkOptions::bias_sensitivity and the gyroscope fused: ∂q̂̇_l(j)/∂b_ω, the change of the
+  //! integrated velocity of eq. (37) per gyroscope bias b_ω [rad/s] in S (w_S − b_ω used; the
+  //! gyro rows pin J_ω q̂̇_l to the gyro), −Aᵀ(A Aᵀ + λ²I)⁻¹ [0; ℓ R_WS], same layout [-]
+  //! (18 × M; else empty).
+  Eigen::MatrixXd qd_per_gyro_bias;
 };
 
 //! Runs eq. (41) and (39) at every sample with the rough estimates q̂_l^o [rad], q̂̇_l^o

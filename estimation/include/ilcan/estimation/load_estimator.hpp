@@ -13,6 +13,32 @@
 // explain a constant input error is a large Q. Per joint the constant c is fitted by least
 // squares, y(j) − S(j) ≈ a + b t_j + c t_j²/2 with S the double integral of u by eq. (42a)
 // (zero start), and u − (−c) is used. The fitted value is JointFit::input_bias.
+//
+// Compliance (DEVIATION, EstimatorOptions::fit_compliance): eq. (35) subtracts the deflection
+// z = (D̂_J s + K̂_J)⁻¹ N τ_e computed with the NOMINAL K̂_J; with the true K_J the deflection
+// is (K̂_J/K_J) z, so q̂_l^o − q_l = θ z, θ = K̂_J/K_J − 1 (±30 % stiffness mismatch: θ in
+// −0.23 … +0.3). z is dominated by the gravity torque, near constant on a small path, so the
+// error is a near-constant offset that eq. (42) passes through (the accelerometer and the
+// gyroscope see accelerations and rates, not an offset). Its varying part (inertial torques at
+// the corners) is in the IDK acceleration, though: θ is fitted per joint in the same least
+// squares as the input bias, y − S ≈ a + b t + c t²/2 + θ z, and the KKF measures
+// y = q̂_l^o − θ z (EstimatorResult::q_l_measurement; q_l_rough stays eq. 35, the motor-only
+// estimate). The fitted value is JointFit::compliance_correction.
+//
+// Accelerometer bias (DEVIATION, EstimatorOptions::fit_accel_bias): a constant bias b_S in S
+// maps into q̂̈_l through A_j⁻¹ of eq. (39), which changes with the posture, so the per-joint
+// constant c leaves a drift (0.2 m/s² over the 1.3 s square). b_S is fitted in the same least
+// squares, shared by all joints, through H_i = the double integral of ∂q̂̈_l,i/∂b_S
+// (IdkResult::qdd_per_accel_bias), and u is corrected by ∂q̂̈_l/∂b_S · b̂_S. It is not well
+// identified (lockstep square: fitted (−0.01, 0.39, −0.09), true (0.07, −0.03, −0.19) m/s²) —
+// it acts as a posture-dependent drift term — but it lowers the TCP error (0.331 → 0.289 mm).
+// The gyro bias b_ω can be fitted the same way (fit_gyro_bias, off: it spoiled θ).
+//
+// IDK form per joint (select_idk_per_joint, off): both forms of eq. (38)–(39) and the one with
+// the smaller fit residual per joint. Measured on the lockstep square: every joint's error is
+// ≤ that of either form, yet the TCP is worse (0.457 vs 0.289 mm) — the accelerometer-only
+// form's joint errors are coupled (they leave the IMU point's acceleration right), mixing
+// forms breaks that. Kept as an option for the record.
 #pragma once
 
 #include <array>
@@ -41,7 +67,7 @@ struct EstimatorInput {
   model::JointSeries tau_m;     //!< motor torque (command or measured) [Nm], motor side
   model::JointSeries qdd_md;    //!< desired motor acceleration [rad/s²], motor side
   model::PointSeries f_S;       //!< accelerometer specific force in S [m/s²]
-  model::PointSeries w_S;       //!< gyroscope in S [rad/s]; 3 × M or empty (fused in eq. 38–39 unless idk.use_gyroscope is false)
+  model::PointSeries w_S;       //!< gyroscope in S [rad/s]; 3 × M or empty (fused in eq. 38–39 when idk.use_gyroscope)
 };
 
 //! Starting point of EM, per joint, in physical units.
@@ -60,6 +86,18 @@ struct EstimatorOptions {
   //! Remove a constant bias from each joint's KKF input u = q̂̈_l before EM (file comment,
   //! "Input bias"); false is the paper's eq. (42) with u = q̂̈_l of eq. (39) as it is.
   bool remove_input_bias = true;
+  //! Fit the compliance error θ and measure q̂_l^o − θ z in eq. (42b) (file comment,
+  //! "Compliance"); false is eq. (42b) with y = q̂_l^o.
+  bool fit_compliance = true;
+  //! Fit the accelerometer bias b_S in S jointly (file comment, "Accelerometer bias").
+  bool fit_accel_bias = true;
+  //! With the gyroscope fused, fit its bias b_ω in S too (file comment; off: on the lockstep
+  //! square it is not identifiable next to the per-joint terms and spoils θ).
+  bool fit_gyro_bias = false;
+  //! With w_S given: run eq. (38)–(39) in both forms (accelerometer only, gyro-aided) and take,
+  //! per joint, the one whose fit above leaves the smaller residual (file comment, "IDK form
+  //! per joint"); false uses idk.use_gyroscope for all joints.
+  bool select_idk_per_joint = false;
 };
 
 //! EM fit of one joint's KKF.
@@ -73,6 +111,9 @@ struct JointFit {
   Eigen::Vector2d x1{Eigen::Vector2d::Zero()};    //!< initial state [rad; rad/s]
   Eigen::Matrix2d P1{Eigen::Matrix2d::Zero()};    //!< initial covariance
   double input_bias = 0;  //!< bias removed from u (u used = q̂̈_l − input_bias) [rad/s²]
+  double compliance_correction = 0;  //!< θ ≈ K̂_J/K_J − 1 (y used = q̂_l^o − θ z) [-]
+  double fit_residual_rad = 0;  //!< rms residual of the input/compliance fit [rad]
+  bool gyro_idk = false;        //!< the gyro-aided IDK was used for this joint
 };
 
 struct EstimatorResult {
@@ -82,6 +123,7 @@ struct EstimatorResult {
   model::JointSeries qdd_l;        //!< load acceleration q̂̈_l of eq. (39), the KKF input
                                    //!< (input bias removed when enabled) [rad/s²]
   model::JointSeries q_l_rough;    //!< q̂_l^o of eq. (35) [rad]
+  model::JointSeries q_l_measurement;  //!< y of eq. (42b) the KKF used (q̂_l^o − θ z) [rad]
   model::JointSeries qd_l_rough;   //!< q̂̇_l^o (Euler) [rad/s]
   model::JointSeries qd_l_idk;     //!< q̂̇_l of eq. (37), integrated eq. (39) [rad/s]
   model::JointSeries q_l_std;      //!< smoothed position standard deviation √P_{j|T}(0,0) [rad]
@@ -89,6 +131,8 @@ struct EstimatorResult {
   model::PointSeries p_WE_rough;   //!< TCP from q_l_rough [m]
   model::PointSeries pdd_WS;       //!< IMU-point acceleration of eq. (41) [m/s²]
   std::array<JointFit, model::kJoints> fit;  //!< per-joint EM fit
+  Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< fitted accelerometer bias b_S [m/s²]
+  Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< fitted gyroscope bias b_ω [rad/s]
   Eigen::VectorXd condition_number;  //!< cond(A_j A_jᵀ) per sample [-]
   double max_condition_number = 1;   //!< its maximum [-]
   std::size_t damped_samples = 0;    //!< samples where eq. (39) was damped [-]
