@@ -10,12 +10,17 @@
 // real-time factor (rtf = simulated / wall time) and the share of wall time in the simulator.
 // Argument: DeviceRig::run_until's device step [µs].
 // Measured (2-core loaded VM, RelWithDebInfo, 2026-12): cycle p50 ≈ 0.6 µs, p99 ≈ 0.9 µs,
-// p99.9 ≈ 15 µs, max 1–16 ms (preemption by the host); lockstep rtf ≈ 20× (100 µs device
-// step), 23× (1 ms). perf: ~59 % of the lockstep is the plant (ElasticPlant::step, 5 RK4
-// substeps of CRBA + RNEA + LLT, ≈ 16 µs per 1 ms — alone a ceiling of ~60×), ~17 % the
-// simulated bus (bit-stuffed frame length and CRC per frame: stuff_bit_count, can_crc15),
-// ~11 % the device emulators, ~1 % the controller. An event-driven DeviceRig::run_until
-// (devices stepped only on frames or due timers) gained nothing measurable here.
+// p99.9 ≈ 15 µs, max 1–16 ms (preemption by the host). Lockstep (Release, 2026-12-15, the
+// quietest of 8 runs; loaded runs are up to 2× slower): rtf ≈ 46× with the 100 µs device step,
+// ≈ 53× with 1 ms (was 33× / 37× in the same runs before the changes below). perf then: ~60 %
+// the plant (ElasticPlant::step: 5 RK4 substeps of CRBA + RNEA + a 6×6 Cholesky, ≈ 12–15 µs
+// CPU per 1 ms), ~5 % SimNetwork::advance_to, ~4 % the bus's exact frame length (byte-table
+// stuffing and CRC; was ~12 % bit by bit), ~10 % the device emulators (DriveEmulator's
+// update_outputs runs on every device step, the object dictionary get/set), ~1 % the controller.
+// What went: KDL's FK/Jacobian/J̇q̇ for the IMU and the tracker (~14 %; RigidBodyDynamics does
+// them now), Eigen's LLT (~9 %), 3 of 4 sincos per RK4 substep, one of 21 rigid-body
+// evaluations per step. An event-driven DeviceRig::run_until (devices stepped only on frames or
+// due timers) gained nothing measurable here.
 //   ilcan_rt_bench [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 
