@@ -277,16 +277,7 @@ study::SettingSummary run_setting(const config::RobotConfig& cfg, const model::R
   fs::create_directories(dir);
   control::Tables tables = ilc::initial_tables(cfg, robot, traj);
   ilc::LearnState state = ilc::initial_learn_state(setting);
-  // The study's learning options (experiment.cpp run_setting, kept in step by hand): no
-  // refusal, saturated feedforward clamped, Q of q_order with its cut-off per joint at
-  // q_cutoff_scale × the joint's first anti-resonance.
-  ilc::LearnOptions lo;
-  lo.divergence_guard = o.divergence_guard;
-  lo.clamp_feedforward = true;
-  lo.q_order = o.q_order;
-  const auto nominal = model::elastic_joints(cfg);
-  for (std::size_t j = 0; j < nominal.size(); ++j)
-    lo.q_cutoff_hz[j] = o.q_cutoff_scale * nominal[j].anti_resonance_hz();
+  const ilc::LearnOptions lo = study::learn_options(cfg, o);
   const model::JointVector q0 = traj.derivative[0].col(0);
   for (int k = 0; k <= o.iterations; ++k) {
     const auto t0 = Clock::now();

@@ -59,6 +59,21 @@ std::string json_string(const std::string& s) {
   return o + "\"";
 }
 
+}  // namespace
+
+ilc::LearnOptions learn_options(const config::RobotConfig& cfg, const ExperimentOptions& o) {
+  ilc::LearnOptions lo;
+  lo.divergence_guard = o.divergence_guard;
+  lo.clamp_feedforward = true;  // the drive saturates anyway; the study records how often
+  lo.q_order = o.q_order;
+  const auto nominal = model::elastic_joints(cfg);
+  for (std::size_t j = 0; j < nominal.size(); ++j)
+    lo.q_cutoff_hz[j] = o.q_cutoff_scale * nominal[j].anti_resonance_hz();
+  return lo;
+}
+
+namespace {
+
 //! The truth row of table sample j: trace sample i = first + j is tracker/truth row i − 1.
 const TruthSample& truth_at(const std::vector<TruthSample>& truth, std::size_t first,
                             std::size_t j) {
@@ -126,14 +141,7 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
   fs::create_directories(dir);
   control::Tables tables = ilc::initial_tables(cfg, robot, traj);
   ilc::LearnState state = ilc::initial_learn_state(setting);
-  ilc::LearnOptions lo;
-  lo.divergence_guard = o.divergence_guard;
-  lo.clamp_feedforward = true;  // the drive saturates anyway; the study records how often
-  const auto nominal = model::elastic_joints(cfg);
-  lo.q_order = o.q_order;
-  for (int j = 0; j < model::kJoints; ++j)
-    lo.q_cutoff_hz[static_cast<std::size_t>(j)] =
-        o.q_cutoff_scale * nominal[static_cast<std::size_t>(j)].anti_resonance_hz();
+  const ilc::LearnOptions lo = learn_options(cfg, o);
   for (int k = 0; k <= o.iterations; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     RunSummary rs;

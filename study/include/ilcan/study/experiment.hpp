@@ -73,6 +73,12 @@ struct ExperimentResult {
 
 //! Runs the study; writes per-run files under out_dir/<setting>/iter_<k>/ and results.json.
 //! @throws std::runtime_error for a bad configuration or an unwritable directory.
+//! The learn options of every learn step of a study (`--bus sim` and vcan alike): the guard as
+//! asked, saturated feedforward clamped, Q of q_order at q_cutoff_scale × each joint's first
+//! anti-resonance.
+[[nodiscard]] ilc::LearnOptions learn_options(const config::RobotConfig& cfg,
+                                              const ExperimentOptions& o);
+
 [[nodiscard]] ExperimentResult run_experiment(const config::RobotConfig& cfg,
                                               const ExperimentOptions& options);
 
