@@ -102,6 +102,10 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   sim::PhysicsOptions po;
   po.seed = 1;
   po.noise_seed = 1000003;
+  // Other robots / noise draws for a by-hand robustness check (the assertions are for seed 1).
+  if (const char* e = std::getenv("ILCAN_EST_SEED")) po.seed = std::strtoull(e, nullptr, 10);
+  if (const char* e = std::getenv("ILCAN_EST_NOISE_SEED"))
+    po.noise_seed = std::strtoull(e, nullptr, 10);
   po.initial_q_l = traj.derivative[0].col(0);
   const std::string dir = std::string(ILCAN_BINARY_DIR) + "/estimator-lockstep";
   std::filesystem::create_directories(dir);
@@ -273,6 +277,8 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   // the rough estimate's near-constant offset (nominal K̂_J times the gravity torque) passed
   // through the KKF. With the fit 0.289 / 0.845 = 0.34 (gyro-aided IDK with the fit 0.625 mm:
   // the gyro bias makes its double integral drift 2 mrad on joints 3 and 5 and spoils θ).
+  // Noise seeds 11–14 on this robot: 0.275–0.282 mm. Other robots (ILCAN_EST_SEED) do not all
+  // gain: see load_estimator.hpp, "Compliance".
   EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.45 * ra.errors.motor_tcp_rms_mm);
   EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.8 * rp.errors.kkf_tcp_rms_mm);
   // Target of issue 6/8 (not met yet): KKF-EM <= 1/5 of motor-only.

@@ -24,6 +24,13 @@
 // squares as the input bias, y − S ≈ a + b t + c t²/2 + θ z, and the KKF measures
 // y = q̂_l^o − θ z (EstimatorResult::q_l_measurement; q_l_rough stays eq. 35, the motor-only
 // estimate). The fitted value is JointFit::compliance_correction.
+// Measured (tests/integration/estimator_lockstep_test.cpp, TCP rms against the tracker, KKF-EM
+// / motor-only): robot seed 1 0.289/0.845 mm (without the fits 0.695), the same robot with
+// four other noise seeds 0.275–0.282 mm; but other robots: seed 2 1.100/1.577 (1.381 without),
+// seed 3 0.967/0.859 (0.659 without), seed 5 1.036/1.447 (0.827 without). θ is identified
+// only where θ·z's varying part stands out of the non-quadratic drift of S (1–2 mrad on the
+// pitch joints 2, 3, 5 over the 1.3 s square): seed 1 joint 2 θ 0.258 fitted vs 0.250 true,
+// seed 5 joint 2 0.260 vs −0.094.
 //
 // Accelerometer bias (DEVIATION, EstimatorOptions::fit_accel_bias): a constant bias b_S in S
 // maps into q̂̈_l through A_j⁻¹ of eq. (39), which changes with the posture, so the per-joint
