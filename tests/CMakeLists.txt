@@ -40,7 +40,7 @@ if(ILCAN_BUILD_TESTS)
   endif()
 endif()
 
-foreach(sub vcan fuzz bench bench_model bench_estimation bench_rt install drivers_alloc rt_alloc)
+foreach(sub vcan fuzz bench bench_model bench_estimation bench_rt bench_study install drivers_alloc rt_alloc)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()
