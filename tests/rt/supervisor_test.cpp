@@ -282,18 +282,18 @@ TEST(Supervisor, FollowingErrorNamesJointValueAndLimit) {
   Fixture f;
   auto j = quiet_joints();
   j[3].reference_rad = 5.0;
-  j[3].position_rad = 2.9;  // 2.1 rad > 2.0 rad (j4)
+  j[3].position_rad = 0.9;  // 4.1 rad > 4.0 rad (j4)
   f.sup.check_control(812, j);
   ASSERT_EQ(f.sup.reason().cause, StopCause::kFollowingError);
   EXPECT_EQ(f.sup.reason().joint, 3);
-  EXPECT_NEAR(f.sup.reason().value, 2.1, 1e-12);
-  EXPECT_EQ(f.sup.reason().limit, 2.0);
+  EXPECT_NEAR(f.sup.reason().value, 4.1, 1e-12);
+  EXPECT_EQ(f.sup.reason().limit, 4.0);
   EXPECT_EQ(f.text(),
-            "cycle 812: following error on joint 4 (node 4 on can1): 2.1 rad > 2 rad "
+            "cycle 812: following error on joint 4 (node 4 on can1): 4.1 rad > 4 rad "
             "(motor side) — controlled halt (hold position, then quick stop)");
   // Just below the limit: nothing.
   rt::Supervisor s2(f.cfg);
-  j[3].position_rad = 3.0 + 1e-9;
+  j[3].position_rad = 1.0 + 1e-9;
   s2.check_control(1, j);
   EXPECT_FALSE(s2.stopped());
 }
