@@ -8,16 +8,26 @@
 
 namespace ilcan::estimation {
 
-IdkStep min_norm_acceleration(const model::TranslationalJacobian& A, const model::Vector3d& b,
-                              const model::JointVector& qdd_desired,
-                              const IdkOptions& options) noexcept {
+namespace {
+
+//! Eq. (39) with damping near singularity for R stacked rows (3: the accelerometer's, 6: with
+//! the gyroscope's; see the header).
+template <int R>
+IdkStep damped_min_norm(const Eigen::Matrix<double, R, model::kJoints>& A,
+                        const Eigen::Matrix<double, R, 1>& b, const model::JointVector& qdd_desired,
+                        const IdkOptions& options) noexcept {
+  using MatrixR = Eigen::Matrix<double, R, R>;
   IdkStep step;
-  const model::Matrix3d AAt = A * A.transpose();
+  const MatrixR AAt = A * A.transpose();
   // Eigenvalues of A Aᵀ are the squared singular values of A (ascending).
-  Eigen::SelfAdjointEigenSolver<model::Matrix3d> es;
-  es.computeDirect(AAt, Eigen::EigenvaluesOnly);
+  Eigen::SelfAdjointEigenSolver<MatrixR> es;
+  if constexpr (R == 3) {
+    es.computeDirect(AAt, Eigen::EigenvaluesOnly);
+  } else {
+    es.compute(AAt, Eigen::EigenvaluesOnly);
+  }
   const double ev_min = std::max(es.eigenvalues()(0), 0.0);
-  const double ev_max = es.eigenvalues()(2);
+  const double ev_max = es.eigenvalues()(R - 1);
   step.condition_number =
       ev_min > 0 ? ev_max / ev_min : std::numeric_limits<double>::infinity();
   const double sigma_min = std::sqrt(ev_min);
@@ -28,39 +38,26 @@ IdkStep min_norm_acceleration(const model::TranslationalJacobian& A, const model
     lambda2 = options.max_damping * options.max_damping * (1.0 - r * r);
   }
   step.damping = std::sqrt(lambda2);
-  const model::Vector3d residual = b - A * qdd_desired;
-  const model::Matrix3d G = AAt + lambda2 * model::Matrix3d::Identity();
-  const model::Vector3d y = G.llt().solve(residual);
+  const Eigen::Matrix<double, R, 1> residual = b - A * qdd_desired;
+  const MatrixR G = AAt + lambda2 * MatrixR::Identity();
+  const Eigen::Matrix<double, R, 1> y = G.llt().solve(residual);
   step.qdd = qdd_desired + A.transpose() * y;
   return step;
+}
+
+}  // namespace
+
+IdkStep min_norm_acceleration(const model::TranslationalJacobian& A, const model::Vector3d& b,
+                              const model::JointVector& qdd_desired,
+                              const IdkOptions& options) noexcept {
+  return damped_min_norm<3>(A, b, qdd_desired, options);
 }
 
 IdkStep min_norm_acceleration6(const Eigen::Matrix<double, 6, model::kJoints>& A,
                                const Eigen::Matrix<double, 6, 1>& b,
                                const model::JointVector& qdd_desired,
                                const IdkOptions& options) noexcept {
-  using Matrix6d = Eigen::Matrix<double, 6, 6>;
-  using Vector6d = Eigen::Matrix<double, 6, 1>;
-  IdkStep step;
-  const Matrix6d AAt = A * A.transpose();
-  Eigen::SelfAdjointEigenSolver<Matrix6d> es(AAt, Eigen::EigenvaluesOnly);
-  const double ev_min = std::max(es.eigenvalues()(0), 0.0);
-  const double ev_max = es.eigenvalues()(5);
-  step.condition_number =
-      ev_min > 0 ? ev_max / ev_min : std::numeric_limits<double>::infinity();
-  const double sigma_min = std::sqrt(ev_min);
-  const double eps = options.singular_value_threshold;
-  double lambda2 = 0;
-  if (sigma_min < eps) {
-    const double r = sigma_min / eps;
-    lambda2 = options.max_damping * options.max_damping * (1.0 - r * r);
-  }
-  step.damping = std::sqrt(lambda2);
-  const Vector6d residual = b - A * qdd_desired;
-  const Matrix6d G = AAt + lambda2 * Matrix6d::Identity();
-  const Vector6d y = G.llt().solve(residual);
-  step.qdd = qdd_desired + A.transpose() * y;
-  return step;
+  return damped_min_norm<6>(A, b, qdd_desired, options);
 }
 
 IdkResult inverse_differential_kinematics(const model::RobotModel& model,
