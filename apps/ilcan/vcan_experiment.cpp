@@ -288,7 +288,7 @@ study::SettingSummary run_setting(const config::RobotConfig& cfg, const model::R
     const fs::path it = dir / ("iter_" + std::to_string(k));
     fs::create_directories(it);
     control::write_tables((it / "tables.csv").string(), tables);
-    const std::uint64_t noise_seed = o.seed * std::uint64_t{1000003} + static_cast<std::uint64_t>(k);
+    const std::uint64_t noise_seed = study::run_noise_seed(o.seed, k);
     const BusRun br = run_on_buses(vo, it, noise_seed, q0);
     if (!br.completed) {
       rs.failure = br.failure;
@@ -299,28 +299,8 @@ study::SettingSummary run_setting(const config::RobotConfig& cfg, const model::R
         const study::RunAnalysis ra = study::analyse_run(cfg, robot, traj, tables,
                                                          (it / "trace.log").string(),
                                                          (it / "tracker.csv").string(), ao);
-        estimation::write_estimate_csv((it / "estimate.csv").string(), ra.estimate);
-        study::write_run_csv((it / "run.csv").string(), traj, robot, ra);
-        rs.ok = true;
-        rs.tcp_rms_mm = ra.errors.tcp_rms_mm;
-        rs.tcp_max_mm = ra.errors.tcp_max_mm;
-        rs.imu_rms_mps2 = ra.errors.imu_rms_mps2;
-        rs.kkf_tcp_rms_mm = ra.errors.kkf_tcp_rms_mm;
-        rs.motor_tcp_rms_mm = ra.errors.motor_tcp_rms_mm;
-        if (k < o.iterations) {
-          ilc::LearnResult lr = ilc::learn_step(cfg, robot, traj, tables, state, setting,
-                                                ra.measured, lo);
-          double gu = 0, gr = 0;
-          for (const auto& j : lr.report.joints) {
-            gu += j.gains.gamma_u;
-            gr += j.gains.gamma_r;
-          }
-          rs.gamma_u = gu / model::kJoints;
-          rs.gamma_r = gr / model::kJoints;
-          tables = std::move(lr.tables);
-          state = lr.state;
-          ilc::write_learn_state((it / "learn_state.yaml").string(), state);
-        }
+        study::record_and_learn(cfg, robot, traj, setting, lo, ra, k, o.iterations, it, tables,
+                                state, rs);
       } catch (const std::exception& e) {
         rs.ok = rs.tcp_rms_mm > 0;
         rs.failure = std::string("learn step refused: ") + e.what();

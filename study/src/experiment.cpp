@@ -61,6 +61,37 @@ std::string json_string(const std::string& s) {
 
 }  // namespace
 
+std::uint64_t run_noise_seed(std::uint64_t seed, int k) {
+  return seed * std::uint64_t{1000003} + static_cast<std::uint64_t>(k);
+}
+
+void record_and_learn(const config::RobotConfig& cfg, const model::RobotModel& robot,
+                      const model::JointTrajectory& traj, ilc::Setting setting,
+                      const ilc::LearnOptions& lo, const RunAnalysis& ra, int k, int iterations,
+                      const fs::path& dir, control::Tables& tables, ilc::LearnState& state,
+                      RunSummary& rs) {
+  estimation::write_estimate_csv((dir / "estimate.csv").string(), ra.estimate);
+  write_run_csv((dir / "run.csv").string(), traj, robot, ra);
+  rs.ok = true;
+  rs.tcp_rms_mm = ra.errors.tcp_rms_mm;
+  rs.tcp_max_mm = ra.errors.tcp_max_mm;
+  rs.imu_rms_mps2 = ra.errors.imu_rms_mps2;
+  rs.kkf_tcp_rms_mm = ra.errors.kkf_tcp_rms_mm;
+  rs.motor_tcp_rms_mm = ra.errors.motor_tcp_rms_mm;
+  if (k >= iterations) return;
+  ilc::LearnResult lr = ilc::learn_step(cfg, robot, traj, tables, state, setting, ra.measured, lo);
+  double gu = 0, gr = 0;
+  for (const auto& j : lr.report.joints) {
+    gu += j.gains.gamma_u;
+    gr += j.gains.gamma_r;
+  }
+  rs.gamma_u = gu / model::kJoints;
+  rs.gamma_r = gr / model::kJoints;
+  tables = std::move(lr.tables);
+  state = lr.state;
+  ilc::write_learn_state((dir / "learn_state.yaml").string(), state);
+}
+
 ilc::LearnOptions learn_options(const config::RobotConfig& cfg, const ExperimentOptions& o) {
   ilc::LearnOptions lo;
   lo.divergence_guard = o.divergence_guard;
@@ -152,7 +183,7 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
     LockstepOptions lso;
     lso.physics.seed = o.seed;
     lso.physics.mismatch_scale = o.mismatch;
-    lso.physics.noise_seed = o.seed * std::uint64_t{1000003} + static_cast<std::uint64_t>(k);
+    lso.physics.noise_seed = run_noise_seed(o.seed, k);
     lso.physics.initial_q_l = traj.derivative[0].col(0);
     lso.trace_path = (it / "trace.log").string();
     lso.tracker_path = (it / "tracker.csv").string();
@@ -167,30 +198,9 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
         ao.play_start = static_cast<std::size_t>(lr.play_start_cycle);
         const RunAnalysis ra =
             analyse_run(cfg, robot, traj, tables, lso.trace_path, lso.tracker_path, ao);
-        estimation::write_estimate_csv((it / "estimate.csv").string(), ra.estimate);
-        write_run_csv((it / "run.csv").string(), traj, robot, ra);
         joint_truth(traj, ra, lr.truth, rs);
         write_joints_csv((it / "joints.csv").string(), traj, ra, lr.truth);
-        rs.ok = true;
-        rs.tcp_rms_mm = ra.errors.tcp_rms_mm;
-        rs.tcp_max_mm = ra.errors.tcp_max_mm;
-        rs.imu_rms_mps2 = ra.errors.imu_rms_mps2;
-        rs.kkf_tcp_rms_mm = ra.errors.kkf_tcp_rms_mm;
-        rs.motor_tcp_rms_mm = ra.errors.motor_tcp_rms_mm;
-        if (k < o.iterations) {
-          ilc::LearnResult lr2 =
-              ilc::learn_step(cfg, robot, traj, tables, state, setting, ra.measured, lo);
-          double gu = 0, gr = 0;
-          for (const auto& j : lr2.report.joints) {
-            gu += j.gains.gamma_u;
-            gr += j.gains.gamma_r;
-          }
-          rs.gamma_u = gu / model::kJoints;
-          rs.gamma_r = gr / model::kJoints;
-          tables = std::move(lr2.tables);
-          state = lr2.state;
-          ilc::write_learn_state((it / "learn_state.yaml").string(), state);
-        }
+        record_and_learn(cfg, robot, traj, setting, lo, ra, k, o.iterations, it, tables, state, rs);
       } catch (const std::exception& e) {
         rs.ok = rs.tcp_rms_mm > 0;
         rs.failure = std::string("learn step refused: ") + e.what();

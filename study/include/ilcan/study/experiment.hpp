@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
@@ -15,8 +16,13 @@
 
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/config/trajectory_config.hpp"
+#include "ilcan/control/tables.hpp"
 #include "ilcan/ilc/learn.hpp"
+#include "ilcan/ilc/learn_state.hpp"
 #include "ilcan/ilc/learning.hpp"
+#include "ilcan/model/joint_trajectory.hpp"
+#include "ilcan/model/robot_model.hpp"
+#include "ilcan/study/run_analysis.hpp"
 
 namespace ilcan::study {
 
@@ -73,6 +79,19 @@ struct ExperimentResult {
 
 //! Runs the study; writes per-run files under out_dir/<setting>/iter_<k>/ and results.json.
 //! @throws std::runtime_error for a bad configuration or an unwritable directory.
+//! The sensor-noise seed of run k of a study with seed `seed` (each run its own noise).
+[[nodiscard]] std::uint64_t run_noise_seed(std::uint64_t seed, int k);
+
+//! What a study does with its analysed run k in the run's directory: writes estimate.csv and
+//! run.csv, fills rs's errors (rs.ok), and unless k is the last iteration learns T_k+1 with lo —
+//! tables and state become run k+1's, learn_state.yaml is written, rs gets the mean gains.
+//! @throws what learn_step throws; tables and state are unchanged then.
+void record_and_learn(const config::RobotConfig& cfg, const model::RobotModel& robot,
+                      const model::JointTrajectory& traj, ilc::Setting setting,
+                      const ilc::LearnOptions& lo, const RunAnalysis& ra, int k, int iterations,
+                      const std::filesystem::path& dir, control::Tables& tables,
+                      ilc::LearnState& state, RunSummary& rs);
+
 //! The learn options of every learn step of a study (`--bus sim` and vcan alike): the guard as
 //! asked, saturated feedforward clamped, Q of q_order at q_cutoff_scale × each joint's first
 //! anti-resonance.
