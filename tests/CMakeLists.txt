@@ -70,6 +70,12 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   ilcan_cli_test(learn_bad_setting "RefILC\\(L\\)\\+TrqILC\\(L\\)" learn --trace tests/data/bad.log
     --tables ${PROJECT_BINARY_DIR}/tables0.csv --setting NoSuchILC --out ${PROJECT_BINARY_DIR}/never.csv)
   set_tests_properties(cli.learn_bad_setting PROPERTIES DEPENDS cli.tables_init)
+  # Slow motion is for real processes against `ilcan sim` only, and bounded.
+  ilcan_cli_test(experiment_time_scale_sim "--time-scale: only with --bus <interfaces>"
+    experiment --time-scale 20 --iterations 0 --out ${PROJECT_BINARY_DIR}/never-study)
+  ilcan_cli_test(learn_time_scale_range "--time-scale: Value 0 not in range 1 to 100"
+    learn --trace tests/data/bad.log --tables ${PROJECT_BINARY_DIR}/tables0.csv --time-scale 0
+    --out ${PROJECT_BINARY_DIR}/never.csv)
   # The study, shortened (two settings, three iterations): schema, determinism, learning helps.
   find_program(ILCAN_SYSTEM_PYTHON /usr/bin/python3)
   if(ILCAN_SYSTEM_PYTHON)

@@ -102,6 +102,7 @@ struct Options {
   std::uint32_t max_overruns = 10;     //!< consecutive overruns before a controlled halt
   std::size_t trace_capacity = 1U << 16;  //!< trace ring slots (power of two)
   bool histograms = false;             //!< print the telemetry histograms too
+  std::uint32_t time_scale = 1;        //!< wall period = time_scale x control period
 };
 
 // A CanBus that has the configured interfaces and sends nowhere: the controller is built on
@@ -179,6 +180,9 @@ Configured configure(const Options& o) {
     throw std::invalid_argument("--report-every: expected >= 0 s");
   if (o.feedback_timeout == 0)
     throw std::invalid_argument("--feedback-timeout: expected >= 1 cycle");
+  if (o.time_scale < 1 || o.time_scale > 100)
+    throw std::invalid_argument("--time-scale: expected 1..100, found " +
+                                std::to_string(o.time_scale));
   if (o.trace_capacity < 2 || (o.trace_capacity & (o.trace_capacity - 1)) != 0)
     throw std::invalid_argument("--trace-capacity: expected a power of two >= 2, found " +
                                 std::to_string(o.trace_capacity));
@@ -203,6 +207,10 @@ void print_plan(const Configured& c, const Options& o) {
   const auto& h = c.tables.header;
   std::printf("configure: robot %s, %zu joint(s), control period %u us\n", c.cfg.robot.c_str(),
               c.cfg.joints.size(), c.cfg.control_period_us);
+  if (o.time_scale != 1)
+    std::printf("configure: SLOW MOTION: cycles every %u us of wall time (--time-scale %u); "
+                "only a simulated robot stepped per SYNC (ilcan sim) follows this\n",
+                o.time_scale * c.cfg.control_period_us, o.time_scale);
   std::printf("configure: tables %s: trajectory '%s', iteration %u, %zu samples (%.3f s)\n",
               o.tables_path.c_str(), h.trajectory.c_str(), h.iteration, h.samples,
               static_cast<double>(h.samples) * h.sample_period_s);
@@ -360,7 +368,11 @@ int run(const Options& o, Configured& c) {
 
   rt::Controller controller(cfg, c.tables, *bus, {}, c.controller);
   controller.exchange().set_frame_observer(&rt::TraceRecorder::observer, &trace);
-  rt::CycleTelemetry telemetry(static_cast<std::int64_t>(cfg.control_period_us) * 1000);
+  // The wall period of the loop; the controller itself always computes with the control
+  // period (--time-scale: a simulator that steps its plant per SYNC sees the same robot).
+  const std::int64_t period_ns =
+      static_cast<std::int64_t>(o.time_scale) * cfg.control_period_us * 1000;
+  rt::CycleTelemetry telemetry(period_ns);
 
   // Real-time setup of this thread, after every allocation and helper thread.
   print_setup("lock memory", rt::lock_memory());
@@ -380,7 +392,6 @@ int run(const Options& o, Configured& c) {
 
   // Cyclic.
   rt::MonotonicClock mono;
-  const std::int64_t period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
   g_controller.store(&controller, std::memory_order_release);
   if (const int sig = g_signal.load(); sig != 0) controller.request_stop(sig);
   const std::int64_t t_start = mono.now_ns();
@@ -532,6 +543,13 @@ int main(int argc, char** argv) {
                  "frames the trace ring holds (power of two)")
       ->capture_default_str();
   app.add_flag("--histograms", o.histograms, "print the telemetry histograms in the report");
+  app.add_option("--time-scale", o.time_scale,
+                 "slow motion for machines that cannot hold the control period (an emulator, "
+                 "a debug build): one cycle every K control periods of wall time, the "
+                 "controller still computing with the control period. Only for a simulated "
+                 "robot that steps per SYNC (ilcan sim), never for a real one; analyse the "
+                 "trace with the same --time-scale")
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);

@@ -42,6 +42,15 @@ std::vector<std::string> split_words(const std::string& s) {
   return out;
 }
 
+// --time-scale of `ilcan estimate` / `ilcan learn`: the trace was run in slow motion.
+void add_time_scale(CLI::App* cmd, std::uint32_t& k) {
+  cmd->add_option("--time-scale", k,
+                  "the run was in slow motion (ilcan-rt --time-scale K against ilcan sim): judge "
+                  "the trace's SYNC timing against K control periods")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
+}
+
 config::TrajectorySpec trajectory_of(const std::string& path) {
   return path.empty() ? config::default_square() : config::load_trajectory(path);
 }
@@ -111,6 +120,7 @@ void add_study_commands(CLI::App& app) {
       "filter tuned by EM (eq. 42-43). Writes a CSV and prints a summary.");
   struct EstArgs {
     std::string config = "config/default.yaml", trace, tables, trajectory, out, tracker, bus;
+    std::uint32_t time_scale = 1;
   };
   auto ea = std::make_shared<EstArgs>();
   est->add_option("--config", ea->config, "Robot configuration (YAML)")->capture_default_str();
@@ -124,6 +134,7 @@ void add_study_commands(CLI::App& app) {
   est->add_option("--bus", ea->bus,
                   "Interface names of the configured buses in the trace, in order (vcan0,vcan1,...)");
   est->add_option("--out", ea->out, "Estimate CSV to write")->required();
+  add_time_scale(est, ea->time_scale);
   est->callback([ea] {
     const auto cfg = config::load_robot_config(ea->config);
     const auto robot = model::RobotModel::from_config(cfg);
@@ -131,6 +142,7 @@ void add_study_commands(CLI::App& app) {
     const auto tables = control::load_tables(ea->tables, cfg);
     study::AnalysisOptions ao;
     ao.bus_interfaces = split(ea->bus);
+    ao.time_scale = ea->time_scale;
     const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
     estimation::write_estimate_csv(ea->out, ra.estimate);
     std::cout << estimation::summary(ra.estimate);
@@ -153,6 +165,7 @@ void add_study_commands(CLI::App& app) {
                 out, report, trajectory, bus;
     bool no_guard = false;
     double guard_factor = 2.0;
+    std::uint32_t time_scale = 1;
   };
   auto la = std::make_shared<LearnArgs>();
   learn->add_option("--config", la->config, "Robot configuration (YAML)")->capture_default_str();
@@ -169,6 +182,7 @@ void add_study_commands(CLI::App& app) {
                   "Learn even when the error grew beyond the guard factor of the best run");
   learn->add_option("--guard-factor", la->guard_factor, "Divergence guard factor")
       ->capture_default_str();
+  add_time_scale(learn, la->time_scale);
   learn->callback([la] {
     const auto cfg = config::load_robot_config(la->config);
     const auto robot = model::RobotModel::from_config(cfg);
@@ -184,6 +198,7 @@ void add_study_commands(CLI::App& app) {
                                       : ilc::initial_learn_state(setting);
     study::AnalysisOptions ao;
     ao.bus_interfaces = split(la->bus);
+    ao.time_scale = la->time_scale;
     const auto ra = study::analyse_run(cfg, robot, traj, tables, la->trace, "", ao);
     ilc::LearnOptions lo;
     lo.divergence_guard = !la->no_guard;
@@ -217,6 +232,7 @@ void add_study_commands(CLI::App& app) {
     std::string config = "config/default.yaml", settings = "all", out = "ilcan-study",
                 bus = "sim", trajectory, rt, rt_args, sim_args;
     int iterations = 10, jobs = 2;
+    std::uint32_t time_scale = 1;
     std::uint64_t seed = 1;
     double mismatch = 1.0, q_cutoff_scale = 0.5, run_timeout_s = 300;
   };
@@ -247,12 +263,22 @@ void add_study_commands(CLI::App& app) {
   ex->add_option("--run-timeout", xa->run_timeout_s,
                  "with --bus <interfaces>: interrupt ilcan-rt after this long [s]")
       ->capture_default_str();
+  ex->add_option("--time-scale", xa->time_scale,
+                 "with --bus <interfaces>: slow motion, for machines that cannot hold the "
+                 "control period (an emulator): ilcan-rt cycles every K control periods of wall "
+                 "time (ilcan-rt --time-scale K; the simulator steps per SYNC, so the robot is "
+                 "the same) and the learn step judges the trace's timing against K periods")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
   ex->add_option("--q-cutoff", xa->q_cutoff_scale,
                  "Q-filter cut-off per joint, as a multiple of its first anti-resonance")
       ->capture_default_str();
   ex->add_option("--trajectory", xa->trajectory, "Trajectory file (default: the square)");
   ex->callback([xa] {
+    if (xa->bus == "sim" && xa->time_scale != 1)
+      throw UserError("experiment --time-scale: only with --bus <interfaces> (the lockstep has "
+                      "no wall clock)");
     const auto cfg = config::load_robot_config(xa->config);
     study::ExperimentOptions o;
     if (xa->settings != "all")
@@ -277,6 +303,7 @@ void add_study_commands(CLI::App& app) {
       vo.rt_args = split_words(xa->rt_args);
       vo.sim_args = split_words(xa->sim_args);
       vo.run_timeout_s = xa->run_timeout_s;
+      vo.time_scale = xa->time_scale;
       std::printf("experiment on %s: ilcan sim + candump -l + ilcan-rt per run, sequential\n",
                   xa->bus.c_str());
       try {

@@ -224,6 +224,10 @@ BusRun run_on_buses(const VcanExperimentOptions& o, const fs::path& it, std::uin
   std::vector<std::string> rt_argv{find_ilcan_rt(o.ilcan_rt), "--config", o.config_path,
                                    "--tables", (it / "tables.csv").string(), "--trace",
                                    (it / "rt.log").string(), "--bus", buses};
+  if (o.time_scale != 1) {
+    rt_argv.emplace_back("--time-scale");
+    rt_argv.push_back(std::to_string(o.time_scale));
+  }
   rt_argv.insert(rt_argv.end(), o.rt_args.begin(), o.rt_args.end());
   Child rt(rt_argv, it, it / "rt.out");
   BusRun out;
@@ -296,6 +300,7 @@ study::SettingSummary run_setting(const config::RobotConfig& cfg, const model::R
       try {
         study::AnalysisOptions ao;  // what `ilcan learn --bus …` does with the trace
         ao.bus_interfaces = vo.buses;
+        ao.time_scale = vo.time_scale;
         const study::RunAnalysis ra = study::analyse_run(cfg, robot, traj, tables,
                                                          (it / "trace.log").string(),
                                                          (it / "tracker.csv").string(), ao);

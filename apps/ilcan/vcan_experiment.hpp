@@ -2,6 +2,7 @@
 // SocketCAN instead of the in-process lockstep (vcan_experiment.cpp).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@ struct VcanExperimentOptions {
   std::vector<std::string> rt_args;    //!< extra ilcan-rt arguments (e.g. --priority 0)
   std::vector<std::string> sim_args;   //!< extra `ilcan sim` arguments (e.g. --step-us 250)
   double run_timeout_s = 300;          //!< ilcan-rt is interrupted after this long [s]
+  std::uint32_t time_scale = 1;        //!< slow motion: ilcan-rt --time-scale, the analysis too
 };
 
 //! Runs the study: per setting and iteration `ilcan sim` on the buses, `candump -l` on them,

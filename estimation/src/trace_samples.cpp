@@ -174,7 +174,13 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     return where_text(line_of(e), e) + " (t = " + time_text(entries[e].t_ns()) + " s)";
   };
   const std::size_t nb = cfg.buses.size();
-  const auto period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
+  if (opts.time_scale < 1)
+    throw std::invalid_argument("decode_trace: time scale " + std::to_string(opts.time_scale) +
+                                ", expected >= 1");
+  // The wall-clock SYNC period (slow motion: time_scale control periods); the samples are
+  // still one control period T apart.
+  const std::int64_t period_ns =
+      static_cast<std::int64_t>(opts.time_scale) * cfg.control_period_us * 1000;
   const double T = static_cast<double>(cfg.control_period_us) * 1e-6;
 
   TraceSamples s;
@@ -699,7 +705,8 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     const std::int64_t dt = s.t_ns[j] - s.t_ns[j - 1];
     if (j == 1 || dt < r.period_min_ns) r.period_min_ns = dt;
     if (j == 1 || dt > r.period_max_ns) r.period_max_ns = dt;
-    if (std::llabs(dt - period_ns) > tol_ns) {
+    // Slow motion: the wall period is not judged (TraceOptions::time_scale).
+    if (opts.time_scale == 1 && std::llabs(dt - period_ns) > tol_ns) {
       ++r.period_off;
       flag(j, kClockRow, kPeriodOff);
       push_issue(j, kClockRow, kPeriodOff, syncs[clock][j], dt);

@@ -37,6 +37,7 @@ RunAnalysis analyse_run(const config::RobotConfig& cfg, const model::RobotModel&
   RunAnalysis out;
   estimation::TraceOptions to;
   to.bus_interfaces = options.bus_interfaces;
+  to.time_scale = options.time_scale;
   const estimation::TraceSamples all = estimation::read_trace(cfg, trace_path, to);
   const std::size_t M = tables.header.samples;
   if (traj.samples() != M)

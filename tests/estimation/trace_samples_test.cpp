@@ -305,6 +305,35 @@ TEST(TraceSamples, SyncPeriodOffTheToleranceIsFlagged) {
   EXPECT_EQ(syn.decode(wide).report.period_off, 0U);
 }
 
+// A slow-motion run (ilcan-rt --time-scale 10 against a simulator stepped per SYNC): SYNCs
+// 10 ms of wall time apart with 2 ms of jitter, the buses' SYNCs up to 3 ms apart. Decoded as
+// such, the samples are clean and still one control period (1 ms) apart; decoded as real
+// time, every period is off and the other buses' SYNCs fall outside half a period.
+TEST(TraceSamples, SlowMotionTraceIsJudgedAgainstTheScaledPeriod) {
+  Synth syn;
+  syn.sync_time = [](int k) { return kT0 + 10 * k * kPeriod + (k % 2 ? 2'000'000 : 0); };
+  syn.bus_skew_ns = 1'500'000;
+  TraceOptions slow;
+  slow.time_scale = 10;
+  const TraceSamples s = syn.decode(slow);
+  EXPECT_EQ(s.report.defective_samples, 0U) << summarize(s.report);
+  EXPECT_DOUBLE_EQ(s.period_s, 1e-3);
+  EXPECT_EQ(s.report.period_min_ns, 8 * kPeriod);
+  EXPECT_EQ(s.report.period_max_ns, 12 * kPeriod);
+  EXPECT_EQ(s.report.period_off, 0U);
+  EXPECT_EQ(s.q_m.cols(), 20);
+  // As real time: the other buses' SYNCs 1.5 and 3 ms off match no sample (their devices then
+  // seem never to answer); with them close, every period is off.
+  EXPECT_TRUE(has(error_of([&] { (void)syn.decode(); }), "never sent their feedback"));
+  Synth near = syn;
+  near.bus_skew_ns = 20'000;
+  EXPECT_EQ(near.decode(slow).report.defective_samples, 0U);
+  EXPECT_EQ(near.decode().report.period_off, 19U);
+  TraceOptions bad;
+  bad.time_scale = 0;
+  EXPECT_TRUE(has(error_of([&] { (void)syn.decode(bad); }), "time scale 0, expected >= 1"));
+}
+
 TEST(TraceSamples, SyncsOfTheOtherBusesJoinTheirCycleWithinHalfAPeriod) {
   Synth syn;
   syn.bus_skew_ns = -200'000;  // the IMU bus's SYNC 400 us first (the example capture: 261 us)

@@ -8,14 +8,17 @@
 #     run 0's (something was learned);
 #   - run 1 played the learned tables and left both traces;
 #   - results.json has the sim study's schema (study::results_json) with run 0's TCP errors
-#     from the sim's tracker CSV.
-# What is accepted under VM stalls (the guest stalls for 30-780 ms at times, measured; seconds
+#     from the sim's tracker CSV;
+#   - run 0's numbers (TCP rms/max, IMU, KKF-EM and motor-only estimates) equal those of the
+#     same study in the in-process lockstep (`--bus sim`): the simulator steps per SYNC, so an
+#     analysable capture over real sockets must give the very same robot, to 1e-9.
+# What is accepted under VM stalls (the guest stalls for 20-780 ms at times, measured; seconds
 # when the host is overloaded): run 1 may end in a supervisor stop reported with its reason
-# ("run stopped: cycle N: ..."), as the study reports a stopped run. Run 0 must be learned
-# from, else nothing is proven: in the VM, a run 0 that a stall stopped or whose trace the
-# analysis refused (the starved sim answered SYNCs late: "defective sample(s)") is retried, at
-# most 3 attempts; if none is learned from, the test exits 77 (ctest: skipped, not passed) after
-# checking what did run. Natively (a Linux box with vcan) there is no retry and no skip.
+# ("run stopped: cycle N: ..."), or its analysis may refuse a few samples the stalled sim
+# answered a cycle late ("defective sample(s)"). Run 0 must be learned from, else nothing is
+# proven: in the VM a run 0 that met either is retried, at most 3 attempts; if none is learned
+# from, the test exits 77 (ctest: skipped, not passed) after checking what did run. Natively (a
+# Linux box with vcan) there is no retry, no skip and nothing accepted.
 #
 #   scripts/vcan-vm.sh --buses 3 --fd-buses 0 -- bash tests/vcan/experiment_vcan.sh \
 #       build/apps/ilcan build/apps/ilcan-rt .      (ctest: vcan_experiment)
@@ -39,23 +42,24 @@ work=$(mktemp -d "${TMPDIR:-/tmp}/experiment-vcan.XXXXXX")
 t_start=$(date +%s.%N)
 elapsed() { awk -v a="$t_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f s", b - a }'; }
 
-# As rt_sim_vcan.sh: under software emulation a 2 ms control period and following-error limits
-# x4 (a copy of default.yaml; robot, buses and gains unchanged); the sim SCHED_FIFO above the
-# SCHED_OTHER controller on one vCPU, a coarser sim step, the supervisor's overrun and feedback
-# limits raised (real-time rules).
+# Under software emulation the guest cannot hold the 1 ms period (measured at 2 ms: 852 of 947
+# cycles overran, periods 0.2-39 ms, and the sim answered SYNC k after SYNC k+1, so candump's
+# capture had no analysable sample). There the study runs in slow motion, --time-scale
+# (ILCAN_VCAN_TIME_SCALE, default 20): ilcan-rt cycles every 20 ms of wall time computing with
+# the configured 1 ms, `ilcan sim` steps its plant per SYNC (the same robot), the learn step
+# judges the trace's timing against 20 ms (at 10, a loaded host still made the sim answer
+# 10 % of the cycles late). The sim SCHED_FIFO on its own vCPU, the controller
+# and candump on the other; the supervisor's overrun and feedback limits raised (VM stalls).
 rt_args="--feedback-timeout 100 --max-overruns 1000000"
 sim_args=""
+time_scale=1
 if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
-  cp "$src/config/default.yaml" "$src/config/m16ib20.urdf" "$work/"
-  sed -i 's/^control_period_us: 1000$/control_period_us: 2000/' "$work/default.yaml"
-  /usr/bin/python3 -c 'import re,sys; p=sys.argv[1]; t=open(p).read(); open(p,"w").write(re.sub(r"following_error_rad: ([0-9.]+)", lambda m: "following_error_rad: %g" % (4*float(m.group(1))), t))' "$work/default.yaml"
-  grep -q '^control_period_us: 2000$' "$work/default.yaml" || fail "could not set the VM period"
-  cfg=$work/default.yaml
+  time_scale=${ILCAN_VCAN_TIME_SCALE:-20}
   rt_args+=" --priority 0 --cpu 0"
-  sim_args="--step-us 250 --priority 10 --cpu 0 --rx-settle-us 500"
+  sim_args="--step-us 250 --priority 10 --cpu 1 --rx-settle-us 500"
   echo 4194304 >/proc/sys/net/core/rmem_max 2>/dev/null || true
 fi
-echo "config: $cfg ($(grep '^control_period_us' "$cfg"))"
+echo "config: $cfg ($(grep '^control_period_us' "$cfg")), time scale $time_scale"
 
 # A 5 cm line through the home TCP along y at 0.25 m/s: 1.0 s with the rests.
 cat >"$work/line.yaml" <<'EOF'
@@ -74,6 +78,7 @@ run_study() {
   set +e
   "$ilcan" experiment --config "$cfg" --bus vcan0,vcan1,vcan2 --settings "RefILC(L)" \
     --iterations 1 --seed 2 --trajectory "$work/line.yaml" --out "$out" --rt "$ilcan_rt" \
+    --time-scale "$time_scale" \
     --rt-args "$rt_args" --sim-args "$sim_args" --run-timeout 240 >"$out.out" 2>&1
   local rc=$?
   set -e
@@ -128,6 +133,10 @@ if [[ -z $study ]]; then
   exit 77
 fi
 
+"$ilcan" experiment --config "$cfg" --bus sim --settings "RefILC(L)" --iterations 1 --seed 2 \
+  --trajectory "$work/line.yaml" --out "$study/lockstep" >"$study/lockstep.out" 2>&1 ||
+  { cat "$study/lockstep.out"; fail "the lockstep study failed"; }
+
 /usr/bin/python3 - "$study" <<'EOF'
 import json, math, os, sys
 
@@ -179,14 +188,26 @@ t1 = open(os.path.join(d, "iter_1", "tables.csv")).read()
 need(t0 != t1, "the learned tables equal run 0's")
 print("ok - the learn step on candump's capture wrote new tables and its state")
 
+# The lockstep study of the same robot, trajectory and seed.
+lock = json.load(open(os.path.join(out, "lockstep", "results.json")))
+l0 = lock["settings"][0]["runs"][0]
+for k in ("tcp_rms_mm", "tcp_max_mm", "imu_rms_mps2", "kkf_tcp_rms_mm", "motor_tcp_rms_mm"):
+    need(l0[k] is not None and abs(r0[k] - l0[k]) <= 1e-9 * max(1.0, abs(l0[k])),
+         f"run 0 {k}: {r0[k]} over vcan, {l0[k]} in the lockstep")
+print(f"ok - run 0 over vcan equals the lockstep run 0 (TCP rms {l0['tcp_rms_mm']:.6f} mm, "
+      f"KKF-EM {l0['kkf_tcp_rms_mm']:.6f} mm)")
+
+vm = os.environ.get("ILCAN_VCAN_RUNNER") == "vm"
 if r1["ok"]:
     need(math.isfinite(r1["tcp_rms_mm"]) and r1["tcp_rms_mm"] > 0, f"run 1: {r1}")
     print(f"ok - run 1 completed on the learned tables: TCP rms {r0['tcp_rms_mm']:.3f} -> "
           f"{r1['tcp_rms_mm']:.3f} mm (not asserted: one iteration, VM timing)")
 else:
-    need(isinstance(r1["failure"], str) and r1["failure"].startswith("run stopped: cycle "),
-         f"run 1 neither completed nor stopped with a reported reason: {r1}")
-    print(f"ok - run 1 stopped by the supervisor with a reported reason (VM stalls; accepted): {r1['failure']}")
+    f = r1["failure"] if isinstance(r1["failure"], str) else ""
+    need(vm and (f.startswith("run stopped: cycle ") or
+                 (f.startswith("learn step refused: trace: ") and "defective sample(s)" in f)),
+         f"run 1 neither completed nor failed for a VM-timing reason: {r1}")
+    print(f"ok - run 1 played the learned tables; VM stalls spoiled its end (accepted): {f[:160]}")
 EOF
 rm -rf "$work"
 echo "PASS: ilcan experiment --bus vcan0,vcan1,vcan2 on ${ILCAN_VCAN_RUNNER:-?} vcan ($(elapsed), kernel $(uname -r))"

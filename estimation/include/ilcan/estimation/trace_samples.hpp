@@ -150,6 +150,12 @@ struct TraceOptions {
   //! Largest |SYNC period − control period| before a period is flagged, as a fraction of the
   //! control period (SYNC jitter has a floor of one frame time ≈ 0.13 ms at 1 Mbit/s).
   double period_tolerance = 0.25;
+  //! The trace was run in slow motion (`ilcan-rt --time-scale K` against `ilcan sim`, whose
+  //! plant steps one control period per SYNC): its SYNCs are about K control periods of wall
+  //! time apart, and their spacing means nothing to the plant, so the SYNC period is not judged
+  //! (no kPeriodOff; the report still has its min/max); the SYNCs of the other buses join a
+  //! sample within K·T/2. The samples stay one control period T apart. 1: real time.
+  std::uint32_t time_scale = 1;
   //! Frames of a CANopen node id the configuration does not have on that bus: false throws
   //! TraceError, true counts them in TraceReport::unknown_frames.
   bool allow_unknown_nodes = false;

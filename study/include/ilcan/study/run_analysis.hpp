@@ -55,6 +55,7 @@ struct AnalysisOptions {
   std::vector<std::string> bus_interfaces;  //!< names of the configured buses in the trace
   std::size_t settle_cycles = 200;          //!< the controller's ControllerOptions::settle_cycles
   std::optional<std::size_t> play_start;    //!< known play start (else the rule above)
+  std::uint32_t time_scale = 1;  //!< the run was in slow motion (TraceOptions::time_scale)
   estimation::EstimatorOptions estimator{};
 };
 
