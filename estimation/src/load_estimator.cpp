@@ -63,6 +63,7 @@ struct InputFit {
   Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< β [m/s²]
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< γ [rad/s]
   std::array<double, model::kJoints> residual_rms{};  //!< per joint rms of the fit residual [rad]
+  std::array<bool, model::kJoints> theta_rejected{};  //!< |θ_i| came out beyond the limit
 };
 
 constexpr int kLocal = 4;                                   // a, b, c, θ
@@ -71,7 +72,8 @@ constexpr int kFitParams = kShared + kLocal * model::kJoints;  // shared, then p
 
 InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSeries& U,
                     const model::JointSeries& Z, const Eigen::MatrixXd* sens,
-                    const Eigen::MatrixXd* sens_gyro, bool fit_c, bool fit_theta) {
+                    const Eigen::MatrixXd* sens_gyro, bool fit_c, bool fit_theta,
+                    double theta_limit) {
   using Vec = Eigen::Matrix<double, kShared + kLocal, 1>;
   using Mat = Eigen::Matrix<double, kShared + kLocal, kShared + kLocal>;
   using Big = Eigen::Matrix<double, kFitParams, kFitParams>;
@@ -115,20 +117,40 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
     rr.segment<kLocal>(o) = ri.tail<kLocal>();
   }
   // Jacobi scaling; a parameter without data (disabled) gets a unit diagonal and stays 0.
-  Eigen::Matrix<double, kFitParams, 1> d;
-  for (int k = 0; k < kFitParams; ++k) {
-    if (!(Nn(k, k) > 0)) {
-      Nn.row(k).setZero();
-      Nn.col(k).setZero();
-      Nn(k, k) = 1;
-      rr(k) = 0;
+  const auto drop = [&](int k) {
+    Nn.row(k).setZero();
+    Nn.col(k).setZero();
+    Nn(k, k) = 1;
+    rr(k) = 0;
+  };
+  const auto solve = [&] {
+    Eigen::Matrix<double, kFitParams, 1> d;
+    for (int k = 0; k < kFitParams; ++k) {
+      if (!(Nn(k, k) > 0)) drop(k);
+      d(k) = 1.0 / std::sqrt(Nn(k, k));
     }
-    d(k) = 1.0 / std::sqrt(Nn(k, k));
-  }
-  const Big Ns = d.asDiagonal() * Nn * d.asDiagonal();
-  const Eigen::Matrix<double, kFitParams, 1> x =
-      d.cwiseProduct(Ns.ldlt().solve(d.cwiseProduct(rr)));
+    const Big Ns = d.asDiagonal() * Nn * d.asDiagonal();
+    return Eigen::Matrix<double, kFitParams, 1>(
+        d.cwiseProduct(Ns.ldlt().solve(d.cwiseProduct(rr))));
+  };
+  Eigen::Matrix<double, kFitParams, 1> x = solve();
   InputFit fit;
+  // A θ_i beyond the limit is not a stiffness error but the fit using z_i for something else
+  // (on a short run z_i is nearly its static part, collinear with a_i): held at 0, refitted.
+  for (int pass = 0; fit_theta && theta_limit > 0 && x.allFinite() && pass < model::kJoints;
+       ++pass) {
+    bool again = false;
+    for (int i = 0; i < model::kJoints; ++i) {
+      const int k = kShared + kLocal * i + 3;
+      if (std::abs(x(k)) > theta_limit) {
+        drop(k);
+        fit.theta_rejected[static_cast<std::size_t>(i)] = true;
+        again = true;
+      }
+    }
+    if (!again) break;
+    x = solve();
+  }
   if (!x.allFinite()) return fit;
   fit.accel_bias_S = x.head<3>();
   fit.gyro_bias_S = x.segment<3>(3);
@@ -238,7 +260,8 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     return any_fit ? fit_inputs(dt, rough.q_l, src.qdd_l, Z,
                                 options.fit_accel_bias ? &src.qdd_per_accel_bias : nullptr,
                                 gyro_fit ? &src.qd_per_gyro_bias : nullptr,
-                                options.remove_input_bias, options.fit_compliance)
+                                options.remove_input_bias, options.fit_compliance,
+                                options.compliance_limit)
                    : InputFit{};
   };
   const InputFit fit_main = fit_of(idk);
@@ -286,6 +309,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     jf.P1 = fit.params.P1;
     jf.input_bias = bias;
     jf.compliance_correction = in_fit.theta[ui];
+    jf.compliance_rejected = in_fit.theta_rejected[ui];
     jf.fit_residual_rad = in_fit.residual_rms[ui];
     jf.gyro_idk = take_other ? !idk_options.use_gyroscope : idk_options.use_gyroscope;
     jf.gyro_idk = jf.gyro_idk && have_gyro;

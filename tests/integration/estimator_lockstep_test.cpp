@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ilcan/config/robot_config.hpp"
+#include "ilcan/config/trajectory_config.hpp"
 #include "ilcan/drivers/sdo_runner.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/model/kinematics.hpp"
@@ -127,6 +128,11 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   // The gyro-aided IDK (IdkOptions::use_gyroscope, off by default) with the same fits.
   study::AnalysisOptions ao_gyro = ao;
   ao_gyro.estimator.idk.use_gyroscope = true;
+  // With the gyro-aided IDK, joint 6's θ comes out at −0.99 (true −0.05) and cuts its error
+  // 5.08 → 0.96 mrad: the term stands in for something else there (the wrist's small, varying
+  // deflection). The compliance limit (0.5) is for the default accelerometer-only IDK; here it
+  // would hold θ_6 at 0 (4.52 mrad).
+  ao_gyro.estimator.compliance_limit = 0;
   const study::RunAnalysis rg = study::analyse_run(cfg, robot, traj, tables, dir + "/trace.log",
                                                    dir + "/tracker.csv", ao_gyro);
   if (std::getenv("ILCAN_EST_VARIANTS")) {
@@ -285,4 +291,50 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   if (ra.errors.kkf_tcp_rms_mm > 0.2 * ra.errors.motor_tcp_rms_mm)
     std::printf("open: KKF-EM/motor-only = %.2f (target 0.2)\n",
                 ra.errors.kkf_tcp_rms_mm / ra.errors.motor_tcp_rms_mm);
+}
+
+// A short run (the vcan test's 1 s line, robot seed 2): the deflection z is nearly its static
+// part, collinear with the fit's constant, and the unbounded compliance fit took θ = −1.03 on
+// joint 3 — the fused TCP estimate was 5.0 mm from the tracker against 1.0 mm motor-only. A θ
+// beyond EstimatorOptions::compliance_limit is held at 0 and the fit redone.
+TEST(EstimatorLockstep, ShortLineCompliancesStayPlausibleAndFusionDoesNotHurt) {
+  const auto cfg =
+      config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
+  const model::RobotModel robot = model::RobotModel::from_config(cfg);
+  const double T = static_cast<double>(cfg.control_period_us) * 1e-6;
+  const model::JointTrajectory traj = model::make_trajectory(
+      robot, config::load_trajectory(std::string(ILCAN_SOURCE_DIR) + "/tests/data/line-5cm.yaml"),
+      T);
+  const control::Tables tables = ilc::initial_tables(cfg, robot, traj);
+  sim::PhysicsOptions po;
+  po.seed = 2;
+  po.noise_seed = 1000003;
+  po.initial_q_l = traj.derivative[0].col(0);
+  const std::string dir = std::string(ILCAN_BINARY_DIR) + "/estimator-line";
+  std::filesystem::create_directories(dir);
+  const TruthRun truth = run_with_truth(cfg, tables, po, dir + "/trace.log", dir + "/tracker.csv");
+  ASSERT_GT(truth.play_start, 0);
+  study::AnalysisOptions ao;
+  ao.play_start = static_cast<std::size_t>(truth.play_start);
+  const study::RunAnalysis ra =
+      study::analyse_run(cfg, robot, traj, tables, dir + "/trace.log", dir + "/tracker.csv", ao);
+  ASSERT_TRUE(ra.errors.have_tracker);
+  bool rejected = false;
+  for (const auto& f : ra.estimate.fit) {
+    EXPECT_LE(std::abs(f.compliance_correction), ao.estimator.compliance_limit);
+    rejected = rejected || f.compliance_rejected;
+  }
+  EXPECT_TRUE(rejected) << "no compliance beyond the limit on this run: the case is gone";
+  std::printf("line: KKF-EM %.3f mm, motor-only %.3f mm\n", ra.errors.kkf_tcp_rms_mm,
+              ra.errors.motor_tcp_rms_mm);
+  // Measured 0.995 vs 0.994 mm (the study's noise draw of this robot: 0.777 vs 0.995); without
+  // the limit 3.42 mm here (5.0 in the study; ILCAN_EST_NO_LIMIT=1 prints it).
+  EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 1.1 * ra.errors.motor_tcp_rms_mm);
+  if (std::getenv("ILCAN_EST_NO_LIMIT")) {
+    study::AnalysisOptions free = ao;
+    free.estimator.compliance_limit = 0;
+    std::printf("line without the limit: KKF-EM %.3f mm\n",
+                study::analyse_run(cfg, robot, traj, tables, dir + "/trace.log",
+                                   dir + "/tracker.csv", free).errors.kkf_tcp_rms_mm);
+  }
 }

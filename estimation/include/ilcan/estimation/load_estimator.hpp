@@ -30,7 +30,11 @@
 // seed 3 0.967/0.859 (0.659 without), seed 5 1.036/1.447 (0.827 without). θ is identified
 // only where θ·z's varying part stands out of the non-quadratic drift of S (1–2 mrad on the
 // pitch joints 2, 3, 5 over the 1.3 s square): seed 1 joint 2 θ 0.258 fitted vs 0.250 true,
-// seed 5 joint 2 0.260 vs −0.094.
+// seed 5 joint 2 0.260 vs −0.094. A fitted |θ_i| beyond EstimatorOptions::compliance_limit
+// (0.5: a gear stiffness off by a factor 2/3…2) is not a stiffness error but z_i standing in for
+// the drift: it is held at 0 and the least squares redone (JointFit::compliance_rejected). On
+// the 1 s vcan test line (seed 2) joint 3 came out at θ = −1.03, and the KKF-EM estimate 5.0 mm
+// from the tracker against 1.0 mm motor-only.
 //
 // Accelerometer bias (DEVIATION, EstimatorOptions::fit_accel_bias): a constant bias b_S in S
 // maps into q̂̈_l through A_j⁻¹ of eq. (39), which changes with the posture, so the per-joint
@@ -96,6 +100,9 @@ struct EstimatorOptions {
   //! Fit the compliance error θ and measure q̂_l^o − θ z in eq. (42b) (file comment,
   //! "Compliance"); false is eq. (42b) with y = q̂_l^o.
   bool fit_compliance = true;
+  //! Largest |θ_i| the compliance fit may return: beyond it θ_i is held at 0 and the fit
+  //! redone (file comment, "Compliance"); 0: no limit.
+  double compliance_limit = 0.5;
   //! Fit the accelerometer bias b_S in S jointly (file comment, "Accelerometer bias").
   bool fit_accel_bias = true;
   //! With the gyroscope fused, fit its bias b_ω in S too (file comment; off: on the lockstep
@@ -119,6 +126,7 @@ struct JointFit {
   Eigen::Matrix2d P1{Eigen::Matrix2d::Zero()};    //!< initial covariance
   double input_bias = 0;  //!< bias removed from u (u used = q̂̈_l − input_bias) [rad/s²]
   double compliance_correction = 0;  //!< θ ≈ K̂_J/K_J − 1 (y used = q̂_l^o − θ z) [-]
+  bool compliance_rejected = false;  //!< the fit's θ was beyond compliance_limit: held at 0
   double fit_residual_rad = 0;  //!< rms residual of the input/compliance fit [rad]
   bool gyro_idk = false;        //!< the gyro-aided IDK was used for this joint
 };
