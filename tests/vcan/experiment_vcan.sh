@@ -62,22 +62,13 @@ fi
 echo "config: $cfg ($(grep '^control_period_us' "$cfg")), time scale $time_scale"
 
 # A 5 cm line through the home TCP along y at 0.25 m/s: 1.0 s with the rests.
-cat >"$work/line.yaml" <<'EOF'
-name: vcan-line
-rest_before_s: 0.2
-rest_after_s: 0.3
-limits: {velocity_m_s: 0.25, acceleration_m_s2: 2.5, jerk_m_s3: 100}
-path:
-  type: line
-  from_m: [0.89, -0.025, 1.295]
-  to_m: [0.89, 0.025, 1.295]
-EOF
+line=$src/tests/data/line-5cm.yaml
 
 run_study() {
   local out=$1
   set +e
   "$ilcan" experiment --config "$cfg" --bus vcan0,vcan1,vcan2 --settings "RefILC(L)" \
-    --iterations 1 --seed 2 --trajectory "$work/line.yaml" --out "$out" --rt "$ilcan_rt" \
+    --iterations 1 --seed 2 --trajectory "$line" --out "$out" --rt "$ilcan_rt" \
     --time-scale "$time_scale" \
     --rt-args "$rt_args" --sim-args "$sim_args" --run-timeout 240 >"$out.out" 2>&1
   local rc=$?
@@ -134,7 +125,7 @@ if [[ -z $study ]]; then
 fi
 
 "$ilcan" experiment --config "$cfg" --bus sim --settings "RefILC(L)" --iterations 1 --seed 2 \
-  --trajectory "$work/line.yaml" --out "$study/lockstep" >"$study/lockstep.out" 2>&1 ||
+  --trajectory "$line" --out "$study/lockstep" >"$study/lockstep.out" 2>&1 ||
   { cat "$study/lockstep.out"; fail "the lockstep study failed"; }
 
 /usr/bin/python3 - "$study" <<'EOF'
