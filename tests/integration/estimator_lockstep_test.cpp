@@ -130,7 +130,7 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   ao_gyro.estimator.idk.use_gyroscope = true;
   // With the gyro-aided IDK, joint 6's θ comes out at −0.99 (true −0.05) and cuts its error
   // 5.08 → 0.96 mrad: the term stands in for something else there (the wrist's small, varying
-  // deflection). The compliance limit (0.5) is for the default accelerometer-only IDK; here it
+  // deflection). The compliance limit (0.8) is for the default accelerometer-only IDK; here it
   // would hold θ_6 at 0 (4.52 mrad).
   ao_gyro.estimator.compliance_limit = 0;
   const study::RunAnalysis rg = study::analyse_run(cfg, robot, traj, tables, dir + "/trace.log",

@@ -31,10 +31,12 @@
 // only where θ·z's varying part stands out of the non-quadratic drift of S (1–2 mrad on the
 // pitch joints 2, 3, 5 over the 1.3 s square): seed 1 joint 2 θ 0.258 fitted vs 0.250 true,
 // seed 5 joint 2 0.260 vs −0.094. A fitted |θ_i| beyond EstimatorOptions::compliance_limit
-// (0.5: a gear stiffness off by a factor 2/3…2) is not a stiffness error but z_i standing in for
-// the drift: it is held at 0 and the least squares redone (JointFit::compliance_rejected). On
-// the 1 s vcan test line (seed 2) joint 3 came out at θ = −1.03, and the KKF-EM estimate 5.0 mm
-// from the tracker against 1.0 mm motor-only.
+// (0.8: a true stiffness 0.56…5× the nominal one; θ ≤ −1 is impossible) is not a stiffness
+// error but z_i standing in for the drift: it is held at 0 and the least squares redone
+// (JointFit::compliance_rejected). On the 1 s vcan test line (seed 2) joint 3 came out at
+// θ = −1.03 and the KKF-EM estimate 5.0 mm from the tracker against 1.0 mm motor-only (0.78
+// with the limit). A tighter limit hurts: at 0.5 robot seed 4's joint 2 (θ 0.507, beyond the
+// ±30 % mismatch but useful) was rejected and its square went 0.72 → 1.31 mm.
 //
 // Accelerometer bias (DEVIATION, EstimatorOptions::fit_accel_bias): a constant bias b_S in S
 // maps into q̂̈_l through A_j⁻¹ of eq. (39), which changes with the posture, so the per-joint
@@ -102,7 +104,7 @@ struct EstimatorOptions {
   bool fit_compliance = true;
   //! Largest |θ_i| the compliance fit may return: beyond it θ_i is held at 0 and the fit
   //! redone (file comment, "Compliance"); 0: no limit.
-  double compliance_limit = 0.5;
+  double compliance_limit = 0.8;
   //! Fit the accelerometer bias b_S in S jointly (file comment, "Accelerometer bias").
   bool fit_accel_bias = true;
   //! With the gyroscope fused, fit its bias b_ω in S too (file comment; off: on the lockstep
