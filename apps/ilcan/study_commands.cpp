@@ -231,10 +231,10 @@ void add_study_commands(CLI::App& app) {
   struct ExArgs {
     std::string config = "config/default.yaml", settings = "all", out = "ilcan-study",
                 bus = "sim", trajectory, rt, rt_args, sim_args;
-    int iterations = 10, jobs = 2;
+    int iterations = 10, jobs = 2, q_order = ilc::kDefaultQOrder;
     std::uint32_t time_scale = 1;
     std::uint64_t seed = 1;
-    double mismatch = 1.0, q_cutoff_scale = 0.5, run_timeout_s = 300;
+    double mismatch = 1.0, q_cutoff_scale = ilc::kDefaultQCutoffScale[0], run_timeout_s = 300;
   };
   auto xa = std::make_shared<ExArgs>();
   ex->add_option("--config", xa->config, "Robot configuration (YAML)")->capture_default_str();
@@ -274,6 +274,9 @@ void add_study_commands(CLI::App& app) {
   ex->add_option("--q-cutoff", xa->q_cutoff_scale,
                  "Q-filter cut-off per joint, as a multiple of its first anti-resonance")
       ->capture_default_str();
+  ex->add_option("--q-order", xa->q_order, "Butterworth order of the Q filter (2 or 4)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({2, 4}));
   ex->add_option("--trajectory", xa->trajectory, "Trajectory file (default: the square)");
   ex->callback([xa] {
     if (xa->bus == "sim" && xa->time_scale != 1)
@@ -289,6 +292,7 @@ void add_study_commands(CLI::App& app) {
     o.out_dir = xa->out;
     o.jobs = xa->jobs;
     o.q_cutoff_scale = xa->q_cutoff_scale;
+    o.q_order = xa->q_order;
     o.trajectory = trajectory_of(xa->trajectory);
     o.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); std::fflush(stdout); };
     study::ExperimentResult r;

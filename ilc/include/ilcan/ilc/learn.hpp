@@ -54,16 +54,17 @@ struct Measurements {
   JointSeries tau_cmd_Nm;  //!< commanded motor torque (PID + feedforward) [Nm]
 };
 
-//! Default Q cut-off of each joint as a multiple of its first anti-resonance [1]: 0.5 for every
+//! Default Q cut-off of each joint as a multiple of its first anti-resonance [1]: 0.6 for every
 //! joint, below the paper's "beyond or around" the anti-resonance. Measured on the virtual robot
-//! (the square, mismatch 1, RefILC(L)+TrqILC(L), 10 iterations, TCP rms of run 10 / run 0):
-//! at 0.5 the hybrid converges for seeds 1–6 to 32–47 %; with 1× on the main axes and 0.75× on
-//! the wrist seed 1 reaches 25 % but seeds 2, 4, 5, 6 stall at 65–98 % or stop on a following
-//! error. The learning's floor per joint is the estimator's error there: the wrist joints'
-//! load-side estimates are the worst (joint 6's estimate error exceeds its true tracking
-//! error) and learning them at a higher bandwidth makes their 3–8 Hz error grow.
-inline constexpr std::array<double, model::kJoints> kDefaultQCutoffScale = {0.5, 0.5, 0.5,
-                                                                            0.5, 0.5, 0.5};
+//! (the square, RefILC(L)+TrqILC(L), 10 iterations, TCP rms of run 10 / run 0, eight robots:
+//! seeds 1–6 at mismatch 1, seed 1 at 0.5 and 1.5): at 0.5 35–63 %; at 0.55 33–55 %; at 0.6
+//! 29–48 %; at 0.65 31–46 %; at 0.7 four of eight stop on a following error; at 0.75 or 1 (the
+//! paper's) nearly all stop. Order 4 (sharper) at 0.5/0.6 stops or stalls some robots. What stays
+//! after learning is mostly 5–10 Hz (joints 1–4) and, on joint 5, 10–20 Hz around its 16 Hz
+//! anti-resonance, which the learning excites; the wrist joints' load-side estimates are the
+//! worst (joint 6's estimate error exceeds its true tracking error).
+inline constexpr std::array<double, model::kJoints> kDefaultQCutoffScale = {0.6, 0.6, 0.6,
+                                                                            0.6, 0.6, 0.6};
 
 //! Default Butterworth order of Q1 (q_filter.hpp).
 inline constexpr int kDefaultQOrder = 2;
