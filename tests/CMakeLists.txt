@@ -70,6 +70,9 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   ilcan_cli_test(learn_bad_setting "RefILC\\(L\\)\\+TrqILC\\(L\\)" learn --trace tests/data/bad.log
     --tables ${PROJECT_BINARY_DIR}/tables0.csv --setting NoSuchILC --out ${PROJECT_BINARY_DIR}/never.csv)
   set_tests_properties(cli.learn_bad_setting PROPERTIES DEPENDS cli.tables_init)
+  # --q-cutoff: one value for every joint or one per joint, nothing in between.
+  ilcan_cli_test(experiment_q_cutoff_count "--q-cutoff: 2 values; expected 1 \\(every joint\\) or 6"
+    experiment --q-cutoff 0.6,0.7 --iterations 0 --out ${PROJECT_BINARY_DIR}/never-study)
   # Slow motion is for real processes against `ilcan sim` only, and bounded.
   ilcan_cli_test(experiment_time_scale_sim "--time-scale: only with --bus <interfaces>"
     experiment --time-scale 20 --iterations 0 --out ${PROJECT_BINARY_DIR}/never-study)

@@ -1,5 +1,6 @@
 // ilcan tables init | estimate | learn | experiment — the offline learning loop on the command
 // line (study/, ilc/, estimation/ do the work; this file only parses, prints and writes).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -234,7 +235,8 @@ void add_study_commands(CLI::App& app) {
     int iterations = 10, jobs = 2, q_order = ilc::kDefaultQOrder;
     std::uint32_t time_scale = 1;
     std::uint64_t seed = 1;
-    double mismatch = 1.0, q_cutoff_scale = ilc::kDefaultQCutoffScale[0], run_timeout_s = 300;
+    double mismatch = 1.0, run_timeout_s = 300;
+    std::vector<double> q_cutoff_scale;  // empty: the default
   };
   auto xa = std::make_shared<ExArgs>();
   ex->add_option("--config", xa->config, "Robot configuration (YAML)")->capture_default_str();
@@ -272,8 +274,10 @@ void add_study_commands(CLI::App& app) {
       ->check(CLI::Range(1, 100));
   ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
   ex->add_option("--q-cutoff", xa->q_cutoff_scale,
-                 "Q-filter cut-off per joint, as a multiple of its first anti-resonance")
-      ->capture_default_str();
+                 "Q-filter cut-off as a multiple of each joint's first anti-resonance: one value "
+                 "for every joint, or six comma separated (default 0.6)")
+      ->delimiter(',')
+      ->check(CLI::Range(0.05, 5.0));
   ex->add_option("--q-order", xa->q_order, "Butterworth order of the Q filter (2 or 4)")
       ->capture_default_str()
       ->check(CLI::IsMember({2, 4}));
@@ -291,7 +295,14 @@ void add_study_commands(CLI::App& app) {
     o.mismatch = xa->mismatch;
     o.out_dir = xa->out;
     o.jobs = xa->jobs;
-    o.q_cutoff_scale = xa->q_cutoff_scale;
+    if (xa->q_cutoff_scale.size() == 1)
+      o.q_cutoff_scale.fill(xa->q_cutoff_scale[0]);
+    else if (xa->q_cutoff_scale.size() == o.q_cutoff_scale.size())
+      std::copy(xa->q_cutoff_scale.begin(), xa->q_cutoff_scale.end(), o.q_cutoff_scale.begin());
+    else if (!xa->q_cutoff_scale.empty())
+      throw UserError("experiment --q-cutoff: " + std::to_string(xa->q_cutoff_scale.size()) +
+                      " values; expected 1 (every joint) or " +
+                      std::to_string(o.q_cutoff_scale.size()) + " (one per joint)");
     o.q_order = xa->q_order;
     o.trajectory = trajectory_of(xa->trajectory);
     o.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); std::fflush(stdout); };

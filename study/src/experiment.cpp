@@ -99,7 +99,7 @@ ilc::LearnOptions learn_options(const config::RobotConfig& cfg, const Experiment
   lo.q_order = o.q_order;
   const auto nominal = model::elastic_joints(cfg);
   for (std::size_t j = 0; j < nominal.size(); ++j)
-    lo.q_cutoff_hz[j] = o.q_cutoff_scale * nominal[j].anti_resonance_hz();
+    lo.q_cutoff_hz[j] = o.q_cutoff_scale[j] * nominal[j].anti_resonance_hz();
   return lo;
 }
 

@@ -34,9 +34,9 @@ struct ExperimentOptions {
   std::string out_dir = "ilcan-study"; //!< everything goes here
   int jobs = 2;                        //!< settings run in parallel
   bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
-  //! Q-filter cut-off of every joint as a multiple of its first anti-resonance [1]; the default
+  //! Q-filter cut-off of each joint as a multiple of its first anti-resonance [1]; the default
   //! is `ilcan learn`'s (ilc::kDefaultQCutoffScale, where the choice is explained).
-  double q_cutoff_scale = ilc::kDefaultQCutoffScale[0];
+  std::array<double, model::kJoints> q_cutoff_scale = ilc::kDefaultQCutoffScale;
   int q_order = ilc::kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4
   config::TrajectorySpec trajectory = config::default_square();
   //! Progress: called (from any thread, serialized) with one line per finished run.
