@@ -40,9 +40,11 @@ struct TruthRun {
 };
 
 // run_lockstep (study/src/lockstep.cpp) with the plant state recorded at every SYNC.
+// Writes dir/trace.log and dir/tracker.csv.
 TruthRun run_with_truth(const config::RobotConfig& cfg, const control::Tables& tables,
-                        const sim::PhysicsOptions& physics, const std::string& trace_path,
-                        const std::string& tracker_path) {
+                        const sim::PhysicsOptions& physics, const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  const std::string trace_path = dir + "/trace.log", tracker_path = dir + "/tracker.csv";
   const std::int64_t period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
   const double T = static_cast<double>(period_ns) * 1e-9;
   rt::ControllerOptions co_opt;
@@ -109,8 +111,7 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
     po.noise_seed = std::strtoull(e, nullptr, 10);
   po.initial_q_l = traj.derivative[0].col(0);
   const std::string dir = std::string(ILCAN_BINARY_DIR) + "/estimator-lockstep";
-  std::filesystem::create_directories(dir);
-  const TruthRun truth = run_with_truth(cfg, tables, po, dir + "/trace.log", dir + "/tracker.csv");
+  const TruthRun truth = run_with_truth(cfg, tables, po, dir);
   ASSERT_GT(truth.play_start, 0);
 
   study::AnalysisOptions ao;
@@ -311,8 +312,7 @@ TEST(EstimatorLockstep, ShortLineCompliancesStayPlausibleAndFusionDoesNotHurt) {
   po.noise_seed = 1000003;
   po.initial_q_l = traj.derivative[0].col(0);
   const std::string dir = std::string(ILCAN_BINARY_DIR) + "/estimator-line";
-  std::filesystem::create_directories(dir);
-  const TruthRun truth = run_with_truth(cfg, tables, po, dir + "/trace.log", dir + "/tracker.csv");
+  const TruthRun truth = run_with_truth(cfg, tables, po, dir);
   ASSERT_GT(truth.play_start, 0);
   study::AnalysisOptions ao;
   ao.play_start = static_cast<std::size_t>(truth.play_start);
