@@ -45,16 +45,17 @@ elapsed() { awk -v a="$t_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f s", 
 # Under software emulation the guest cannot hold the 1 ms period (measured at 2 ms: 852 of 947
 # cycles overran, periods 0.2-39 ms, and the sim answered SYNC k after SYNC k+1, so candump's
 # capture had no analysable sample). There the study runs in slow motion, --time-scale
-# (ILCAN_VCAN_TIME_SCALE, default 20): ilcan-rt cycles every 20 ms of wall time computing with
+# (ILCAN_VCAN_TIME_SCALE, default 40): ilcan-rt cycles every 40 ms of wall time computing with
 # the configured 1 ms, `ilcan sim` steps its plant per SYNC (the same robot), the learn step
-# judges the trace's timing against 20 ms (at 10, a loaded host still made the sim answer
-# 10 % of the cycles late). The sim SCHED_FIFO on its own vCPU, the controller
+# judges the trace's timing against 40 ms. With a loaded host the sim still answered late
+# (after the next SYNC) 10 % of the cycles at 10, 12-33 samples of a run at 20, 3 at 40: VM
+# stalls are long-tailed. The sim SCHED_FIFO on its own vCPU, the controller
 # and candump on the other; the supervisor's overrun and feedback limits raised (VM stalls).
 rt_args="--feedback-timeout 100 --max-overruns 1000000"
 sim_args=""
 time_scale=1
 if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
-  time_scale=${ILCAN_VCAN_TIME_SCALE:-20}
+  time_scale=${ILCAN_VCAN_TIME_SCALE:-40}
   rt_args+=" --priority 0 --cpu 0"
   sim_args="--step-us 250 --priority 10 --cpu 1 --rx-settle-us 500"
   echo 4194304 >/proc/sys/net/core/rmem_max 2>/dev/null || true
