@@ -172,6 +172,8 @@ void DriveEmulator::advance(std::int64_t now_ns) noexcept {
     motor_->apply_torque(tau_Nm_, static_cast<double>(now_ns - last_ns_) * 1e-9);
     last_ns_ = now_ns;
   }
+  const DriveState before = sm_.state();
+  const bool braking_before = braking_;
   switch (sm_.state()) {
     case DriveState::kNotReadyToSwitchOn:
       if (now_ns >= self_test_end_ns_) sm_.self_test_done();
@@ -192,7 +194,11 @@ void DriveEmulator::advance(std::int64_t now_ns) noexcept {
     default:
       break;
   }
-  update_outputs();
+  // The outputs are a function of the 402 state, braking, the dictionary's inputs and the motor
+  // (update_outputs); every other path that changes an input refreshes them itself (written(),
+  // the fault hooks, reset_application). So only a transition here or a moved motor can change
+  // one: on most device steps nothing moved (the plant steps once per SYNC).
+  if (sm_.state() != before || braking_ != braking_before || motor_moved()) update_outputs();
 }
 
 std::int64_t DriveEmulator::app_wakeup_ns() const noexcept {
@@ -224,7 +230,7 @@ void DriveEmulator::written(ObjectId id, std::int64_t /*now_ns*/) noexcept {
 }
 
 bool DriveEmulator::before_tpdo(std::int64_t /*now_ns*/) noexcept {
-  update_outputs();
+  if (motor_moved()) update_outputs();  // current otherwise (see advance)
   return true;
 }
 
@@ -358,13 +364,15 @@ void DriveEmulator::update_outputs() noexcept {
   od.set(statusword_, sw);
 
   const double cpr = static_cast<double>(config_.counts_per_rev);
-  const std::int64_t counts = round_clamp(motor_->position_rad() / kTwoPi * cpr,
+  out_q_rad_ = motor_->position_rad();
+  out_w_rad_s_ = motor_->velocity_rad_s();
+  const std::int64_t counts = round_clamp(out_q_rad_ / kTwoPi * cpr,
                                           std::numeric_limits<std::int64_t>::min() / 2,
                                           std::numeric_limits<std::int64_t>::max() / 2);
   // 0x6064 wraps like a 32-bit encoder counter.
   od.set(position_, static_cast<std::int32_t>(static_cast<std::uint32_t>(
                         static_cast<std::uint64_t>(counts) & 0xFFFFFFFFU)));
-  od.set(velocity_, round_clamp(motor_->velocity_rad_s() / kTwoPi * cpr,
+  od.set(velocity_, round_clamp(out_w_rad_s_ / kTwoPi * cpr,
                                 std::numeric_limits<std::int32_t>::min(),
                                 std::numeric_limits<std::int32_t>::max()));
 }

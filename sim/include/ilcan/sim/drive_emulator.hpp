@@ -33,11 +33,16 @@
 // 0x60C2 interpolation period (stored, not used). 0x6007 abort connection option 0..3.
 // NMT state changes do not change the 402 state (a master stops a drive before NMT stop).
 //
+// The actual values and the statusword are refreshed whenever an input changes: a write through
+// SDO or RPDO, a fault hook, a 402 transition, a motor that moved since they were last written
+// (a device step that changes none of these leaves them as they are). A value set directly in
+// od() bypasses the drive, as it does for the controlword.
 // Cyclic calls (step, the fault hooks, the observers) are noexcept and allocation-free; the
 // constructor allocates and throws.
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -155,6 +160,10 @@ class DriveEmulator final : private DeviceApplication {
   void fault(std::uint16_t code) noexcept;
   void after_transition(int transition) noexcept;
   void update_outputs() noexcept;
+  //! True when the motor is not where the last update_outputs() read it (NaN: always).
+  [[nodiscard]] bool motor_moved() const noexcept {
+    return motor_->position_rad() != out_q_rad_ || motor_->velocity_rad_s() != out_w_rad_s_;
+  }
   [[nodiscard]] Cia402StateMachine::Conditions conditions() const noexcept;
   [[nodiscard]] double rated_Nm() const noexcept;
   [[nodiscard]] double max_Nm() const noexcept;
@@ -173,6 +182,8 @@ class DriveEmulator final : private DeviceApplication {
   ObjectId torque_actual_ = kNoObject;
 
   double tau_Nm_ = 0.0;                       //!< torque applied until the next event [Nm]
+  double out_q_rad_ = std::numeric_limits<double>::quiet_NaN();    //!< motor angle in 0x6064 [rad]
+  double out_w_rad_s_ = std::numeric_limits<double>::quiet_NaN();  //!< motor speed in 0x606C [rad/s]
   bool limited_ = false;                      //!< target clamped by 0x6072
   bool voltage_ = true;                       //!< main voltage present
   bool braking_ = false;                      //!< quick stop function running
