@@ -16,27 +16,31 @@ namespace {
 template <class T>
 class Ring {
  public:
-  void allocate(std::size_t capacity) { buf_.assign(capacity, T{}); }
+  void allocate(std::size_t capacity) {
+    buf_.assign(capacity, T{});
+    capacity_ = capacity;
+  }
   [[nodiscard]] std::size_t size() const noexcept { return size_; }
   [[nodiscard]] bool empty() const noexcept { return size_ == 0; }
-  [[nodiscard]] bool full() const noexcept { return size_ == buf_.size(); }
+  [[nodiscard]] bool full() const noexcept { return size_ == capacity_; }
   [[nodiscard]] const T& front() const noexcept { return buf_[head_]; }
-  //! False (and nothing stored) when full.
-  [[nodiscard]] bool push(const T& v) noexcept {
-    if (full()) return false;
+  //! The new last element, to be filled in place (no temporary: a frame is ~90 bytes, and
+  //! one built on the stack and copied stalled store forwarding); null (nothing added) when full.
+  [[nodiscard]] T* push_slot() noexcept {
+    if (full()) return nullptr;
     std::size_t i = head_ + size_;
-    if (i >= buf_.size()) i -= buf_.size();
-    buf_[i] = v;
+    if (i >= capacity_) i -= capacity_;
     ++size_;
-    return true;
+    return &buf_[i];
   }
   void pop() noexcept {
-    if (++head_ == buf_.size()) head_ = 0;
+    if (++head_ == capacity_) head_ = 0;
     --size_;
   }
 
  private:
   std::vector<T> buf_;
+  std::size_t capacity_ = 0;  //!< buf_.size(), kept (the size of T is not a power of two)
   std::size_t head_ = 0;
   std::size_t size_ = 0;
 };
@@ -78,12 +82,15 @@ struct SimPortState {
   bool one_shot = false;
 
   void push_rx(std::uint8_t iface, const CanFrame& f, std::int64_t t_ns, bool echo) noexcept {
-    RxFrame r;
-    r.frame = f;
-    r.t_ns = t_ns;
-    r.iface = iface;
-    r.tx_echo = echo;
-    if (!rx.push(r)) ++ifaces[iface].counters.rx_dropped;
+    RxFrame* r = rx.push_slot();
+    if (r == nullptr) {
+      ++ifaces[iface].counters.rx_dropped;
+      return;
+    }
+    r->frame = f;
+    r->t_ns = t_ns;
+    r->iface = iface;
+    r->tx_echo = echo;
   }
 };
 
@@ -106,6 +113,7 @@ struct BusState {
   bool current_lost = false;    //!< the frame on the bus reaches no receiver
   bool force_error = false;     //!< inject_bus_error() pending
   std::size_t pending = 0;      //!< frames in all TX queues of this bus
+  std::int64_t next_ns = kSimNever;  //!< next_event() as advance_to last computed it [ns]
 
   [[nodiscard]] std::int64_t next_event() const noexcept {
     switch (phase) {
@@ -263,10 +271,13 @@ SendResult SimPort::send(std::size_t iface, std::span<const CanFrame> frames) no
   const bool fd_bus = bus.config.timing.fd();
   for (std::size_t k = 0; k < frames.size(); ++k) {
     if (!detail::sendable(frames[k], fd_bus)) return {k, BusStatus::kInvalid};
-    if (!ifc.tx.push(detail::TxEntry{frames[k], net_->now_ns})) {
+    detail::TxEntry* e = ifc.tx.push_slot();
+    if (e == nullptr) {
       ++ifc.counters.tx_enobufs;
       return {k, BusStatus::kNoBuffers};
     }
+    e->frame = frames[k];
+    e->t_enq_ns = net_->now_ns;
     ++ifc.counters.tx_frames;
     ++bus.pending;
   }
@@ -399,11 +410,14 @@ std::vector<std::size_t> SimNetwork::all_buses() const {
 void SimNetwork::advance_to(std::int64_t t_ns) noexcept {
   if (t_ns < state_->now_ns) return;
   auto& buses = state_->buses;
+  // An event changes only its own bus's next event (a delivery fills RX rings, not TX queues;
+  // nothing is sent in here), so each bus's is computed once and then after its own events.
+  for (auto& b : buses) b->next_ns = b->next_event();
   for (;;) {
     std::int64_t first = kSimNever;
     std::size_t which = buses.size();
     for (std::size_t i = 0; i < buses.size(); ++i) {
-      const std::int64_t e = buses[i]->next_event();
+      const std::int64_t e = buses[i]->next_ns;
       if (e < first) {  // strict: ties go to the lower bus index
         first = e;
         which = i;
@@ -422,6 +436,7 @@ void SimNetwork::advance_to(std::int64_t t_ns) noexcept {
         b.phase = detail::BusState::Phase::kIdle;
         break;
     }
+    b.next_ns = b.next_event();
   }
   state_->now_ns = t_ns;
 }
