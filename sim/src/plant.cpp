@@ -212,8 +212,11 @@ void ElasticPlant::derivative(const PlantState& x, PlantState& dx, bool at_base)
   if (at_base && !(x.q_l == base_.q)) {
     base_.q = x.q_l;
     for (int j = 0; j < kJoints; ++j) {
-      base_.c(j) = std::cos(x.q_l(j));
-      base_.s(j) = std::sin(x.q_l(j));
+      // One angle in a local: the compiler then pairs cos and sin into one sincos call (the
+      // stores into base_ could alias x otherwise, and q_l(j) was loaded twice).
+      const double q = x.q_l(j);
+      base_.c(j) = std::cos(q);
+      base_.s(j) = std::sin(q);
     }
   }
   // Joint torque through the gear (eq. 1, right-hand side of the load equation).
