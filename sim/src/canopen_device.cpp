@@ -81,6 +81,7 @@ CanopenDevice::CanopenDevice(drivers::CanBus& bus, DeviceConfig config, DeviceAp
   heartbeat_obj_ = od_.add(ObjectSpec(co::kProducerHeartbeat, 0, T::kUnsigned16, A::kReadWrite,
                                       "producer heartbeat time [ms]")
                                .init(c.heartbeat_ms));
+  heartbeat_ms_ = c.heartbeat_ms;
   od_.add(ObjectSpec(co::kIdentity, 0, T::kUnsigned8, A::kConst, "identity entries").init(4));
   od_.add(ObjectSpec(co::kIdentity, 1, T::kUnsigned32, A::kReadOnly, "vendor id")
               .init(c.identity.vendor_id));
@@ -254,6 +255,7 @@ void CanopenDevice::boot(BootKind kind) noexcept {
     od_.restore_defaults(0x0000, 0xFFFF);
     app_->reset_application(now_);
   }
+  heartbeat_ms_ = static_cast<std::uint16_t>(od_.get(heartbeat_obj_));
   for (Pdo& p : rpdo_) {
     rebuild_pdo(p);
     p.pending = false;
@@ -578,6 +580,7 @@ std::uint32_t CanopenDevice::check_comm_write(ObjectId id,
 void CanopenDevice::comm_written(ObjectId id) noexcept {
   const ObjectSpec& s = od_.spec(id);
   if (id == heartbeat_obj_) {
+    heartbeat_ms_ = static_cast<std::uint16_t>(od_.get(heartbeat_obj_));
     const std::uint16_t ms = heartbeat_ms();
     heartbeat_next_ns_ = ms > 0 ? after_ms(now_, ms) : kNever;
     return;
@@ -661,10 +664,6 @@ void CanopenDevice::set_error_register(std::uint8_t reg) noexcept {
 
 std::uint8_t CanopenDevice::error_register() const noexcept {
   return static_cast<std::uint8_t>(od_.get(error_register_obj_));
-}
-
-std::uint16_t CanopenDevice::heartbeat_ms() const noexcept {
-  return static_cast<std::uint16_t>(od_.get(heartbeat_obj_));
 }
 
 void CanopenDevice::set_power(bool on) noexcept {

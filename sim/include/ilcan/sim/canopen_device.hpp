@@ -192,7 +192,7 @@ class CanopenDevice final : private SdoWriter {
   [[nodiscard]] NmtState nmt_state() const noexcept { return nmt_; }
   [[nodiscard]] std::uint8_t node_id() const noexcept { return config_.node_id; }
   //! Producer heartbeat time 0x1017 [ms].
-  [[nodiscard]] std::uint16_t heartbeat_ms() const noexcept;
+  [[nodiscard]] std::uint16_t heartbeat_ms() const noexcept { return heartbeat_ms_; }
   //! Time of the last step [ns].
   [[nodiscard]] std::int64_t now_ns() const noexcept { return now_; }
 
@@ -271,6 +271,9 @@ class CanopenDevice final : private SdoWriter {
   NmtState nmt_ = NmtState::kUnknown;
   std::int64_t now_ = 0;                     //!< last step time [ns]
   std::int64_t heartbeat_next_ns_ = kNever;  //!< next heartbeat due [ns]
+  //! 0x1017 [ms], read from the dictionary where it changes (boot, SDO write): every step
+  //! needs it, a dictionary read decodes bytes.
+  std::uint16_t heartbeat_ms_ = 0;
 
   ObjectId error_register_obj_ = kNoObject;
   ObjectId heartbeat_obj_ = kNoObject;
