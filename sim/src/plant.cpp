@@ -177,20 +177,22 @@ void cholesky_solve(const model::JointMatrix& L, JointVector& b) noexcept {
 //! sin δ and 1 − cos δ from their Taylor series (to δ^7 and δ^8: below 1e-18 relative for
 //! |δ| <= 0.05). An RK4 stage moves a joint by h/2·q̇ (≈ 1e-4 rad); a larger step falls back to
 //! cos/sin. Error a few ulp of c0, s0 (sincos: half an ulp); ≈ 4× cheaper than sincos.
+// The series run on all joints at once as array expressions (two joints per SSE2 packet: the six
+// divisions per joint were ~36 serial divsd per stage), the rare large steps are redone after.
 void angles_near(const JointVector& q, const JointVector& q0, const JointVector& c0,
                  const JointVector& s0, JointVector& c, JointVector& s) noexcept {
+  const auto d = (q - q0).array();
+  const JointVector d2 = d * d;
+  const auto e = d2.array();
+  const JointVector sd = d * (1.0 - e / 6.0 * (1.0 - e / 20.0 * (1.0 - e / 42.0)));
+  const JointVector omc = e / 2.0 * (1.0 - e / 12.0 * (1.0 - e / 30.0 * (1.0 - e / 56.0)));
+  c = c0.array() - (c0.array() * omc.array() + s0.array() * sd.array());
+  s = s0.array() + (c0.array() * sd.array() - s0.array() * omc.array());
   for (int j = 0; j < kJoints; ++j) {
-    const double d = q(j) - q0(j);
-    if (std::abs(d) > 0.05) {
+    if (std::abs(q(j) - q0(j)) > 0.05) {
       c(j) = std::cos(q(j));
       s(j) = std::sin(q(j));
-      continue;
     }
-    const double d2 = d * d;
-    const double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-    const double omc = d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
-    c(j) = c0(j) - (c0(j) * omc + s0(j) * sd);
-    s(j) = s0(j) + (c0(j) * sd - s0(j) * omc);
   }
 }
 
