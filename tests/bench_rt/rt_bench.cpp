@@ -10,17 +10,25 @@
 // real-time factor (rtf = simulated / wall time) and the share of wall time in the simulator.
 // Argument: DeviceRig::run_until's device step [µs].
 // Measured (2-core loaded VM, RelWithDebInfo, 2026-12): cycle p50 ≈ 0.6 µs, p99 ≈ 0.9 µs,
-// p99.9 ≈ 15 µs, max 1–16 ms (preemption by the host). Lockstep (Release, 2026-12-15, the
-// quietest of 8 runs; loaded runs are up to 2× slower): rtf ≈ 46× with the 100 µs device step,
-// ≈ 53× with 1 ms (was 33× / 37× in the same runs before the changes below). perf then: ~60 %
-// the plant (ElasticPlant::step: 5 RK4 substeps of CRBA + RNEA + a 6×6 Cholesky, ≈ 12–15 µs
-// CPU per 1 ms), ~5 % SimNetwork::advance_to, ~4 % the bus's exact frame length (byte-table
-// stuffing and CRC; was ~12 % bit by bit), ~10 % the device emulators (DriveEmulator's
-// update_outputs runs on every device step, the object dictionary get/set), ~1 % the controller.
-// What went: KDL's FK/Jacobian/J̇q̇ for the IMU and the tracker (~14 %; RigidBodyDynamics does
-// them now), Eigen's LLT (~9 %), 3 of 4 sincos per RK4 substep, one of 21 rigid-body
-// evaluations per step. An event-driven DeviceRig::run_until (devices stepped only on frames or
-// due timers) gained nothing measurable here.
+// p99.9 ≈ 15 µs, max 1–16 ms (preemption by the host). Lockstep (Release, 2026-12-15; this VM
+// runs in a fast and a slow phase ≈ 1.3× apart as the host loads it, so the old and the new build
+// were run alternately, 8 pairs): 100 µs device step 18.5–20.4 ms per simulated second (rtf
+// 49–54) in the fast phase, 22.9–26.2 ms (rtf 38–44) in the slow one, against 22.1–22.3 and
+// 27.4–30.3 ms before the changes below (paired median 0.80×); 1 ms step 17.6–18.2 / 20.1–23.1 ms
+// against 18.6–18.7 / 20.5–23.3 ms (paired median 0.96×). The 100 µs step now costs about what
+// 1 ms does: the cost is per period. perf now: ~68 % the plant (ElasticPlant::derivative 21 %,
+// CRBA 20 %, RNEA 16 %, libm sincos and exp 5 %: 5 RK4 substeps of CRBA + RNEA + a 6×6
+// Cholesky per 1 ms; BM_PlantStep1ms 11.9–12.1 µs in the fast phase), ~12 % the network
+// (advance_to 4.6 %, exact frame length 4 %, port receive/send 3 %), ~16 % the devices (CANopen
+// step and timers, drive emulator, dictionary), ~2 % the controller.
+// What went (2026-12-15): DriveEmulator's update_outputs on every device step (now only when an
+// input changed: it was ~10 % with the dictionary get/set and llround it does), SimNetwork's scan
+// of every bus per event and frames built on the stack (store-forwarding stalls), a dictionary
+// read of 0x1017 per device step, the plant's angle series one division at a time. Tried and
+// dropped: the CRBA and RNEA written out in scalars (bit-identical, no faster). Earlier: KDL's
+// FK/Jacobian/J̇q̇ for the IMU and the tracker (~14 %), Eigen's LLT (~9 %), 3 of 4 sincos per
+// RK4 substep, one of 21 rigid-body evaluations per step. An event-driven DeviceRig::run_until
+// (devices stepped only on frames or due timers) gained nothing measurable.
 //   ilcan_rt_bench [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 
