@@ -366,15 +366,15 @@ void DriveEmulator::update_outputs() noexcept {
   const double cpr = static_cast<double>(config_.counts_per_rev);
   out_q_rad_ = motor_->position_rad();
   out_w_rad_s_ = motor_->velocity_rad_s();
-  const std::int64_t counts = round_clamp(out_q_rad_ / kTwoPi * cpr,
-                                          std::numeric_limits<std::int64_t>::min() / 2,
-                                          std::numeric_limits<std::int64_t>::max() / 2);
+  const std::int64_t counts =
+      round_clamp(out_q_rad_ / kTwoPi * cpr, std::numeric_limits<std::int64_t>::min() / 2,
+                  std::numeric_limits<std::int64_t>::max() / 2);
   // 0x6064 wraps like a 32-bit encoder counter.
   od.set(position_, static_cast<std::int32_t>(static_cast<std::uint32_t>(
                         static_cast<std::uint64_t>(counts) & 0xFFFFFFFFU)));
-  od.set(velocity_, round_clamp(out_w_rad_s_ / kTwoPi * cpr,
-                                std::numeric_limits<std::int32_t>::min(),
-                                std::numeric_limits<std::int32_t>::max()));
+  od.set(velocity_,
+         round_clamp(out_w_rad_s_ / kTwoPi * cpr, std::numeric_limits<std::int32_t>::min(),
+                     std::numeric_limits<std::int32_t>::max()));
 }
 
 std::uint16_t DriveEmulator::statusword() const noexcept {

@@ -182,8 +182,6 @@ class DriveEmulator final : private DeviceApplication {
   ObjectId torque_actual_ = kNoObject;
 
   double tau_Nm_ = 0.0;                       //!< torque applied until the next event [Nm]
-  double out_q_rad_ = std::numeric_limits<double>::quiet_NaN();    //!< motor angle in 0x6064 [rad]
-  double out_w_rad_s_ = std::numeric_limits<double>::quiet_NaN();  //!< motor speed in 0x606C [rad/s]
   bool limited_ = false;                      //!< target clamped by 0x6072
   bool voltage_ = true;                       //!< main voltage present
   bool braking_ = false;                      //!< quick stop function running
@@ -195,6 +193,9 @@ class DriveEmulator final : private DeviceApplication {
   std::uint16_t boot_fault_code_ = 0;         //!< boot in fault with this EMCY (fault hook)
   bool boot_fault_pending_ = false;           //!< EMCY of the boot fault not sent yet
   bool sticky_fault_ = false;                 //!< fault reset refused (fault hook)
+  //! The motor angle [rad] and speed [rad/s] the actual values were last computed from.
+  double out_q_rad_ = std::numeric_limits<double>::quiet_NaN();
+  double out_w_rad_s_ = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace ilcan::sim
