@@ -273,9 +273,11 @@ void add_study_commands(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
   ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
+  std::ostringstream q_default;  // the help names ilc::kDefaultQCutoffScale, never a copy of it
+  q_default << ilc::kDefaultQCutoffScale[0];
   ex->add_option("--q-cutoff", xa->q_cutoff_scale,
                  "Q-filter cut-off as a multiple of each joint's first anti-resonance: one value "
-                 "for every joint, or six comma separated (default 0.6)")
+                 "for every joint, or six comma separated (default " + q_default.str() + ")")
       ->delimiter(',')
       ->check(CLI::Range(0.05, 5.0));
   ex->add_option("--q-order", xa->q_order, "Butterworth order of the Q filter (2 or 4)")
