@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "ilcan/model/ldlt.hpp"
+#include "joint_rotation.hpp"
 #include "workspace.hpp"  // to_eigen(KDL::Frame)
 
 namespace ilcan::model {
@@ -41,6 +43,13 @@ bool is_revolute(KDL::Joint::JointType t) {
 }
 
 }  // namespace
+
+struct RigidBodyDynamics::Rotations {
+  std::array<detail::JointRotation, kJoints> r;
+  [[nodiscard]] const detail::JointRotation& operator[](std::size_t k) const noexcept {
+    return r[k];
+  }
+};
 
 RigidBodyDynamics::RigidBodyDynamics(const RobotModel& model, double payload_kg) {
   const KDL::Chain& chain = model.chain();
@@ -81,7 +90,8 @@ RigidBodyDynamics::RigidBodyDynamics(const RobotModel& model, double payload_kg)
     if (o_L.norm() > 1e-9 * (1.0 + X0.translation().norm())) {
       fail(model, "joint '" + joint.getName() +
                       "': the axis must pass through the segment frame's origin, found an "
-                      "offset of " + std::to_string(o_L.norm()) + " m");
+                      "offset of " +
+                      std::to_string(o_L.norm()) + " m");
     }
     const Vector3d a = X0.linear().transpose() * a_P;
     const Isometry3d T = X_acc * X0;
@@ -91,14 +101,25 @@ RigidBodyDynamics::RigidBodyDynamics(const RobotModel& model, double payload_kg)
     J.A = T.linear() * J.a * J.a.transpose();
     J.B = T.linear() - J.A;
     J.C = T.linear() * skew(J.a);
+    J.axis = -1;
+    if (T.linear() == Matrix3d::Identity()) {
+      for (int i = 0; i < 3; ++i) {
+        const bool unit =
+            std::abs(J.a(i)) == 1.0 && J.a((i + 1) % 3) == 0.0 && J.a((i + 2) % 3) == 0.0;
+        if (unit) {
+          J.axis = i;
+          J.sign = J.a(i);
+        }
+      }
+    }
     Body& b = bodies_[static_cast<std::size_t>(k)];
     b = Body{};
     add_mass(b, in.mass, in.p_LC, in.I_C_L);
     X_acc = Isometry3d::Identity();
   }
   if (k != kJoints - 1) {
-    fail(model, "expected " + std::to_string(kJoints) + " movable joints, found " +
-                    std::to_string(k + 1));
+    fail(model,
+         "expected " + std::to_string(kJoints) + " movable joints, found " + std::to_string(k + 1));
   }
   p_BE_ = X_acc.translation();  // the chain's tip E in the last body frame
   R_BE_ = X_acc.linear();
@@ -119,20 +140,20 @@ void RigidBodyDynamics::set_payload(double payload_kg) {
   add_mass(bodies_.back(), payload_kg, p_BE_, Matrix3d::Zero());
 }
 
-void RigidBodyDynamics::rotations(const JointVector& q, Rotations& R) const noexcept {
-  for (int k = 0; k < kJoints; ++k) {
-    const Joint& J = joints_[static_cast<std::size_t>(k)];
-    const double c = std::cos(q(k));
-    const double s = std::sin(q(k));
-    R[static_cast<std::size_t>(k)].noalias() = J.A + c * J.B + s * J.C;
-  }
-}
-
 void RigidBodyDynamics::rotations(const JointVector& cos_q, const JointVector& sin_q,
                                   Rotations& R) const noexcept {
-  for (int k = 0; k < kJoints; ++k) {
-    const Joint& J = joints_[static_cast<std::size_t>(k)];
-    R[static_cast<std::size_t>(k)].noalias() = J.A + cos_q(k) * J.B + sin_q(k) * J.C;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(kJoints); ++k) {
+    const Joint& J = joints_[k];
+    detail::JointRotation& r = R.r[k];
+    const double c = cos_q(static_cast<int>(k));
+    const double s = sin_q(static_cast<int>(k));
+    r.axis = J.axis;
+    if (J.axis >= 0) {
+      r.c = c;
+      r.s = J.sign * s;
+    } else {
+      r.R.noalias() = J.A + c * J.B + s * J.C;
+    }
   }
 }
 
@@ -152,12 +173,12 @@ void RigidBodyDynamics::rnea(const Rotations& R, const JointVector& qd, const Jo
     const Body& b = bodies_[k];
     const Vector3d& p = J.p;
     const Vector3d a_o = a_p + wd_p.cross(p) + w_p.cross(w_p.cross(p));
-    const Vector3d w_in = R[k].transpose() * w_p;  // parent's ω in B_k
+    const Vector3d w_in = R[k].apply_transpose(w_p);  // parent's ω in B_k
     const Vector3d wqd = J.a * qd(static_cast<int>(k));
-    Vector3d wd = R[k].transpose() * wd_p + w_in.cross(wqd);
+    Vector3d wd = R[k].apply_transpose(wd_p) + w_in.cross(wqd);
     if (qdd != nullptr) wd += J.a * (*qdd)(static_cast<int>(k));
     const Vector3d w = w_in + wqd;
-    const Vector3d a = R[k].transpose() * a_o;
+    const Vector3d a = R[k].apply_transpose(a_o);
     const Vector3d Iw = b.I * w;
     f[k] = b.m * a + wd.cross(b.h) + w.cross(w.cross(b.h));
     n[k] = b.I * wd + w.cross(Iw) + b.h.cross(a);
@@ -168,9 +189,9 @@ void RigidBodyDynamics::rnea(const Rotations& R, const JointVector& qd, const Jo
   for (std::size_t k = static_cast<std::size_t>(kJoints); k-- > 0;) {
     tau(static_cast<int>(k)) = joints_[k].a.dot(n[k]);
     if (k > 0) {
-      const Vector3d fP = R[k] * f[k];
+      const Vector3d fP = R[k].apply(f[k]);
       f[k - 1] += fP;
-      n[k - 1] += R[k] * n[k] + joints_[k].p.cross(fP);
+      n[k - 1] += R[k].apply(n[k]) + joints_[k].p.cross(fP);
     }
   }
 }
@@ -184,12 +205,12 @@ void RigidBodyDynamics::crba(const Rotations& R, JointMatrix& M) const noexcept 
   for (std::size_t k = static_cast<std::size_t>(kJoints) - 1; k > 0; --k) {
     const Body& b = c[k];
     const Vector3d& p = joints_[k].p;
-    const Vector3d hR = R[k] * b.h;
+    const Vector3d hR = R[k].apply(b.h);
     Body& P = c[k - 1];
     const Matrix3d ph = p * hR.transpose();
-    P.I.noalias() += R[k] * b.I * R[k].transpose();
-    P.I += (2.0 * p.dot(hR) + b.m * p.squaredNorm()) * Matrix3d::Identity() - ph -
-           ph.transpose() - b.m * (p * p.transpose());
+    P.I += R[k].conjugate(b.I);
+    P.I += (2.0 * p.dot(hR) + b.m * p.squaredNorm()) * Matrix3d::Identity() - ph - ph.transpose() -
+           b.m * (p * p.transpose());
     P.h += hR + b.m * p;
     P.m += b.m;
   }
@@ -200,8 +221,8 @@ void RigidBodyDynamics::crba(const Rotations& R, JointMatrix& M) const noexcept 
     const int ii = static_cast<int>(i);
     M(ii, ii) = a.dot(n);
     for (std::size_t j = i; j-- > 0;) {
-      const Vector3d fP = R[j + 1] * f;
-      n = R[j + 1] * n + joints_[j + 1].p.cross(fP);
+      const Vector3d fP = R[j + 1].apply(f);
+      n = R[j + 1].apply(n) + joints_[j + 1].p.cross(fP);
       f = fP;
       const int jj = static_cast<int>(j);
       M(jj, ii) = M(ii, jj) = joints_[j].a.dot(n);
@@ -254,6 +275,18 @@ void RigidBodyDynamics::mass_matrix_and_bias(const JointVector& cos_q, const Joi
   rnea(R, qd, nullptr, gravity, h);
 }
 
+void RigidBodyDynamics::factored_mass_matrix_and_bias(const JointVector& cos_q,
+                                                      const JointVector& sin_q,
+                                                      const JointVector& qd, bool gravity,
+                                                      JointMatrix& LDLt,
+                                                      JointVector& h) const noexcept {
+  Rotations R;
+  rotations(cos_q, sin_q, R);
+  crba(R, LDLt);
+  ldlt_in_place(LDLt);
+  rnea(R, qd, nullptr, gravity, h);
+}
+
 void RigidBodyDynamics::last_body_motion(const Rotations& R, const JointVector& qd,
                                          const JointVector& qdd, Vector3d& w, Vector3d& wd,
                                          Vector3d& a) const noexcept {
@@ -263,22 +296,45 @@ void RigidBodyDynamics::last_body_motion(const Rotations& R, const JointVector& 
   for (std::size_t k = 0; k < static_cast<std::size_t>(kJoints); ++k) {
     const Joint& J = joints_[k];
     const Vector3d a_o = a + wd.cross(J.p) + w.cross(w.cross(J.p));
-    const Vector3d w_in = R[k].transpose() * w;
+    const Vector3d w_in = R[k].apply_transpose(w);
     const Vector3d wqd = J.a * qd(static_cast<int>(k));
-    wd = R[k].transpose() * wd + w_in.cross(wqd) + J.a * qdd(static_cast<int>(k));
+    wd = R[k].apply_transpose(wd) + w_in.cross(wqd) + J.a * qdd(static_cast<int>(k));
     w = w_in + wqd;
-    a = R[k].transpose() * a_o;
+    a = R[k].apply_transpose(a_o);
   }
 }
 
+namespace {
+void cos_sin(const JointVector& q, JointVector& c, JointVector& s) noexcept {
+  for (int k = 0; k < kJoints; ++k) {
+    const double qk = q(k);  // one local: cos and sin pair into one sincos call
+    c(k) = std::cos(qk);
+    s(k) = std::sin(qk);
+  }
+}
+}  // namespace
+
+void RigidBodyDynamics::rotations(const JointVector& q, Rotations& R) const noexcept {
+  JointVector c, s;
+  cos_sin(q, c, s);
+  rotations(c, s, R);
+}
+
 Isometry3d RigidBodyDynamics::pose_WE(const JointVector& q) const noexcept {
+  JointVector c, s;
+  cos_sin(q, c, s);
+  return pose_WE(c, s);
+}
+
+Isometry3d RigidBodyDynamics::pose_WE(const JointVector& cos_q,
+                                      const JointVector& sin_q) const noexcept {
   Rotations R;
-  rotations(q, R);
+  rotations(cos_q, sin_q, R);
   Matrix3d R_WB = Matrix3d::Identity();
   Vector3d p_WB = Vector3d::Zero();
   for (std::size_t k = 0; k < static_cast<std::size_t>(kJoints); ++k) {
     p_WB += R_WB * joints_[k].p;
-    R_WB = R_WB * R[k];
+    R_WB = R[k].right_multiply(R_WB);
   }
   Isometry3d X = Isometry3d::Identity();
   X.linear() = R_WB * R_BE_;
@@ -288,8 +344,16 @@ Isometry3d RigidBodyDynamics::pose_WE(const JointVector& q) const noexcept {
 
 Vector3d RigidBodyDynamics::specific_force_S(const JointVector& q, const JointVector& qd,
                                              const JointVector& qdd) const noexcept {
+  JointVector c, s;
+  cos_sin(q, c, s);
+  return specific_force_S(c, s, qd, qdd);
+}
+
+Vector3d RigidBodyDynamics::specific_force_S(const JointVector& cos_q, const JointVector& sin_q,
+                                             const JointVector& qd,
+                                             const JointVector& qdd) const noexcept {
   Rotations R;
-  rotations(q, R);
+  rotations(cos_q, sin_q, R);
   Vector3d w, wd, a;
   last_body_motion(R, qd, qdd, w, wd, a);
   // S rides on the last body: a_S = a_B + ω̇ × p_BS + ω × (ω × p_BS), −g_W already in a_B.
@@ -298,11 +362,18 @@ Vector3d RigidBodyDynamics::specific_force_S(const JointVector& q, const JointVe
 
 Vector3d RigidBodyDynamics::angular_velocity_S(const JointVector& q,
                                                const JointVector& qd) const noexcept {
+  JointVector c, s;
+  cos_sin(q, c, s);
+  return angular_velocity_S(c, s, qd);
+}
+
+Vector3d RigidBodyDynamics::angular_velocity_S(const JointVector& cos_q, const JointVector& sin_q,
+                                               const JointVector& qd) const noexcept {
   Rotations R;
-  rotations(q, R);
+  rotations(cos_q, sin_q, R);
   Vector3d w = Vector3d::Zero();
   for (std::size_t k = 0; k < static_cast<std::size_t>(kJoints); ++k)
-    w = R[k].transpose() * w + joints_[k].a * qd(static_cast<int>(k));
+    w = R[k].apply_transpose(w) + joints_[k].a * qd(static_cast<int>(k));
   return R_BS_.transpose() * w;
 }
 

@@ -11,6 +11,7 @@
 
 #include "ilcan/model/dynamics.hpp"
 #include "ilcan/model/kinematics.hpp"
+#include "ilcan/model/ldlt.hpp"
 
 namespace ilcan::sim {
 namespace {
@@ -142,37 +143,6 @@ JointVector ElasticPlant::joint_torque() const noexcept {
 
 namespace {
 
-//! M = L Lᵀ in place for a symmetric positive-definite M: L in the lower triangle, its diagonal
-//! stored inverted (the solve multiplies). Fixed 6×6 and unrolled by the compiler: ≈ 3× less
-//! than Eigen::LLT's general loop, which was ~9 % of a lockstep run.
-void cholesky_in_place(model::JointMatrix& M) noexcept {
-  for (int j = 0; j < kJoints; ++j) {
-    double d = M(j, j);
-    for (int k = 0; k < j; ++k) d -= M(j, k) * M(j, k);
-    const double inv = 1.0 / std::sqrt(d);
-    M(j, j) = inv;
-    for (int i = j + 1; i < kJoints; ++i) {
-      double s = M(i, j);
-      for (int k = 0; k < j; ++k) s -= M(i, k) * M(j, k);
-      M(i, j) = s * inv;
-    }
-  }
-}
-
-//! Solves L Lᵀ x = b in place, L from cholesky_in_place.
-void cholesky_solve(const model::JointMatrix& L, JointVector& b) noexcept {
-  for (int i = 0; i < kJoints; ++i) {
-    double s = b(i);
-    for (int k = 0; k < i; ++k) s -= L(i, k) * b(k);
-    b(i) = s * L(i, i);
-  }
-  for (int i = kJoints; i-- > 0;) {
-    double s = b(i);
-    for (int k = i + 1; k < kJoints; ++k) s -= L(k, i) * b(k);
-    b(i) = s * L(i, i);
-  }
-}
-
 //! cos and sin of q = q0 + δ from c0 = cos q0, s0 = sin q0 by the addition theorem, with
 //! sin δ and 1 − cos δ from their Taylor series (to δ^7 and δ^8: below 1e-18 relative for
 //! |δ| <= 0.05). An RK4 stage moves a joint by h/2·q̇ (≈ 1e-4 rad); a larger step falls back to
@@ -226,7 +196,29 @@ void ElasticPlant::derivative(const PlantState& x, PlantState& dx, bool at_base)
                             p_.joint_damping.cwiseProduct(x.qd_m.cwiseProduct(iN) - x.qd_l);
   const JointVector u = u_cmd_.cwiseMax(-p_.torque_limit).cwiseMin(p_.torque_limit);
 
-  // Motor side: M_m θ̈ = u − τ_J/N − D_m θ̇ − F_mc tanh(θ̇ / (N v_l)).
+  // Load side: M q̈ = τ_J + Jᵀ f_ext − C q̇ − G − D_l q̇ − F_lc tanh(q̇ / v_l). The payload (a point
+  // mass m at E's origin: m J̄ᵀJ̄ in M, m J̄ᵀ (J̄̇ q̇ − g_W) in C q̇ + G) is one of rbd_'s bodies.
+  // Everything but τ_J and the wrench depends on (q_l, q̇_l) only: kept for the last state
+  // evaluated, so the first RK4 stage of a step reuses the evaluation that ended the previous
+  // step (set-points change between steps, the load state does not).
+  if (!(rigid_.valid && x.q_l == rigid_.q_l && x.qd_l == rigid_.qd_l)) {
+    JointVector h;  // C q̇ + G
+    if (at_base) {
+      rbd_.factored_mass_matrix_and_bias(base_.c, base_.s, x.qd_l, p_.gravity, rigid_.L, h);
+    } else {
+      JointVector c, s;
+      angles_near(x.q_l, base_.q, base_.c, base_.s, c, s);
+      rbd_.factored_mass_matrix_and_bias(c, s, x.qd_l, p_.gravity, rigid_.L, h);
+    }
+    rigid_.rhs = -h - p_.load_damping.cwiseProduct(x.qd_l);
+    for (int j = 0; j < kJoints; ++j)
+      rigid_.rhs(j) -= p_.load_coulomb(j) * smooth_sign(x.qd_l(j) * inv_vs_);
+    rigid_.q_l = x.q_l;
+    rigid_.qd_l = x.qd_l;
+    rigid_.valid = true;
+  }
+  // Motor side: M_m θ̈ = u − τ_J/N − D_m θ̇ − F_mc tanh(θ̇ / (N v_l)). After the rigid terms and
+  // before the solve, which do not depend on it: its exp calls overlap their chains.
   for (int j = 0; j < kJoints; ++j) {
     const double w = x.qd_m(j);
     const double fric = p_.motor_coulomb(j) * smooth_sign(w * inv_motor_vs_(j));
@@ -236,31 +228,9 @@ void ElasticPlant::derivative(const PlantState& x, PlantState& dx, bool at_base)
   }
   dx.q_m = x.qd_m;
 
-  // Load side: M q̈ = τ_J + Jᵀ f_ext − C q̇ − G − D_l q̇ − F_lc tanh(q̇ / v_l). The payload (a point
-  // mass m at E's origin: m J̄ᵀJ̄ in M, m J̄ᵀ (J̄̇ q̇ − g_W) in C q̇ + G) is one of rbd_'s bodies.
-  // Everything but τ_J and the wrench depends on (q_l, q̇_l) only: kept for the last state
-  // evaluated, so the first RK4 stage of a step reuses the evaluation that ended the previous
-  // step (set-points change between steps, the load state does not).
-  if (!(rigid_.valid && x.q_l == rigid_.q_l && x.qd_l == rigid_.qd_l)) {
-    JointVector h;  // C q̇ + G
-    if (at_base) {
-      rbd_.mass_matrix_and_bias(base_.c, base_.s, x.qd_l, p_.gravity, rigid_.L, h);
-    } else {
-      JointVector c, s;
-      angles_near(x.q_l, base_.q, base_.c, base_.s, c, s);
-      rbd_.mass_matrix_and_bias(c, s, x.qd_l, p_.gravity, rigid_.L, h);
-    }
-    cholesky_in_place(rigid_.L);
-    rigid_.rhs = -h - p_.load_damping.cwiseProduct(x.qd_l);
-    for (int j = 0; j < kJoints; ++j)
-      rigid_.rhs(j) -= p_.load_coulomb(j) * smooth_sign(x.qd_l(j) * inv_vs_);
-    rigid_.q_l = x.q_l;
-    rigid_.qd_l = x.qd_l;
-    rigid_.valid = true;
-  }
   JointVector rhs = tau_J + rigid_.rhs;
   if (!f_ext_W_.isZero(0.0)) rhs += model::jacobian_WE(model_, ws_, x.q_l).transpose() * f_ext_W_;
-  cholesky_solve(rigid_.L, rhs);
+  model::ldlt_solve(rigid_.L, rhs);
   dx.qd_l = rhs;
   dx.q_l = x.qd_l;
   qdd_l_ = dx.qd_l;
@@ -340,15 +310,16 @@ double ElasticPlant::highest_mode_hz() {
 }
 
 // The sensors go through rbd_'s joint rotations, not KDL's solvers (those were ~14 % of a
-// lockstep run: the IMU is sampled every control period).
+// lockstep run: the IMU is sampled every control period), from the cos/sin of the state's load
+// angles that the last derivative() at the state kept in base_ (set_state and step end on one).
 model::Vector3d ElasticPlant::imu_specific_force_S() noexcept {
-  return rbd_.specific_force_S(x_.q_l, x_.qd_l, qdd_l_);
+  return rbd_.specific_force_S(base_.c, base_.s, x_.qd_l, qdd_l_);
 }
 
 model::Vector3d ElasticPlant::imu_angular_velocity_S() noexcept {
-  return rbd_.angular_velocity_S(x_.q_l, x_.qd_l);
+  return rbd_.angular_velocity_S(base_.c, base_.s, x_.qd_l);
 }
 
-model::Isometry3d ElasticPlant::tcp_pose_WE() noexcept { return rbd_.pose_WE(x_.q_l); }
+model::Isometry3d ElasticPlant::tcp_pose_WE() noexcept { return rbd_.pose_WE(base_.c, base_.s); }
 
 }  // namespace ilcan::sim

@@ -62,6 +62,11 @@ class RigidBodyDynamics {
   void mass_matrix_and_bias(const JointVector& cos_q, const JointVector& sin_q,
                             const JointVector& qd, bool gravity, JointMatrix& M,
                             JointVector& h) const noexcept;
+  //! The same with M factored in place as L D Lᵀ (ldlt.hpp) between the two passes, where its
+  //! chain of divisions overlaps the bias pass: what the plant's forward dynamics needs.
+  void factored_mass_matrix_and_bias(const JointVector& cos_q, const JointVector& sin_q,
+                                     const JointVector& qd, bool gravity, JointMatrix& LDLt,
+                                     JointVector& h) const noexcept;
 
   // Sensors of the simulator, through the same joint rotations (not KDL's solvers: ≈ 20× less;
   // tests/model/rigid_body_dynamics_test.cpp checks them against kinematics.hpp).
@@ -74,12 +79,20 @@ class RigidBodyDynamics {
   //! Angular velocity of S in S [rad/s].
   [[nodiscard]] Vector3d angular_velocity_S(const JointVector& q,
                                             const JointVector& qd) const noexcept;
+  //! The three sensors from cos q and sin q instead of q (the plant keeps them for its state).
+  [[nodiscard]] Isometry3d pose_WE(const JointVector& cos_q,
+                                   const JointVector& sin_q) const noexcept;
+  [[nodiscard]] Vector3d specific_force_S(const JointVector& cos_q, const JointVector& sin_q,
+                                          const JointVector& qd,
+                                          const JointVector& qdd) const noexcept;
+  [[nodiscard]] Vector3d angular_velocity_S(const JointVector& cos_q, const JointVector& sin_q,
+                                            const JointVector& qd) const noexcept;
 
   //! One lumped body: mass properties about its frame's origin, in its frame's axes.
   struct Body {
-    double m = 0;                      //!< mass [kg]
-    Vector3d h{0, 0, 0};               //!< first moment m p_BC [kg m]
-    Matrix3d I{Matrix3d::Zero()};      //!< rotational inertia about B's origin [kg m^2]
+    double m = 0;                  //!< mass [kg]
+    Vector3d h{0, 0, 0};           //!< first moment m p_BC [kg m]
+    Matrix3d I{Matrix3d::Zero()};  //!< rotational inertia about B's origin [kg m^2]
   };
   //! The lumped body of movable joint k, payload included for the last one (for tests).
   [[nodiscard]] const Body& body(int k) const noexcept {
@@ -95,9 +108,13 @@ class RigidBodyDynamics {
     Matrix3d C{Matrix3d::Zero()};  //!< R_T [a]×
     Vector3d p{0, 0, 0};           //!< origin of B_k in B_(k-1) [m]
     Vector3d a{0, 0, 1};           //!< joint axis in B_k (unit)
+    //! Elementary joint (T_k's rotation exactly 1, a = σ e_i exactly: every joint of a
+    //! ROS-Industrial URDF): i, else −1. Its rotation is then one by σ q about e_i.
+    int axis = -1;
+    double sign = 1.0;  //!< σ
   };
-  //! Rotations R_{B(k-1)B(k)}(q_k) of every joint.
-  using Rotations = std::array<Matrix3d, kJoints>;
+  //! Rotations R_{B(k-1)B(k)}(q_k) of every joint (defined in the .cpp).
+  struct Rotations;
 
   void rotations(const JointVector& q, Rotations& R) const noexcept;
   void rotations(const JointVector& cos_q, const JointVector& sin_q, Rotations& R) const noexcept;

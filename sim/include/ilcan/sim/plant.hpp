@@ -21,7 +21,7 @@
 // ωh ≈ 0.04 at 5 kHz; the tanh friction slope F_c/(v_s M) stays ≤ ~1600 1/s (joint 6 load
 // side), h·1600 ≈ 0.3, inside RK4's real-axis limit. highest_mode_hz() recomputes the mode for
 // any parameters. Cost: four rigid-body evaluations per substep: M and C q̇ + G (payload folded
-// in) by model::RigidBodyDynamics, the fast path, and a fixed 6×6 Cholesky; the first stage of
+// in) by model::RigidBodyDynamics, the fast path, and a fixed 6×6 L D Lᵀ; the first stage of
 // a step reuses the evaluation that ended the previous one (same load state); KDL's J_WE only
 // while a wrench is applied.
 // Lifecycle: construct (allocates the model workspace once, throws on bad input), then
@@ -176,10 +176,11 @@ class ElasticPlant {
     bool valid = false;
     JointVector q_l = JointVector::Zero();                  //!< where they were evaluated [rad]
     JointVector qd_l = JointVector::Zero();                 //!< [rad/s]
-    model::JointMatrix L = model::JointMatrix::Identity();  //!< Cholesky factor of M(q_l)
+    model::JointMatrix L = model::JointMatrix::Identity();  //!< L D Lᵀ of M(q_l), as ldlt_in_place
     JointVector rhs = JointVector::Zero();  //!< −C q̇ − G − D_l q̇ − F_lc tanh(q̇/v_l) [Nm]
   } rigid_;
-  //! cos and sin of the load angles at the current substep's start.
+  //! cos and sin of the load angles at the current substep's start; between steps, of the state
+  //! (set_state and step end on a derivative() there): the sensors read them.
   struct BaseAngles {
     JointVector q = JointVector::Constant(std::numeric_limits<double>::quiet_NaN());  //!< [rad]
     JointVector c = JointVector::Ones();
