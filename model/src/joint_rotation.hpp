@@ -66,10 +66,20 @@ Matrix3d right_multiply_e(double c, double s, const Matrix3d& X) noexcept {  // 
 }
 
 struct JointRotation {
-  int axis = -1;   //!< axis of an elementary joint; −1: general (R below)
-  double c = 1.0;  //!< cos q
-  double s = 0.0;  //!< σ sin q
-  Matrix3d R;      //!< general joints only
+  int axis = -1;      //!< axis of an elementary joint; −1: general (R below)
+  double c = 1.0;     //!< cos q
+  double s = 0.0;     //!< σ sin q
+  double sign = 1.0;  //!< σ of an elementary joint
+  Matrix3d R;         //!< general joints only
+
+  //! aᵀ v for the joint's axis a (σ v_i for an elementary one: what the dot product gives).
+  [[nodiscard]] double axis_dot(const Vector3d& a, const Vector3d& v) const noexcept {
+    return axis >= 0 ? sign * v(axis) : a.dot(v);
+  }
+  //! X a for the joint's axis a (σ X e_i for an elementary one).
+  [[nodiscard]] Vector3d times_axis(const Matrix3d& X, const Vector3d& a) const noexcept {
+    return axis >= 0 ? Vector3d(sign * X.col(axis)) : Vector3d(X * a);
+  }
 
   //! R v
   [[nodiscard]] Vector3d apply(const Vector3d& v) const noexcept {

@@ -138,6 +138,13 @@ void RigidBodyDynamics::set_payload(double payload_kg) {
   payload_kg_ = payload_kg;
   bodies_.back() = last_without_payload_;
   add_mass(bodies_.back(), payload_kg, p_BE_, Matrix3d::Zero());
+  double m = 0.0;  // mass of the subtree of k
+  for (std::size_t k = static_cast<std::size_t>(kJoints); k-- > 0;) {
+    m += bodies_[k].m;
+    const Vector3d& p = joints_[k].p;
+    subtree_[k].mp = m * p;
+    subtree_[k].shift = m * (p.squaredNorm() * Matrix3d::Identity() - p * p.transpose());
+  }
 }
 
 void RigidBodyDynamics::rotations(const JointVector& cos_q, const JointVector& sin_q,
@@ -148,6 +155,7 @@ void RigidBodyDynamics::rotations(const JointVector& cos_q, const JointVector& s
     const double c = cos_q(static_cast<int>(k));
     const double s = sin_q(static_cast<int>(k));
     r.axis = J.axis;
+    r.sign = J.sign;
     if (J.axis >= 0) {
       r.c = c;
       r.s = J.sign * s;
@@ -187,7 +195,7 @@ void RigidBodyDynamics::rnea(const Rotations& R, const JointVector& qd, const Jo
     a_p = a;
   }
   for (std::size_t k = static_cast<std::size_t>(kJoints); k-- > 0;) {
-    tau(static_cast<int>(k)) = joints_[k].a.dot(n[k]);
+    tau(static_cast<int>(k)) = R[k].axis_dot(joints_[k].a, n[k]);
     if (k > 0) {
       const Vector3d fP = R[k].apply(f[k]);
       f[k - 1] += fP;
@@ -198,7 +206,8 @@ void RigidBodyDynamics::rnea(const Rotations& R, const JointVector& qd, const Jo
 
 // Composite rigid-body algorithm. Composite inertia of the subtree of k about B_k's origin,
 // moved to the parent (R, p): h' = R h + m p,
-//   I' = R I Rᵀ + 2 (p·Rh) 1 − p (Rh)ᵀ − (Rh) pᵀ + m (|p|² 1 − p pᵀ).
+//   I' = R I Rᵀ + 2 (p·Rh) 1 − p (Rh)ᵀ − (Rh) pᵀ + m (|p|² 1 − p pᵀ),
+// m p and the last term constant (subtree_).
 // Unit motion of joint i: momentum (a_i × h_i, I_i a_i), carried down like a force; M_ji = a_jᵀ n.
 void RigidBodyDynamics::crba(const Rotations& R, JointMatrix& M) const noexcept {
   std::array<Body, kJoints> c = bodies_;
@@ -209,15 +218,13 @@ void RigidBodyDynamics::crba(const Rotations& R, JointMatrix& M) const noexcept 
     Body& P = c[k - 1];
     const Matrix3d ph = p * hR.transpose();
     P.I += R[k].conjugate(b.I);
-    P.I += (2.0 * p.dot(hR) + b.m * p.squaredNorm()) * Matrix3d::Identity() - ph - ph.transpose() -
-           b.m * (p * p.transpose());
-    P.h += hR + b.m * p;
-    P.m += b.m;
+    P.I += (2.0 * p.dot(hR)) * Matrix3d::Identity() - ph - ph.transpose() + subtree_[k].shift;
+    P.h += hR + subtree_[k].mp;
   }
   for (std::size_t i = 0; i < static_cast<std::size_t>(kJoints); ++i) {
     const Vector3d& a = joints_[i].a;
     Vector3d f = a.cross(c[i].h);
-    Vector3d n = c[i].I * a;
+    Vector3d n = R[i].times_axis(c[i].I, a);
     const int ii = static_cast<int>(i);
     M(ii, ii) = a.dot(n);
     for (std::size_t j = i; j-- > 0;) {
@@ -225,7 +232,7 @@ void RigidBodyDynamics::crba(const Rotations& R, JointMatrix& M) const noexcept 
       n = R[j + 1].apply(n) + joints_[j + 1].p.cross(fP);
       f = fP;
       const int jj = static_cast<int>(j);
-      M(jj, ii) = M(ii, jj) = joints_[j].a.dot(n);
+      M(jj, ii) = M(ii, jj) = R[j].axis_dot(joints_[j].a, n);
     }
   }
 }

@@ -127,7 +127,14 @@ class RigidBodyDynamics {
                         Vector3d& w, Vector3d& wd, Vector3d& a) const noexcept;
 
   std::array<Joint, kJoints> joints_{};
-  std::array<Body, kJoints> bodies_{};   //!< payload folded into the last one
+  std::array<Body, kJoints> bodies_{};  //!< payload folded into the last one
+  //! What CRBA adds moving the subtree of joint k (mass m, payload included) to its parent that
+  //! does not depend on q: m p_k and m (|p_k|² 1 − p_k p_kᵀ). Set with the payload.
+  struct Subtree {
+    Vector3d mp{0, 0, 0};
+    Matrix3d shift{Matrix3d::Zero()};
+  };
+  std::array<Subtree, kJoints> subtree_{};
   Body last_without_payload_;            //!< bodies_.back() before the payload
   Vector3d p_BE_{0, 0, 0};               //!< E's origin in the last body frame [m]
   Matrix3d R_BE_{Matrix3d::Identity()};  //!< E's axes in the last body frame
