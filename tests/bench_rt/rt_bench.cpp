@@ -10,23 +10,29 @@
 // real-time factor (rtf = simulated / wall time) and the share of wall time in the simulator.
 // Argument: DeviceRig::run_until's device step [µs].
 // Measured (2-core loaded VM, RelWithDebInfo, 2026-12): cycle p50 ≈ 0.6 µs, p99 ≈ 0.9 µs,
-// p99.9 ≈ 15 µs, max 1–16 ms (preemption by the host). Lockstep (Release, 2026-12-15; this VM
-// runs in a fast and a slow phase ≈ 1.3× apart as the host loads it, so the old and the new build
-// were run alternately, 8 pairs): 100 µs device step 18.5–20.4 ms per simulated second (rtf
-// 49–54) in the fast phase, 22.9–26.2 ms (rtf 38–44) in the slow one, against 22.1–22.3 and
-// 27.4–30.3 ms before the changes below (paired median 0.80×); 1 ms step 17.6–18.2 / 20.1–23.1 ms
-// against 18.6–18.7 / 20.5–23.3 ms (paired median 0.96×). The 100 µs step now costs about what
-// 1 ms does: the cost is per period. perf now: ~68 % the plant (ElasticPlant::derivative 21 %,
-// CRBA 20 %, RNEA 16 %, libm sincos and exp 5 %: 5 RK4 substeps of CRBA + RNEA + a 6×6
-// Cholesky per 1 ms; BM_PlantStep1ms 11.9–12.1 µs in the fast phase), ~12 % the network
-// (advance_to 4.6 %, exact frame length 4 %, port receive/send 3 %), ~16 % the devices (CANopen
-// step and timers, drive emulator, dictionary), ~2 % the controller.
-// What went (2026-12-15): DriveEmulator's update_outputs on every device step (now only when an
-// input changed: it was ~10 % with the dictionary get/set and llround it does), SimNetwork's scan
-// of every bus per event and frames built on the stack (store-forwarding stalls), a dictionary
-// read of 0x1017 per device step, the plant's angle series one division at a time. Tried and
-// dropped: the CRBA and RNEA written out in scalars (bit-identical, no faster). Earlier: KDL's
-// FK/Jacobian/J̇q̇ for the IMU and the tracker (~14 %), Eigen's LLT (~9 %), 3 of 4 sincos per
+// p99.9 ≈ 15 µs, max 1–16 ms (preemption by the host). Lockstep (Release; this VM runs in a fast
+// and a slow phase ≈ 1.35× apart as the host loads it, so builds are compared in alternating
+// runs): 100 µs device step, 2026-12-15, 24 pairs: 14.6–15.6 ms per simulated
+// second in the fast phase (rtf 64–68), 19.4–20.7 ms in the slow one (rtf 48–52), against
+// 17.5–18.3 / 22.2–26.3 ms for the build before (paired median 0.85–0.88×); 1 ms step 14.2–19.9
+// ms. perf now: ~70 % the plant (CRBA 19 %, RNEA 18 %, ElasticPlant::derivative 16 % with the
+// L D Lᵀ solve, the factorization 7 %, libm exp and sincos 6 %; BM_PlantStep1ms 8.6–9.3 µs in
+// the fast phase), ~12 % the network (advance_to 4 %, exact frame length 4.6 %, port receive/send
+// 2.6 %), ~10 % the devices, ~4 % the controller.
+// What went (2026-12-15, later): general 3×3 rotation products for joints that are elementary
+// rotations about ±e_i (all six of the shipped URDF: 4 products, not 9, bit-identical); a 6×6
+// LLᵀ with √ and 1/√ per column solved after both passes (now L D Lᵀ between CRBA and RNEA, so
+// its divisions overlap RNEA, and the motor side before the solve); CRBA's q-independent shift
+// terms; the sensors' own sincos (they read the plant's). Tried and dropped: the rotations with
+// run-time indices (1.5× slower: the vectors leave the registers), the axis dot product as a
+// switch (1.35× slower RBD), M⁻¹ formed during RNEA to leave only a product (slower), one sincos
+// per 1 ms step instead of per substep (≈ 2 %, but step(1 ms) would no longer equal five
+// step(0.2 ms)), LTO (no change), -march=x86-64-v3 (the benchmark segfaulted; probably Eigen's
+// alignment against liborocos-kdl built for the baseline ISA, not investigated). Earlier
+// (2026-12-15, before): DriveEmulator's update_outputs on every device step (now only when an input
+// changed), SimNetwork's scan of every bus per event and frames built on the stack, a dictionary
+// read of 0x1017 per device step, the plant's angle series one division at a time; before that:
+// KDL's FK/Jacobian/J̇q̇ for the IMU and the tracker (~14 %), Eigen's LLT (~9 %), 3 of 4 sincos per
 // RK4 substep, one of 21 rigid-body evaluations per step. An event-driven DeviceRig::run_until
 // (devices stepped only on frames or due timers) gained nothing measurable.
 //   ilcan_rt_bench [--benchmark_filter=...]
