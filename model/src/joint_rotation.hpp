@@ -15,7 +15,9 @@ namespace ilcan::model::detail {
 // each result is the same sum of the same two nonzero terms, the dropped terms are exact zeros
 // (checked: the seed-1 study's output was byte-identical). The axis is a template argument, one
 // switch per product, so the indices are constants and the vectors stay in registers (with run-
-// time indices the lockstep ran 1.5× slower). A general joint keeps its matrix.
+// time indices the lockstep ran 1.5× slower). A general joint keeps its matrix. The four switches
+// are written out on purpose: one dispatcher taking generic lambdas made RigidBodyBoth 1.7×
+// slower with g++ 12 -O3 (measured in alternating runs: 688 against 388 ns).
 
 template <int I>
 Vector3d rotate_e(double c, double s, const Vector3d& v) noexcept {  // R v
