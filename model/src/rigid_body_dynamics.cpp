@@ -42,6 +42,15 @@ bool is_revolute(KDL::Joint::JointType t) {
   throw std::invalid_argument("RigidBodyDynamics (" + model.source() + "): " + what);
 }
 
+//! cos q and sin q of every joint.
+void cos_sin(const JointVector& q, JointVector& c, JointVector& s) noexcept {
+  for (int k = 0; k < kJoints; ++k) {
+    const double qk = q(k);  // one local: cos and sin pair into one sincos call
+    c(k) = std::cos(qk);
+    s(k) = std::sin(qk);
+  }
+}
+
 }  // namespace
 
 struct RigidBodyDynamics::Rotations {
@@ -145,6 +154,12 @@ void RigidBodyDynamics::set_payload(double payload_kg) {
     subtree_[k].mp = m * p;
     subtree_[k].shift = m * (p.squaredNorm() * Matrix3d::Identity() - p * p.transpose());
   }
+}
+
+void RigidBodyDynamics::rotations(const JointVector& q, Rotations& R) const noexcept {
+  JointVector c, s;
+  cos_sin(q, c, s);
+  rotations(c, s, R);
 }
 
 void RigidBodyDynamics::rotations(const JointVector& cos_q, const JointVector& sin_q,
@@ -309,22 +324,6 @@ void RigidBodyDynamics::last_body_motion(const Rotations& R, const JointVector& 
     w = w_in + wqd;
     a = R[k].apply_transpose(a_o);
   }
-}
-
-namespace {
-void cos_sin(const JointVector& q, JointVector& c, JointVector& s) noexcept {
-  for (int k = 0; k < kJoints; ++k) {
-    const double qk = q(k);  // one local: cos and sin pair into one sincos call
-    c(k) = std::cos(qk);
-    s(k) = std::sin(qk);
-  }
-}
-}  // namespace
-
-void RigidBodyDynamics::rotations(const JointVector& q, Rotations& R) const noexcept {
-  JointVector c, s;
-  cos_sin(q, c, s);
-  rotations(c, s, R);
 }
 
 Isometry3d RigidBodyDynamics::pose_WE(const JointVector& q) const noexcept {
