@@ -1,11 +1,17 @@
 #include "ilcan/rt/rt_setup.hpp"
 
 #include <alloca.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <unistd.h>
+
+#if defined(__x86_64__)
+#include <xmmintrin.h>
+#endif
 
 #include <cerrno>
 #include <cstdint>
@@ -201,6 +207,116 @@ SetupResult set_cpu_affinity(int cpu) {
   }
   return fail(SetupStatus::kFailed,
               what + " failed (" + errno_text(err) + "); continuing unpinned");
+}
+
+SetupResult set_timer_slack(std::uint64_t slack_ns) {
+  const std::string what = "timer slack " + std::to_string(slack_ns) + " ns";
+  if (slack_ns == 0) {
+    return fail(SetupStatus::kInvalidArgument,
+                what +
+                    ": expected at least 1 ns (0 resets the kernel's default, 50 us); "
+                    "unchanged");
+  }
+  if (::prctl(PR_SET_TIMERSLACK, static_cast<unsigned long>(slack_ns), 0UL, 0UL, 0UL) != 0) {
+    const int err = errno;
+    return fail(SetupStatus::kFailed,
+                what + " refused (" + errno_text(err) + "); sleeps may end up to 50 us late");
+  }
+  return done(what +
+              " set for the calling thread (ignored by the kernel under SCHED_FIFO, "
+              "whose slack is 0)");
+}
+
+SetupResult enable_flush_to_zero() {
+#if defined(__x86_64__)
+  // FTZ (bit 15): denormal results are 0. DAZ (bit 6): denormal inputs are read as 0.
+  constexpr unsigned kFtz = 0x8000U;
+  constexpr unsigned kDaz = 0x0040U;
+  const unsigned before = _mm_getcsr();
+  _mm_setcsr(before | kFtz | kDaz);
+  const unsigned after = _mm_getcsr();
+  if ((after & (kFtz | kDaz)) != (kFtz | kDaz)) {
+    return fail(SetupStatus::kFailed,
+                "flush-to-zero: MXCSR did not keep FTZ|DAZ; denormals "
+                "stay (slow arithmetic near 0 is possible)");
+  }
+  char hex[16];
+  std::snprintf(hex, sizeof hex, "%04X", after);
+  return done(std::string("flush-to-zero: MXCSR FTZ|DAZ set for the calling thread (MXCSR ") + hex +
+              "): denormal results and inputs are 0");
+#else
+  return fail(SetupStatus::kUnsupported,
+              "flush-to-zero: not implemented for this CPU architecture (only x86-64's MXCSR); "
+              "denormals stay (slow arithmetic near 0 is possible)");
+#endif
+}
+
+CpuDmaLatencyHold::CpuDmaLatencyHold(std::int32_t target_us, const char* path) {
+  const std::string what = std::string(path) + " = " + std::to_string(target_us) + " us";
+  const std::string then =
+      "; continuing with the idle states the kernel picks (their exit "
+      "latency adds to wake-ups)";
+  if (target_us < 0) {
+    result_ = fail(SetupStatus::kInvalidArgument,
+                   what + ": expected a target >= 0 us; nothing requested");
+    return;
+  }
+  const int fd = ::open(path, O_WRONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    const std::string why = what + ": cannot open (" + errno_text(err) + "): ";
+    if (err == ENOENT || err == ENODEV || err == ENXIO) {
+      result_ = fail(SetupStatus::kUnsupported,
+                     why +
+                         "missing (a kernel without CPU idle PM QoS, or a container "
+                         "without the device)" +
+                         then);
+    } else if (err == EACCES || err == EPERM || err == EROFS) {
+      result_ = fail(SetupStatus::kNoPrivilege,
+                     why +
+                         "not writable (root-only by default: run as root or give the "
+                         "controller's user write access, e.g. a udev rule)" +
+                         then);
+    } else {
+      result_ = fail(SetupStatus::kFailed, why + "unexpected error" + then);
+    }
+    return;
+  }
+  // The kernel takes a binary s32 (4 bytes) or a hex string; binary, like cyclictest.
+  const std::int32_t value = target_us;
+  const ssize_t n = ::write(fd, &value, sizeof value);
+  if (n != static_cast<ssize_t>(sizeof value)) {
+    const int err = n < 0 ? errno : EIO;
+    ::close(fd);
+    result_ =
+        fail(err == EACCES || err == EPERM ? SetupStatus::kNoPrivilege : SetupStatus::kFailed,
+             what + ": write of the 32-bit target failed (" +
+                 (n < 0 ? errno_text(err) : "short write of " + std::to_string(n) + " bytes") +
+                 ")" + then);
+    return;
+  }
+  fd_ = fd;
+  result_ = done(what + ": held (fd " + std::to_string(fd) +
+                 " open until released; the kernel withdraws the request on close)");
+}
+
+CpuDmaLatencyHold::~CpuDmaLatencyHold() { release(); }
+
+CpuDmaLatencyHold::CpuDmaLatencyHold(CpuDmaLatencyHold&& other) noexcept
+    : fd_(std::exchange(other.fd_, -1)), result_(std::move(other.result_)) {}
+
+CpuDmaLatencyHold& CpuDmaLatencyHold::operator=(CpuDmaLatencyHold&& other) noexcept {
+  if (this != &other) {
+    release();
+    fd_ = std::exchange(other.fd_, -1);
+    result_ = std::move(other.result_);
+  }
+  return *this;
+}
+
+void CpuDmaLatencyHold::release() noexcept {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
 }
 
 }  // namespace ilcan::rt

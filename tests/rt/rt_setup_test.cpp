@@ -3,18 +3,27 @@
 // first (as root: setuid(nobody); RLIMIT_MEMLOCK and RLIMIT_RTPRIO set to 0).
 #include "ilcan/rt/rt_setup.hpp"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <string>
+#include <thread>
+#include <utility>
 
 using namespace ilcan::rt;
 
@@ -219,6 +228,177 @@ TEST(RtSetup, LockMemoryHereEitherWorksOrSaysWhy) {
   ASSERT_EQ(::waitpid(child, &status, 0), child);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0);
+}
+
+// Denormal arithmetic: 1e-300 * 1e-10 = 1e-310 is below DBL_MIN (2.2e-308), a subnormal; with
+// FTZ the product is 0, with DAZ a subnormal operand counts as 0. In a thread of its own: the
+// setting is per thread and must not leak into the test process.
+struct DenormalProbe {
+  bool product_subnormal_before = false;
+  bool product_zero_after = false;
+  bool input_read_as_zero_after = false;
+  bool float_zero_after = false;
+  SetupResult result;
+};
+
+DenormalProbe probe_flush_to_zero() {
+  DenormalProbe p;
+  std::thread th([&p] {
+    volatile double a = 1e-300;
+    volatile double b = 1e-10;
+    const double before = a * b;
+    p.product_subnormal_before = std::fpclassify(before) == FP_SUBNORMAL;
+    p.result = enable_flush_to_zero();
+    const double after = a * b;
+    p.product_zero_after = after == 0.0;
+    volatile double d = 1e-310;  // a subnormal operand, loaded from memory
+    volatile double one = 1.0;
+    p.input_read_as_zero_after = d * one == 0.0;
+    volatile float fa = 1e-30F;
+    volatile float fb = 1e-10F;
+    p.float_zero_after = fa * fb == 0.0F;
+  });
+  th.join();
+  return p;
+}
+
+TEST(RtSetup, FlushToZeroMakesADenormalProductZeroInTheCallingThreadOnly) {
+  const DenormalProbe p = probe_flush_to_zero();
+  EXPECT_TRUE(p.product_subnormal_before) << "1e-300 * 1e-10 should be subnormal by default";
+#if defined(__x86_64__)
+  ASSERT_TRUE(p.result.ok) << p.result.message;
+  EXPECT_EQ(p.result.status, SetupStatus::kOk);
+  EXPECT_NE(p.result.message.find("flush-to-zero: MXCSR FTZ|DAZ set for the calling thread"),
+            std::string::npos)
+      << p.result.message;
+  EXPECT_TRUE(p.product_zero_after) << "FTZ: a denormal result must be 0";
+  EXPECT_TRUE(p.input_read_as_zero_after) << "DAZ: a denormal input must count as 0";
+  EXPECT_TRUE(p.float_zero_after);
+#else
+  EXPECT_FALSE(p.result.ok);
+  EXPECT_EQ(p.result.status, SetupStatus::kUnsupported);
+  EXPECT_NE(p.result.message.find("not implemented for this CPU architecture"), std::string::npos)
+      << p.result.message;
+#endif
+  // This thread still computes the subnormal.
+  volatile double a = 1e-300;
+  volatile double b = 1e-10;
+  EXPECT_EQ(std::fpclassify(a * b), FP_SUBNORMAL);
+}
+
+TEST(RtSetup, TimerSlackIsSetForTheCallingThread) {
+  long got = -1;
+  SetupResult r;
+  std::thread th([&] {
+    r = set_timer_slack(1);
+    got = ::prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0);
+  });
+  th.join();
+  EXPECT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(got, 1);
+  const SetupResult zero = set_timer_slack(0);
+  EXPECT_FALSE(zero.ok);
+  EXPECT_EQ(zero.status, SetupStatus::kInvalidArgument);
+  EXPECT_NE(zero.message.find("expected at least 1 ns"), std::string::npos) << zero.message;
+}
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() /
+          ("ilcan-rtsetup-" + name + "-" + std::to_string(::getpid())))
+      .string();
+}
+
+bool fd_open(int fd) { return ::fcntl(fd, F_GETFD) != -1; }
+
+TEST(RtSetup, CpuDmaLatencyHoldWritesA32BitTargetAndKeepsTheFileOpenUntilReleased) {
+  const std::string path = temp_path("qos");
+  { std::ofstream(path).put('x'); }  // the file exists: the hold writes over it
+  int fd = -1;
+  {
+    CpuDmaLatencyHold hold(0, path.c_str());
+    ASSERT_TRUE(hold.held()) << hold.result().message;
+    EXPECT_TRUE(hold.result().ok);
+    EXPECT_NE(hold.result().message.find(" = 0 us: held (fd "), std::string::npos)
+        << hold.result().message;
+    fd = hold.fd();
+    EXPECT_TRUE(fd_open(fd));
+    std::ifstream in(path, std::ios::binary);
+    std::array<char, 8> bytes{};
+    in.read(bytes.data(), bytes.size());
+    ASSERT_EQ(in.gcount(), 4) << "expected exactly a 32-bit value";
+    std::int32_t v = -1;
+    std::memcpy(&v, bytes.data(), sizeof v);
+    EXPECT_EQ(v, 0);
+    // Moving hands the open file over; the moved-from holder releases nothing.
+    CpuDmaLatencyHold moved(std::move(hold));
+    EXPECT_FALSE(hold.held());  // NOLINT(bugprone-use-after-move): the state after a move
+    EXPECT_EQ(moved.fd(), fd);
+    EXPECT_TRUE(fd_open(fd));
+  }
+  EXPECT_FALSE(fd_open(fd)) << "the destructor must close the file (withdraw the request)";
+  {
+    CpuDmaLatencyHold hold(20, path.c_str());
+    ASSERT_TRUE(hold.held()) << hold.result().message;
+    hold.release();
+    EXPECT_FALSE(hold.held());
+    std::ifstream in(path, std::ios::binary);
+    std::int32_t v = -1;
+    in.read(reinterpret_cast<char*>(&v), sizeof v);
+    EXPECT_EQ(v, 20);
+  }
+  std::remove(path.c_str());
+}
+
+TEST(RtSetup, CpuDmaLatencyHoldSaysWhyWhenTheFileIsMissingOrNotWritable) {
+  const std::string missing = temp_path("no-such-qos");
+  CpuDmaLatencyHold none(0, missing.c_str());
+  EXPECT_FALSE(none.held());
+  EXPECT_FALSE(none.result().ok);
+  EXPECT_EQ(none.result().status, SetupStatus::kUnsupported);
+  EXPECT_TRUE(none.result().warning());
+  EXPECT_NE(none.result().message.find("cannot open (No such file or directory): missing"),
+            std::string::npos)
+      << none.result().message;
+  EXPECT_NE(none.result().message.find("continuing with the idle states the kernel picks"),
+            std::string::npos)
+      << none.result().message;
+
+  const std::string ro = temp_path("ro-qos");
+  { std::ofstream(ro).put('x'); }
+  ASSERT_EQ(::chmod(ro.c_str(), 0400), 0);  // and the child is not root (nobody, if we are)
+  const SetupResult r = unprivileged([&ro] { return CpuDmaLatencyHold(0, ro.c_str()).result(); });
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.status, SetupStatus::kNoPrivilege) << r.message;
+  EXPECT_NE(r.message.find("cannot open (Permission denied): not writable"), std::string::npos)
+      << r.message;
+  std::remove(ro.c_str());
+
+  const CpuDmaLatencyHold negative(-1, missing.c_str());
+  EXPECT_FALSE(negative.held());
+  EXPECT_EQ(negative.result().status, SetupStatus::kInvalidArgument);
+  EXPECT_NE(negative.result().message.find("expected a target >= 0 us"), std::string::npos)
+      << negative.result().message;
+}
+
+// The kernel's own device, where this machine has it: while held, reading it gives the
+// aggregated request, which our 0 forces to 0.
+TEST(RtSetup, CpuDmaLatencyHoldOnTheKernelsDeviceEitherHoldsZeroOrSaysWhy) {
+  CpuDmaLatencyHold hold;
+  std::cout << "here: " << hold.result().message << '\n';
+  if (!hold.held()) {
+    EXPECT_FALSE(hold.result().message.empty());
+    EXPECT_NE(hold.result().message.find("continuing with the idle states the kernel picks"),
+              std::string::npos)
+        << hold.result().message;
+    return;
+  }
+  const int fd = ::open(CpuDmaLatencyHold::kDefaultPath, O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(fd, 0);
+  std::int32_t v = -1;
+  const ssize_t n = ::read(fd, &v, sizeof v);
+  ::close(fd);
+  ASSERT_EQ(n, static_cast<ssize_t>(sizeof v));
+  EXPECT_EQ(v, 0) << "the kernel's aggregated CPU latency request while we hold 0";
 }
 
 }  // namespace
