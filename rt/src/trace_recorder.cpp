@@ -1,36 +1,70 @@
 // The controller's trace writer (trace_recorder.hpp).
 #include "ilcan/rt/trace_recorder.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <stdexcept>
 
 namespace ilcan::rt {
 
 namespace {
+
+//! Formatted lines collected before a write(2) [bytes]: one pass of the writer thread at 1 kHz
+//! is a few kB; a lockstep drain of 64 cycles ≈ 60 kB. Fuller passes write in several pieces.
+constexpr std::size_t kOutBytes = std::size_t{256} * 1024;
+
 std::size_t widest(const std::vector<std::string>& names) {
   std::size_t w = 0;
   for (const auto& n : names) w = std::max(w, n.size());
   return w;
 }
+
+//! strerror without the shared buffer (strerror_r, GNU or XSI flavour).
+[[maybe_unused]] const char* errno_pick(int rc, const char* buf) {
+  return rc == 0 ? buf : "unknown error";
+}
+[[maybe_unused]] const char* errno_pick(const char* msg, const char*) { return msg; }
+std::string errno_text(int err) {
+  char buf[128] = {};
+  return errno_pick(::strerror_r(err, buf, sizeof buf), buf);
+}
+
 }  // namespace
 
 TraceRecorder::TraceRecorder(const std::string& path, std::vector<std::string> iface_names,
                              std::size_t capacity, std::int64_t epoch_ns)
     : path_(path),
       names_(std::move(iface_names)),
+      width_(widest(names_)),
       epoch_ns_(epoch_ns),
       ring_(capacity),
-      writer_(path, widest(names_)),
-      batch_(4096) {
+      batch_(4096),
+      out_(new char[kOutBytes]) {
   if (names_.empty()) throw std::invalid_argument("trace recorder: no interface names");
+  for (const std::string& n : names_) {
+    if (n.empty() || n.size() > drivers::kMaxIfaceName) {
+      throw std::invalid_argument("trace recorder: expected interface names of 1.." +
+                                  std::to_string(drivers::kMaxIfaceName) + " characters, found '" +
+                                  n + "'");
+    }
+  }
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
+    throw std::runtime_error("trace: cannot open '" + path + "' for writing: " + errno_text(errno));
+  }
 }
 
 TraceRecorder::~TraceRecorder() {
   try {
     close();
-  } catch (...) {  // a destructor must not throw; close() reports the error to callers
+  } catch (...) {  // NOLINT(bugprone-empty-catch): a destructor must not throw; close() reports
   }
+  if (fd_ >= 0) ::close(fd_);  // close() threw before closing it
 }
 
 bool TraceRecorder::record(const drivers::RxFrame& f) noexcept {
@@ -42,8 +76,9 @@ bool TraceRecorder::record(const drivers::RxFrame& f) noexcept {
   return true;
 }
 
-void TraceRecorder::write_batch(std::size_t n) {
+void TraceRecorder::format_batch(std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) {
+    if (kOutBytes - out_len_ < drivers::kMaxLogLine) flush_out();
     const drivers::RxFrame& f = batch_[i];
     const std::int64_t t = f.t_ns + epoch_ns_;
     drivers::LogEntry e;
@@ -51,17 +86,36 @@ void TraceRecorder::write_batch(std::size_t n) {
     e.nsec = static_cast<std::uint32_t>(t % 1'000'000'000);
     e.frame = f.frame;
     const std::string& name = f.iface < names_.size() ? names_[f.iface] : names_.back();
-    writer_.write(e, name);
-    ++written_;
+    // Names were checked in the constructor, so format_entry cannot refuse one.
+    out_len_ += drivers::format_entry(e, name, width_, out_.get() + out_len_);
+    ++out_frames_;
   }
 }
 
+void TraceRecorder::flush_out() {
+  std::size_t done = 0;
+  while (done < out_len_) {
+    const ssize_t n = ::write(fd_, out_.get() + done, out_len_ - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error("trace: cannot write '" + path_ + "': " + errno_text(errno));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  out_len_ = 0;
+  written_.fetch_add(out_frames_, std::memory_order_release);
+  out_frames_ = 0;
+}
+
 void TraceRecorder::drain() {
+  if (fd_ < 0) throw std::runtime_error("trace: drain of '" + path_ + "' after close");
   for (;;) {
     const std::size_t n = ring_.pop_into(std::span<drivers::RxFrame>(batch_));
-    if (n == 0) return;
-    write_batch(n);
+    if (n == 0) break;
+    format_batch(n);
   }
+  // The pass ends in the kernel: a kill of the process from here on loses none of it.
+  flush_out();
 }
 
 void TraceRecorder::start(int poll_ms) {
@@ -84,7 +138,11 @@ void TraceRecorder::close() {
   closed_ = true;
   if (!thread_error_.empty()) throw std::runtime_error("trace " + path_ + ": " + thread_error_);
   drain();
-  writer_.close();
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0 && errno != EINTR) {
+    throw std::runtime_error("trace: cannot write '" + path_ + "': " + errno_text(errno));
+  }
 }
 
 }  // namespace ilcan::rt

@@ -6,6 +6,13 @@
 // silently). The writer is a non-real-time thread (start/stop), or, in lockstep runs with no
 // second thread, drain() called between cycles.
 //
+// Durability: every drain pass ends with write(2) of everything it formatted (no stdio buffer
+// holds lines back), and written() counts only frames the kernel has accepted. A process killed
+// outright (kill -9, a crash) therefore loses only the frames still in the ring, queued since
+// the last pass (at most one poll period, 5 ms by default; measured in
+// tests/rt/trace_recorder_test.cpp and the README). The page cache survives the process, not a
+// power cut: there is no fsync.
+//
 // Timestamps: t_ns of each frame plus epoch_ns (SocketCAN kernel stamps are already wall-clock:
 // epoch 0; a virtual clock starts at 0, so lockstep runs add a fixed, documented epoch to get
 // plausible candump times).
@@ -45,9 +52,10 @@ class TraceRecorder {
     (void)static_cast<TraceRecorder*>(ctx)->record(f);
   }
 
-  //! Writer side, same thread: writes everything queued. @throws std::runtime_error.
+  //! Writer side, same thread: formats everything queued and write(2)s it to the file before
+  //! returning. @throws std::runtime_error naming the file and errno on a write error.
   void drain();
-  //! Starts the writer thread (drains every poll_ms).
+  //! Starts the writer thread (a drain pass every poll_ms).
   void start(int poll_ms = 5);
   //! Stops the thread (if started), drains the rest and closes the file.
   //! @throws std::runtime_error on a write error (also one the thread saw).
@@ -59,21 +67,29 @@ class TraceRecorder {
   [[nodiscard]] std::uint64_t dropped() const noexcept {
     return dropped_.load(std::memory_order_relaxed);
   }
-  [[nodiscard]] std::uint64_t written() const noexcept { return written_; }
+  //! Frames handed to the kernel with write(2) so far (they survive a kill of the process).
+  [[nodiscard]] std::uint64_t written() const noexcept {
+    return written_.load(std::memory_order_acquire);
+  }
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
 
  private:
-  void write_batch(std::size_t n);
+  void format_batch(std::size_t n);
+  void flush_out();
 
   std::string path_;
   std::vector<std::string> names_;
+  std::size_t width_;  //!< name column width: the widest name [characters]
   std::int64_t epoch_ns_;
   SpscRing<drivers::RxFrame> ring_;
-  drivers::CandumpWriter writer_;
   std::vector<drivers::RxFrame> batch_;
+  int fd_ = -1;                   //!< the trace file
+  std::unique_ptr<char[]> out_;   //!< formatted lines not yet written (kOutBytes)
+  std::size_t out_len_ = 0;       //!< [bytes] in out_
+  std::uint64_t out_frames_ = 0;  //!< frames in out_
   std::atomic<std::uint64_t> recorded_{0};
   std::atomic<std::uint64_t> dropped_{0};
-  std::uint64_t written_ = 0;
+  std::atomic<std::uint64_t> written_{0};
   std::atomic<bool> running_{false};
   std::thread thread_;
   std::string thread_error_;
