@@ -201,6 +201,11 @@ const BusCounters& SocketCanBus::counters(std::size_t i) const noexcept {
   return i < ports_.size() ? ports_[i]->counters : kNone;
 }
 
+// Up to kBatch frames go to the kernel in one sendmmsg(2). The kernel stops at the first frame
+// it refuses and returns how many it took, dropping that frame's errno; the loop then starts a
+// new call at the refused frame, which either goes through (the queue drained meanwhile) or
+// fails at once with the reason. So `sent` counts the accepted prefix and `status` is the first
+// refusal's own, as the CanBus contract says, at the cost of one more call only on a refusal.
 SendResult SocketCanBus::send(std::size_t iface, std::span<const CanFrame> frames) noexcept {
   SendResult r;
   if (iface >= ports_.size()) {
@@ -213,7 +218,9 @@ SendResult SocketCanBus::send(std::size_t iface, std::span<const CanFrame> frame
     std::size_t built = 0;
     for (; built < n; ++built) {
       const CanFrame& f = frames[r.sent + built];
-      if (f.fd() && !p.fd_frames) break;  // refused below if it is the first
+      // Refused below once the frames before it are sent: an FD frame on a classic link, or a
+      // length no frame has (it would overrun the kernel frame's payload).
+      if ((f.fd() && !p.fd_frames) || f.len > kFdMaxLen) break;
       to_kernel(f, p.tx_frames[built]);
       p.tx_iov[built].iov_len = f.fd() ? CANFD_MTU : CAN_MTU;
       p.tx_msgs[built] = mmsghdr{};
@@ -221,7 +228,7 @@ SendResult SocketCanBus::send(std::size_t iface, std::span<const CanFrame> frame
       p.tx_msgs[built].msg_hdr.msg_iovlen = 1;
     }
     if (built == 0) {
-      r.status = BusStatus::kInvalid;
+      r.status = BusStatus::kInvalid;  // a frame this link cannot carry
       return r;
     }
     const int sent = ::sendmmsg(p.fd, p.tx_msgs.data(), static_cast<unsigned>(built), MSG_DONTWAIT);
@@ -238,17 +245,13 @@ SendResult SocketCanBus::send(std::size_t iface, std::span<const CanFrame> frame
       }
       return r;
     }
-    r.sent += static_cast<std::size_t>(sent);
-    p.counters.tx_frames += static_cast<std::uint64_t>(sent);
-    if (static_cast<std::size_t>(sent) < built) {
-      // The kernel stopped early: the next attempt tells why; report "would block" now.
+    if (sent == 0) {  // not for a non-empty batch; never spin on it
       r.status = BusStatus::kWouldBlock;
       return r;
     }
-    if (built < n) {
-      r.status = BusStatus::kInvalid;  // an FD frame on a classic link
-      return r;
-    }
+    r.sent += static_cast<std::size_t>(sent);
+    p.counters.tx_frames += static_cast<std::uint64_t>(sent);
+    // sent < built: the kernel refused frame r.sent; the next pass asks again and learns why.
   }
   return r;
 }

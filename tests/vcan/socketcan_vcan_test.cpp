@@ -2,9 +2,18 @@
 // the kernel has SocketCAN, otherwise inside a QEMU VM with Debian's kernel). Real can-utils
 // (candump, cansend, cangen, canplayer) talk to our bus; nothing is mocked.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <spawn.h>
+#include <sys/ptrace.h>
+#include <sys/syscall.h>
+#include <sys/user.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstddef>
+#include <map>
+#include <span>
 
 #include <chrono>
 #include <cstdlib>
@@ -124,6 +133,143 @@ TEST(Vcan, ClassicFramesBetweenTwoSocketsWithKernelTimestamps) {
   std::vector<RxFrame> none(4);
   EXPECT_EQ(a.receive(none), 0U);
 }
+
+// The system calls a send() makes, counted by the kernel's own ptrace stops (not a mock): a
+// forked child opens the bus, sends between two getppid() markers, and reports its SendResult
+// through a pipe. Returns the syscall numbers seen between the markers, with their counts.
+struct TracedSend {
+  std::map<long, int> syscalls;  //!< syscall number -> calls between the markers
+  SendResult result;             //!< what the child's send() returned
+  BusCounters counters;          //!< the child's counters after it
+  bool ok = false;               //!< the trace ran to the child's exit
+};
+
+#if defined(__x86_64__)
+TracedSend traced_send(const std::string& iface, const std::vector<CanFrame>& frames) {
+  TracedSend t;
+  int fds[2];
+  if (::pipe(fds) != 0) return t;
+  const pid_t child = ::fork();
+  if (child == 0) {
+    ::close(fds[0]);
+    ::ptrace(PTRACE_TRACEME, 0, nullptr, nullptr);
+    ::raise(SIGSTOP);
+    SocketCanBus bus({.interfaces = {iface}});
+    ::syscall(SYS_getppid);  // marker: from here
+    const SendResult r = bus.send(0, frames);
+    ::syscall(SYS_getppid);  // marker: to here
+    struct {
+      SendResult r;
+      BusCounters c;
+    } out{r, bus.counters(0)};
+    const bool wrote = ::write(fds[1], &out, sizeof out) == static_cast<ssize_t>(sizeof out);
+    ::_exit(wrote ? 0 : 1);
+  }
+  ::close(fds[1]);
+  int status = 0;
+  ::waitpid(child, &status, 0);  // the SIGSTOP
+  ::ptrace(PTRACE_SETOPTIONS, child, nullptr,
+           reinterpret_cast<void*>(PTRACE_O_TRACESYSGOOD | PTRACE_O_EXITKILL));
+  int markers = 0;
+  bool entry = true;  // syscall stops alternate entry, exit
+  int deliver = 0;
+  for (;;) {
+    ::ptrace(PTRACE_SYSCALL, child, nullptr, reinterpret_cast<void*>(static_cast<long>(deliver)));
+    deliver = 0;
+    if (::waitpid(child, &status, 0) != child) break;
+    if (WIFEXITED(status) || WIFSIGNALED(status)) break;
+    if (!WIFSTOPPED(status)) continue;
+    if (WSTOPSIG(status) != (SIGTRAP | 0x80)) {
+      deliver = WSTOPSIG(status);  // a signal for the child, not a syscall stop
+      continue;
+    }
+    if (entry) {
+      user_regs_struct regs{};
+      ::ptrace(PTRACE_GETREGS, child, nullptr, &regs);
+      const long nr = static_cast<long>(regs.orig_rax);
+      if (nr == SYS_getppid) {
+        ++markers;
+      } else if (markers == 1) {
+        ++t.syscalls[nr];
+      }
+    }
+    entry = !entry;
+  }
+  struct {
+    SendResult r;
+    BusCounters c;
+  } in{};
+  const bool got = ::read(fds[0], &in, sizeof in) == static_cast<ssize_t>(sizeof in);
+  ::close(fds[0]);
+  t.result = in.r;
+  t.counters = in.c;
+  t.ok = got && markers == 2 && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  return t;
+}
+
+std::string syscall_list(const std::map<long, int>& m) {
+  std::string s;
+  for (const auto& [nr, n] : m) s += " #" + std::to_string(nr) + " x" + std::to_string(n);
+  return s.empty() ? " none" : s;
+}
+
+// One cycle's frames (here 20, the most a bus of the default robot carries in a cycle is 9) are
+// one sendmmsg(2), not a write(2) per frame; 70 frames are ceil(70 / kBatch) = 3 calls.
+TEST(Vcan, SendOfManyFramesIsOneSendmmsgPerBatch) {
+  SocketCanBus rx({.interfaces = {kVcan0}});
+  for (const std::size_t count : {std::size_t{20}, std::size_t{70}}) {
+    std::vector<CanFrame> tx;
+    for (std::uint32_t i = 0; i < count; ++i)
+      tx.push_back(data_frame(0x200 + i, i % 9, static_cast<std::uint8_t>(i)));
+    const TracedSend t = traced_send(kVcan0, tx);
+    ASSERT_TRUE(t.ok) << "the traced child did not run to its end";
+    EXPECT_EQ(t.result.sent, count);
+    EXPECT_EQ(t.result.status, BusStatus::kOk);
+    EXPECT_EQ(t.counters.tx_frames, count);
+    const int batches = static_cast<int>((count + SocketCanBus::kBatch - 1) / SocketCanBus::kBatch);
+    EXPECT_EQ(t.syscalls.count(SYS_sendmmsg) ? t.syscalls.at(SYS_sendmmsg) : 0, batches)
+        << count << " frames; syscalls:" << syscall_list(t.syscalls);
+    EXPECT_EQ(t.syscalls.size(), 1U) << "only sendmmsg; syscalls:" << syscall_list(t.syscalls);
+    const auto got = receive_n(rx, count);
+    ASSERT_EQ(got.size(), count);
+    for (std::size_t i = 0; i < count; ++i) EXPECT_EQ(got[i].frame, tx[i]) << "frame " << i;
+  }
+}
+
+// A refusal inside a batch: the kernel takes the frames before it and drops the refused one's
+// errno; send() must still report that refusal's own status (EINVAL for a 12-byte classic
+// frame: kInvalid, an OS error with its errno), not "would block", and send nothing after it.
+TEST(Vcan, ARefusalInsideABatchReportsItsOwnStatusAndKeepsTheOrder) {
+  SocketCanBus rx({.interfaces = {kVcan0}});
+  std::vector<CanFrame> tx = {data_frame(0x301, 8, 1), data_frame(0x302, 2, 2),
+                              data_frame(0x303, 8, 3), data_frame(0x304, 8, 4)};
+  tx[2].len = 12;  // classic frames carry at most 8 bytes: the kernel refuses it (EINVAL)
+  const TracedSend t = traced_send(kVcan0, tx);
+  ASSERT_TRUE(t.ok) << "the traced child did not run to its end";
+  EXPECT_EQ(t.result.sent, 2U);
+  EXPECT_EQ(t.result.status, BusStatus::kInvalid) << to_string(t.result.status);
+  EXPECT_EQ(t.counters.tx_frames, 2U);
+  EXPECT_EQ(t.counters.os_errors, 1U);
+  EXPECT_EQ(t.counters.last_errno, EINVAL);
+  // The batch, then one call at the refused frame that fails with its reason.
+  EXPECT_EQ(t.syscalls.count(SYS_sendmmsg) ? t.syscalls.at(SYS_sendmmsg) : 0, 2)
+      << "syscalls:" << syscall_list(t.syscalls);
+  const auto got = receive_n(rx, 3, 1000);
+  ASSERT_EQ(got.size(), 2U);
+  EXPECT_EQ(got[0].frame, tx[0]);
+  EXPECT_EQ(got[1].frame, tx[1]);
+  // An FD frame inside a batch on a classic link: the frames before it go, then kInvalid.
+  SocketCanBus a({.interfaces = {kVcan0}});
+  std::vector<CanFrame> mixed = {data_frame(0x311, 1, 1), data_frame(0x312, 1, 2),
+                                 data_frame(0x313, 12, 3)};
+  mixed[2].flags |= kFd;
+  const SendResult r = a.send(0, mixed);
+  EXPECT_EQ(r.sent, 2U);
+  EXPECT_EQ(r.status, BusStatus::kInvalid);
+  EXPECT_EQ(a.counters(0).tx_frames, 2U);
+  EXPECT_EQ(receive_n(rx, 3, 1000).size(), 2U);
+}
+#endif
 
 TEST(Vcan, OwnFramesEchoWhenAsked) {
   SocketCanBus a({.interfaces = {kVcan0}, .receive_own = true});
