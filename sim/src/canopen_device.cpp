@@ -118,8 +118,7 @@ CanopenDevice::CanopenDevice(drivers::CanBus& bus, DeviceConfig config, DeviceAp
         config_error(c, what + ": expected at most 8 mapping entries, found " +
                             std::to_string(d.mapping.size()));
       }
-      od_.add(ObjectSpec(comm, 0, T::kUnsigned8, A::kConst, what + " highest subindex")
-                  .init(rx ? 2 : 5));
+      od_.add(ObjectSpec(comm, 0, T::kUnsigned8, A::kConst, what + " highest subindex").init(5));
       p.cob_obj =
           od_.add(ObjectSpec(comm, 1, T::kUnsigned32, A::kReadWrite, what + " COB-ID").init(cob));
       p.type_obj =
@@ -128,10 +127,10 @@ CanopenDevice::CanopenDevice(drivers::CanBus& bus, DeviceConfig config, DeviceAp
       if (!rx) {
         od_.add(
             ObjectSpec(comm, 3, T::kUnsigned16, A::kReadWrite, what + " inhibit time [100 us]"));
-        p.event_obj =
-            od_.add(ObjectSpec(comm, 5, T::kUnsigned16, A::kReadWrite, what + " event timer [ms]")
-                        .init(d.event_timer_ms));
       }
+      p.event_obj = od_.add(ObjectSpec(comm, 5, T::kUnsigned16, A::kReadWrite,
+                                       what + (rx ? " deadline [ms]" : " event timer [ms]"))
+                                .init(d.event_timer_ms));
       p.count_obj =
           od_.add(ObjectSpec(map, 0, T::kUnsigned8, A::kReadWrite, what + " mapped objects")
                       .range(0, static_cast<std::int64_t>(kMaxMapEntries))
@@ -222,6 +221,8 @@ std::int64_t CanopenDevice::next_wakeup_ns() const noexcept {
   if (nmt_ == NmtState::kOperational) {
     for (const Pdo& p : tpdo_)
       if (p.usable && p.type >= 254) t = std::min(t, p.next_event_ns);
+    for (const Pdo& p : rpdo_)
+      if (p.deadline_ns < kNever) t = std::min(t, p.deadline_ns + 1);
   }
   return t;
 }
@@ -260,6 +261,7 @@ void CanopenDevice::boot(BootKind kind) noexcept {
     rebuild_pdo(p);
     p.pending = false;
     p.length_error = false;
+    p.deadline_ns = kNever;
   }
   for (Pdo& p : tpdo_) rebuild_pdo(p);
   rebuild_consumers();
@@ -274,8 +276,12 @@ void CanopenDevice::boot(BootKind kind) noexcept {
 
 void CanopenDevice::set_nmt(NmtState s) noexcept {
   if (s == nmt_) return;
-  if (nmt_ == NmtState::kOperational)
-    for (Pdo& p : rpdo_) p.pending = false;
+  if (nmt_ == NmtState::kOperational) {
+    for (Pdo& p : rpdo_) {
+      p.pending = false;
+      p.deadline_ns = kNever;  // deadline monitoring resumes with the first RPDO in operational
+    }
+  }
   nmt_ = s;
   if (s == NmtState::kStopped) sdo_.reset();
   if (s == NmtState::kOperational) reset_tpdo_timers();
@@ -411,6 +417,7 @@ void CanopenDevice::on_rpdo(Pdo& p, const CanFrame& f) noexcept {
   } else {
     p.length_error = false;
   }
+  if (p.deadline_ms > 0) p.deadline_ns = after_ms(now_, p.deadline_ms);
   if (p.type >= 254) {
     apply_rpdo(p, f.data.data());
     return;
@@ -486,6 +493,16 @@ void CanopenDevice::run_timers() noexcept {
     app_->heartbeat_lost(c.node, now_);
   }
 
+  if (nmt_ == NmtState::kOperational) {
+    // Like the consumers: an RPDO may wait in the batch behind a SYNC of a backlog.
+    for (Pdo& p : rpdo_) {
+      if (p.deadline_ns == kNever || now_ <= p.deadline_ns || rx_buffered()) continue;
+      p.deadline_ns = kNever;  // monitoring resumes with the next RPDO
+      ++stats_.rpdo_timeouts;
+      app_->rpdo_timeout(p.n, now_);
+      if (nmt_ != NmtState::kOperational) break;  // the application may have changed it
+    }
+  }
   if (nmt_ == NmtState::kOperational) {
     for (Pdo& p : tpdo_) {
       if (!p.usable || p.type < 254 || now_ < p.next_event_ns) continue;
@@ -594,6 +611,7 @@ void CanopenDevice::comm_written(ObjectId id) noexcept {
     rebuild_pdo(*p);
     if (p->dir == PdoDirection::kReceive) {
       p->pending = false;
+      p->deadline_ns = kNever;  // a new configuration: monitoring starts with the next RPDO
     } else if (!was_valid || s.sub == 2 || s.sub == 5) {
       p->sync_count = 0;
       p->sent_once = false;
@@ -608,6 +626,8 @@ void CanopenDevice::rebuild_pdo(Pdo& p) noexcept {
   p.valid = (cob & co::kPdoInvalid) == 0;
   p.can_id = cob & 0x7FFU;
   p.type = static_cast<std::uint8_t>(od_.get(p.type_obj));
+  if (p.dir == PdoDirection::kReceive)
+    p.deadline_ms = static_cast<std::uint16_t>(od_.get(p.event_obj));
   p.count = static_cast<std::uint8_t>(std::min<std::int64_t>(od_.get(p.count_obj), kMaxMapEntries));
   bool ok = p.count > 0;
   std::size_t len = 0;

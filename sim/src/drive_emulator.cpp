@@ -16,6 +16,10 @@ namespace {
 constexpr std::uint32_t kDeviceTypeServo = 0x00020192;    //!< CiA 402, servo drive
 constexpr std::uint32_t kSupportedModesCst = 0x00000200;  //!< 0x6502 bit 9: CST
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
+// CiA 402 objects not (yet) in drivers' canopen.hpp.
+constexpr std::uint16_t kAbortConnectionOption = 0x6007;  //!< I16 0..3
+constexpr std::uint16_t kQuickStopDeceleration = 0x6085;  //!< U32 [counts/s^2]
+constexpr std::uint16_t kTorqueSlope = 0x6087;            //!< U32 [0.1 % of rated per s]
 
 DeviceConfig make_device_config(const DriveConfig& c) {
   DeviceConfig d;
@@ -25,7 +29,7 @@ DeviceConfig make_device_config(const DriveConfig& c) {
   d.device_name = c.device_name;
   d.identity = c.identity;
   d.heartbeat_ms = c.heartbeat_ms;
-  d.consumer_heartbeats = 1;
+  d.consumer_heartbeats = c.consumer_heartbeats;
   d.sdo_timeout_ns = c.sdo_timeout_ns;
   if (c.default_pdo_mapping) {
     using std::begin, std::end;
@@ -64,6 +68,10 @@ DriveEmulator::DriveEmulator(drivers::CanBus& bus, const DriveConfig& config, Mo
     bad(c, "expected abort_connection_option 0..3, found " +
                std::to_string(c.abort_connection_option));
   }
+  if (c.consumer_heartbeats < 1 || c.consumer_heartbeats > 8) {
+    bad(c, "expected consumer_heartbeats 1..8 (0x1016 entries), found " +
+               std::to_string(c.consumer_heartbeats));
+  }
   if (c.initial_mode != 0 && c.initial_mode != co::kModeCyclicSyncTorque)
     bad(c, "expected initial_mode 0 or 10, found " + std::to_string(c.initial_mode));
   if (c.self_test_ns < 0 || c.fault_reaction_ns < 0)
@@ -76,10 +84,10 @@ DriveEmulator::DriveEmulator(drivers::CanBus& bus, const DriveConfig& config, Mo
   ObjectDictionary& od = device_.od();
   error_code_ =
       od.add(ObjectSpec(co::kErrorCode, 0, T::kUnsigned16, A::kReadOnly, "error code").map());
-  abort_option_ =
-      od.add(ObjectSpec(0x6007, 0, T::kInteger16, A::kReadWrite, "abort connection option code")
-                 .range(0, 3)
-                 .init(c.abort_connection_option));
+  abort_option_ = od.add(ObjectSpec(kAbortConnectionOption, 0, T::kInteger16, A::kReadWrite,
+                                    "abort connection option code")
+                             .range(0, 3)
+                             .init(c.abort_connection_option));
   controlword_ =
       od.add(ObjectSpec(co::kControlword, 0, T::kUnsigned16, A::kReadWrite, "controlword").map());
   statusword_ =
@@ -88,6 +96,12 @@ DriveEmulator::DriveEmulator(drivers::CanBus& bus, const DriveConfig& config, Mo
       ObjectSpec(co::kQuickStopOption, 0, T::kInteger16, A::kReadWrite, "quick stop option code")
           .range(0, 8)
           .init(c.quick_stop_option));
+  od.add(ObjectSpec(kQuickStopDeceleration, 0, T::kUnsigned32, A::kReadWrite,
+                    "quick stop deceleration [counts/s^2]")
+             .init(c.quick_stop_deceleration));
+  torque_slope_ = od.add(
+      ObjectSpec(kTorqueSlope, 0, T::kUnsigned32, A::kReadWrite, "torque slope [0.1 % rated/s]")
+          .init(c.torque_slope));
   mode_ =
       od.add(ObjectSpec(co::kModesOfOperation, 0, T::kInteger8, A::kReadWrite, "modes of operation")
                  .map()
@@ -144,6 +158,7 @@ DriveEmulator::~DriveEmulator() = default;
 
 void DriveEmulator::reset_application(std::int64_t now_ns) noexcept {
   if (last_ns_ < 0) last_ns_ = now_ns;  // later boots: the motor coasted while the drive was off
+  nmt_ = NmtState::kBootUp;             // a reset node or power-on does not "leave operational"
   sm_.power_on();
   self_test_end_ns_ = now_ns + config_.self_test_ns;
   braking_ = false;
@@ -169,7 +184,11 @@ void DriveEmulator::booted(std::int64_t /*now_ns*/) noexcept {
 void DriveEmulator::advance(std::int64_t now_ns) noexcept {
   if (last_ns_ < 0) last_ns_ = now_ns;
   if (now_ns > last_ns_) {
-    motor_->apply_torque(tau_Nm_, static_cast<double>(now_ns - last_ns_) * 1e-9);
+    // A ramped brake changes between steps: the motor gets its mean (file comment).
+    const bool ramp =
+        sm_.state() == DriveState::kQuickStopActive && braking_ && brake_slope_Nm_s_ > 0.0;
+    const double tau = ramp ? brake_torque_mean(last_ns_, now_ns) : tau_Nm_;
+    motor_->apply_torque(tau, static_cast<double>(now_ns - last_ns_) * 1e-9);
     last_ns_ = now_ns;
   }
   const DriveState before = sm_.state();
@@ -199,6 +218,12 @@ void DriveEmulator::advance(std::int64_t now_ns) noexcept {
   // the fault hooks, reset_application). So only a transition here or a moved motor can change
   // one: on most device steps nothing moved (the plant steps once per SYNC).
   if (sm_.state() != before || braking_ != braking_before || motor_moved()) update_outputs();
+}
+
+void DriveEmulator::nmt_changed(NmtState state, std::int64_t /*now_ns*/) noexcept {
+  const bool left_operational = nmt_ == NmtState::kOperational && state != NmtState::kOperational;
+  nmt_ = state;
+  if (left_operational) abort_connection(emcy::kCommunication, false);
 }
 
 std::int64_t DriveEmulator::app_wakeup_ns() const noexcept {
@@ -235,22 +260,25 @@ bool DriveEmulator::before_tpdo(std::int64_t /*now_ns*/) noexcept {
 }
 
 void DriveEmulator::heartbeat_lost(std::uint8_t /*node*/, std::int64_t /*now_ns*/) noexcept {
-  switch (device_.od().get(abort_option_)) {
-    case 1:
-      fault(emcy::kHeartbeat);
-      break;
-    case 2:
-      raise_emcy(emcy::kHeartbeat);
-      after_transition(sm_.disable_voltage());
-      break;
-    case 3:
-      raise_emcy(emcy::kHeartbeat);
-      after_transition(sm_.quick_stop());
-      break;
-    default:
-      raise_emcy(emcy::kHeartbeat);
-      break;
+  abort_connection(emcy::kHeartbeat, true);
+}
+
+void DriveEmulator::rpdo_timeout(int /*n*/, std::int64_t /*now_ns*/) noexcept {
+  abort_connection(emcy::kRpdoTimeout, true);
+}
+
+void DriveEmulator::abort_connection(std::uint16_t code, bool emcy) noexcept {
+  const DriveState s = sm_.state();
+  const bool power_stage = s == DriveState::kReadyToSwitchOn || s == DriveState::kSwitchedOn ||
+                           s == DriveState::kOperationEnabled || s == DriveState::kQuickStopActive;
+  const std::int64_t option = power_stage ? device_.od().get(abort_option_) : 0;
+  if (option == 1) {
+    fault(code);  // sends EMCY code itself
+    return;
   }
+  if (emcy) raise_emcy(code);
+  if (option == 2) after_transition(sm_.disable_voltage());
+  if (option == 3) after_transition(sm_.quick_stop());
   update_outputs();
 }
 
@@ -270,6 +298,9 @@ void DriveEmulator::after_transition(int transition) noexcept {
     case 11: {
       const double w = motor_->velocity_rad_s();
       brake_sign_ = w > 0.0 ? 1.0 : (w < 0.0 ? -1.0 : 0.0);
+      brake_tau0_Nm_ = tau_Nm_;  // what operation enabled applied until now
+      brake_slope_Nm_s_ = static_cast<double>(device_.od().get(torque_slope_)) * 1e-3 * rated_Nm();
+      brake_start_ns_ = device_.now_ns();
       braking_ = true;
       if (device_.od().get(quick_stop_option_) == 0) {  // disable drive function: coast
         braking_ = false;
@@ -335,6 +366,31 @@ double DriveEmulator::max_Nm() const noexcept {
   return static_cast<double>(device_.od().get(max_torque_)) * 1e-3 * rated_Nm();
 }
 
+double DriveEmulator::brake_torque_at(std::int64_t t_ns) const noexcept {
+  const double target = -brake_sign_ * max_Nm();
+  if (brake_slope_Nm_s_ <= 0.0) return target;
+  const double step = brake_slope_Nm_s_ * static_cast<double>(t_ns - brake_start_ns_) * 1e-9;
+  return brake_tau0_Nm_ + std::clamp(target - brake_tau0_Nm_, -step, step);
+}
+
+double DriveEmulator::brake_torque_mean(std::int64_t a_ns, std::int64_t b_ns) const noexcept {
+  // τ(t) = τ0 + d·u(t), u(t) = min(k·t, D) with t from the start [s], k the slope, D = |τb − τ0|:
+  // the mean of u over [a, b] from its antiderivative U (a parabola, then a line).
+  const double target = -brake_sign_ * max_Nm();
+  const double gap = target - brake_tau0_Nm_;
+  const double D = std::abs(gap), k = brake_slope_Nm_s_;
+  if (k <= 0.0 || b_ns <= a_ns) return brake_torque_at(b_ns);
+  const double t_full = D / k;  // [s] after the start
+  const auto U = [&](double t) {
+    t = std::max(t, 0.0);
+    return t <= t_full ? 0.5 * k * t * t : 0.5 * k * t_full * t_full + D * (t - t_full);
+  };
+  const double a = static_cast<double>(a_ns - brake_start_ns_) * 1e-9;
+  const double b = static_cast<double>(b_ns - brake_start_ns_) * 1e-9;
+  const double mean_u = (U(b) - U(a)) / (b - a);
+  return brake_tau0_Nm_ + (gap < 0.0 ? -mean_u : mean_u);
+}
+
 void DriveEmulator::update_outputs() noexcept {
   ObjectDictionary& od = device_.od();
   const DriveState s = sm_.state();
@@ -351,7 +407,7 @@ void DriveEmulator::update_outputs() noexcept {
     limited_ = clamped != target;
     tau = static_cast<double>(clamped) * 1e-3 * rated_Nm();
   } else if (s == DriveState::kQuickStopActive && braking_) {
-    tau = -brake_sign_ * max_Nm();
+    tau = brake_torque_at(device_.now_ns());
   }
   tau_Nm_ = tau;
   od.set(torque_actual_, round_clamp(tau / rated_Nm() * 1000.0, -32768, 32767));

@@ -34,6 +34,11 @@ class LogApp final : public DeviceApplication {
   void heartbeat_lost(std::uint8_t node, std::int64_t) noexcept override {
     log.push_back("lost " + std::to_string(node));
   }
+  void rpdo_timeout(int n, std::int64_t t) noexcept override {
+    log.push_back("rpdo " + std::to_string(n));
+    rpdo_timeout_ns = t;
+  }
+  std::int64_t rpdo_timeout_ns = -1;  //!< when the last one was reported [ns]
   void nmt_changed(NmtState s, std::int64_t) noexcept override {
     log.push_back(std::string(drivers::canopen::to_string(s)));
   }
@@ -135,6 +140,68 @@ TEST(CanopenDevice, LostHeartbeatIsReportedOncePerLoss) {
   b.rig.run_for(200 * kMs);
   EXPECT_EQ(b.app.log, (std::vector<std::string>{"lost 2", "lost 2"}));
   EXPECT_EQ(b.dev.stats().heartbeats_lost, 2U);
+}
+
+TEST(CanopenDevice, RpdoDeadline) {
+  Bench b;
+  const auto rpdo_log = [&] {
+    std::vector<std::string> out;
+    for (const auto& l : b.app.log)
+      if (l.rfind("rpdo", 0) == 0) out.push_back(l);
+    return out;
+  };
+  EXPECT_EQ(b.rig.request("605#4000140000000000"), "585#4F00140005000000");  // highest sub 5
+  EXPECT_EQ(b.rig.request("605#4000140500000000"), "585#4B00140500000000");  // off by default
+  EXPECT_EQ(b.rig.request("605#2B00140514000000"), "585#6000140500000000");  // 20 ms
+  EXPECT_EQ(b.rig.request("605#4000140500000000"), "585#4B00140514000000");
+  EXPECT_EQ(b.rig.request("605#4000140400000000"), "585#8000140411000906");  // no sub 4
+  b.rig.command({"205#3412"});  // pre-operational: ignored, not monitored
+  b.rig.run_for(50 * kMs);
+  b.rig.command({"000#0105"});
+  b.rig.run_for(50 * kMs);
+  EXPECT_TRUE(rpdo_log().empty()) << "monitoring starts with the first RPDO in operational";
+
+  std::int64_t t1 = b.rig.net.now_ns();
+  b.rig.send("205#3412");  // arrives ~60 us later
+  b.rig.run_to(t1 + 20 * kMs);
+  EXPECT_TRUE(rpdo_log().empty());
+  b.rig.run_to(t1 + 21 * kMs);
+  EXPECT_EQ(rpdo_log(), std::vector<std::string>{"rpdo 1"});
+  EXPECT_GT(b.app.rpdo_timeout_ns, t1 + 20 * kMs);
+  EXPECT_LT(b.app.rpdo_timeout_ns, t1 + 20 * kMs + 200 * kUs);
+  b.rig.run_for(100 * kMs);
+  EXPECT_EQ(rpdo_log().size(), 1U) << "once per expiry";
+  EXPECT_TRUE(b.rig.take().empty()) << "the device sends no EMCY itself";
+
+  // RPDOs within the deadline re-arm it; a too short one is not processed and does not.
+  for (int i = 0; i < 10; ++i) {
+    t1 = b.rig.net.now_ns();
+    b.rig.send("205#3412");
+    b.rig.run_for(15 * kMs);
+  }
+  EXPECT_EQ(rpdo_log().size(), 1U);
+  b.rig.send("205#34");
+  b.rig.run_to(t1 + 21 * kMs);
+  EXPECT_EQ(b.rig.take(), Frames{"085#1082110000000000"});  // EMCY 0x8210: length
+  EXPECT_EQ(rpdo_log().size(), 2U) << "expired 20 ms after the last good RPDO";
+
+  // Leaving operational stops it; so does a write to the PDO's objects.
+  b.rig.send("205#3412");
+  b.rig.run_for(5 * kMs);
+  b.rig.command({"000#8005"});
+  b.rig.run_for(50 * kMs);
+  b.rig.command({"000#0105"});
+  b.rig.run_for(50 * kMs);
+  b.rig.send("205#3412");
+  b.rig.run_for(5 * kMs);
+  EXPECT_EQ(b.rig.request("605#2B00140514000000"), "585#6000140500000000");
+  b.rig.run_for(50 * kMs);
+  EXPECT_EQ(rpdo_log().size(), 2U);
+  EXPECT_EQ(b.rig.request("605#2B00140500000000"), "585#6000140500000000");  // off
+  b.rig.send("205#3412");
+  b.rig.run_for(100 * kMs);
+  EXPECT_EQ(rpdo_log().size(), 2U);
+  EXPECT_EQ(b.dev.stats().rpdo_timeouts, 2U);
 }
 
 }  // namespace

@@ -104,13 +104,16 @@ TEST(Nmt, ResetNodeRestoresEveryDefault) {
 
 TEST(Nmt, ResetCommunicationKeepsTheApplication) {
   DriveBench b;
-  b.rig.command({"603#2B17100064000000", "603#2B5A600005000000", "000#0103"});
+  // 0x6007 = 0: leaving operational (the reset) takes no action (abort_connection_test.cpp).
+  b.rig.command(
+      {"603#2B17100064000000", "603#2B5A600005000000", "603#2B07600000000000", "000#0103"});
   b.cw(0x06);
   b.rig.send("000#8203");
   b.rig.run_for(2 * kMs);
   EXPECT_EQ(b.rig.take(), std::vector<std::string>{"703#00"});
   EXPECT_EQ(b.rig.request("603#4017100000000000"), "583#4B17100000000000");  // comm: default
   EXPECT_EQ(b.rig.request("603#405A600000000000"), "583#4B5A600005000000");  // application: kept
+  EXPECT_EQ(b.rig.request("603#4007600000000000"), "583#4B07600000000000");
   EXPECT_EQ(b.drive.state(), DriveState::kReadyToSwitchOn);
   EXPECT_EQ(b.drive.nmt_state(), NmtState::kPreOperational);
 }

@@ -1,5 +1,6 @@
 // The cyclic path of the emulators allocates nothing: a drive and an IMU node run 5000 cycles of
-// SYNC, RPDO, heartbeats, segmented SDO, faults and resets with global operator new counted
+// SYNC, RPDO, heartbeats, segmented SDO, faults and resets, RPDO deadline faults, NMT stops with
+// the 0x6007 quick stop (ramped by 0x6087), with global operator new counted
 // around their step() calls (this file replaces operator new for the whole test binary; it only
 // counts while g_counting is set).
 #include <gtest/gtest.h>
@@ -66,7 +67,7 @@ TEST(NoAlloc, EmulatorsCyclicPathAllocatesNothing) {
     const CanFrame f = frame(t);
     (void)master.send(0, std::span<const CanFrame>(&f, 1));
   };
-  std::size_t tpdos = 0, sdo_answers = 0;
+  std::size_t tpdos = 0, sdo_answers = 0, rpdo_timeout_emcys = 0, quick_stop_cycles = 0;
   std::array<drivers::RxFrame, 64> rx{};
   const auto step_all = [&](std::int64_t t) {
     net.advance_to(t);
@@ -78,6 +79,8 @@ TEST(NoAlloc, EmulatorsCyclicPathAllocatesNothing) {
       for (std::size_t i = 0; i < n; ++i) {
         if (rx[i].frame.id == 0x183) ++tpdos;
         if (rx[i].frame.id == 0x583) ++sdo_answers;
+        if (rx[i].frame.id == 0x083 && rx[i].frame.data[0] == 0x50 && rx[i].frame.data[1] == 0x82)
+          ++rpdo_timeout_emcys;
       }
   };
 
@@ -85,25 +88,39 @@ TEST(NoAlloc, EmulatorsCyclicPathAllocatesNothing) {
   std::int64_t t = 0;
   step_all(t);
   send("603#2316100164000100");  // consumer heartbeat of node 1, 100 ms
+  send("603#2B00140503000000");  // RPDO1 deadline 3 ms
+  send("603#2387600040420F00");  // torque slope 1000 x rated per s: ramped quick stops
   send("000#0100");
-  static constexpr std::array<const char*, 4> kEnable{"203#06006400", "203#07006400",
-                                                      "203#0F006400", "203#0F006400"};
   for (int cycle = 0; cycle < 5000; ++cycle) {
     const int phase = cycle % 1000;
     if (phase == 500) drive.inject_fault(0x2310);
     if (phase == 600) drive.set_main_voltage(false);
     if (phase == 700) drive.set_main_voltage(true);
     if (phase == 800) imu.skip_samples(3);
-    // The master's controlwords: enable; fault reset edge at 501 and enable again; enable
-    // again once the voltage is back at 700.
-    std::string_view cw;
-    if (phase >= 500 && phase < 503) {
-      cw = phase == 501 ? "203#80000000" : "203#00000000";
-    } else {
-      const int k = phase < 500 ? phase : (phase < 700 ? phase - 503 : phase - 700);
-      cw = kEnable[static_cast<std::size_t>(std::min(k, 3))];
+    if (phase == 940) send("603#2B07600003000000");  // 0x6007 = 3: quick stop
+    if (phase == 950) send("000#0200");              // NMT stop leaves operational: quick stop
+    if (phase == 951) send("000#0100");
+    if (phase == 990) send("603#2B07600001000000");  // 0x6007 = 1: fault
+    // A master that walks the drive to operation enabled from where it is (fault reset edges
+    // on alternate cycles). It sends no RPDO for 5 cycles at 900: the deadline faults the drive.
+    std::string_view cw = "203#0F006400";
+    switch (drive.state()) {
+      case DriveState::kFault:
+        cw = cycle % 2 != 0 ? "203#80000000" : "203#00000000";
+        break;
+      case DriveState::kSwitchOnDisabled:
+        cw = "203#06006400";
+        break;
+      case DriveState::kReadyToSwitchOn:
+        cw = "203#07006400";
+        break;
+      case DriveState::kQuickStopActive:
+        ++quick_stop_cycles;
+        break;
+      default:
+        break;
     }
-    send(cw);
+    if (phase < 900 || phase >= 905) send(cw);
     send("080#");
     if (cycle % 50 == 0) send("701#05");
     if (cycle % 100 == 7) {  // a segmented upload, all requests back to back
@@ -122,6 +139,9 @@ TEST(NoAlloc, EmulatorsCyclicPathAllocatesNothing) {
   EXPECT_EQ(drive.state(), DriveState::kOperationEnabled);
   EXPECT_GT(drive.device().stats().heartbeats_sent, 400U);
   EXPECT_EQ(drive.device().stats().heartbeats_lost, 0U);
+  EXPECT_EQ(drive.device().stats().rpdo_timeouts, 5U);
+  EXPECT_EQ(rpdo_timeout_emcys, 5U);
+  EXPECT_GE(quick_stop_cycles, 5U) << "every NMT stop quick-stopped the drive";
 }
 
 }  // namespace

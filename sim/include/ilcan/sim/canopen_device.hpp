@@ -20,10 +20,30 @@
 // dropped and a too long one used by its first bytes; each raises EMCY 0x8210 / 0x8220 once,
 // until a PDO of the right length arrives.
 //
+// Heartbeat consumer (0x1016:01..n, U32 = node << 16 | time [ms], all 0 = off by default,
+// CiA 301 §7.2.8.3.2.2): an entry with a non-zero time monitors that node's heartbeat
+// (0x700 + node, any state byte). Monitoring starts with the first heartbeat received after the
+// entry was configured (power-on, reset, or an SDO write that changed the entry); from then
+// each heartbeat re-arms it. No heartbeat for more than the time → app.heartbeat_lost(node)
+// once; the entry then waits for the next heartbeat and starts over (one report per loss).
+// Heartbeat consumption runs in every NMT state. Entry writes abort with 0x06090030 when bits
+// 24..31 are set, with 0x06040043 (general parameter incompatibility) for a non-zero time with
+// node 0 or > 127, or with a node another entry already monitors with a non-zero time (CiA
+// 301); time 0 switches an entry off (any node).
+//
+// RPDO deadline (0x1400..0x1403 sub 5 "event timer" [ms], U16 rw, default 0 = off; CiA 301:
+// for an RPDO the event timer is a deadline): monitoring starts with the first RPDO of that PDO
+// received in operational (a too short one does not count: it is not processed); each such RPDO
+// re-arms it. No RPDO for more than the time → app.rpdo_timeout(n) once (the application sends
+// the EMCY 0x8250 with its reaction); monitoring resumes with the next RPDO. Leaving
+// operational, a boot, and any write to that PDO's communication or mapping objects stop it
+// until the next RPDO. The PDO's 0x14xx:00 reads 5 (subs 3 and 4 do not exist: 0x06090011).
+//
 // Time: step(now_ns) handles everything at now_ns (receive timestamps are ignored, so any
 // CanBus and any clock work): first app.advance(now), then the frames waiting, then the timers
-// (SDO timeout, heartbeats, heartbeat consumers, event timers). next_wakeup_ns() tells a
-// virtual-time loop when the next timer is due. Nothing here sleeps or reads a clock.
+// (SDO timeout, heartbeats, heartbeat consumers, RPDO deadlines, event timers).
+// next_wakeup_ns() tells a virtual-time loop when the next timer is due. Nothing here sleeps or
+// reads a clock.
 //
 // One SYNC per step: a step handles the frames waiting up to and including the first SYNC and
 // the frames after it up to the next SYNC; that SYNC and what follows stay in the device's
@@ -33,8 +53,8 @@
 // own torque — as on a real node, which answers each SYNC as it comes. set_sync_limit() also
 // holds a device back from SYNCs beyond a count (several devices kept on the same SYNC). While
 // frames wait in the batch, heartbeat consumers are not judged (the heartbeat may be among
-// them). A loop that stepped the device at most once per SYNC anyway (the in-process lockstep)
-// sees no difference.
+// them), nor are RPDO deadlines (the RPDO may be). A loop that stepped the device at most once
+// per SYNC anyway (the in-process lockstep) sees no difference.
 //
 // Configure time (constructor, od().add, finish_configuration) allocates and throws
 // std::invalid_argument with what was expected and found; step() and the rest are noexcept and
@@ -110,6 +130,7 @@ struct DeviceStats {
   std::uint64_t tpdos_sent = 0;          //!< TPDO frames sent
   std::uint64_t heartbeats_sent = 0;     //!< heartbeat frames sent (boot-up not included)
   std::uint64_t heartbeats_lost = 0;     //!< consumer heartbeat timeouts
+  std::uint64_t rpdo_timeouts = 0;       //!< RPDO deadline (0x14xx:05) expiries
   std::uint64_t emcy_sent = 0;           //!< EMCY frames sent
 };
 
@@ -138,7 +159,11 @@ class DeviceApplication {
   virtual void after_sync(std::int64_t /*now_ns*/) noexcept {}
   //! A monitored node's heartbeat did not come within its 0x1016 time (reported once).
   virtual void heartbeat_lost(std::uint8_t /*node*/, std::int64_t /*now_ns*/) noexcept {}
-  //! The NMT state changed (also on boot, to pre-operational).
+  //! RPDO n (1..4) did not come within its deadline 0x1400+n-1:05 (reported once per expiry;
+  //! in operational only). The device sends no EMCY itself: the application does (0x8250).
+  virtual void rpdo_timeout(int /*n*/, std::int64_t /*now_ns*/) noexcept {}
+  //! The NMT state changed (also on boot, to pre-operational: a boot passes through kBootUp
+  //! without a call, after reset_application() for a reset node or power-on).
   virtual void nmt_changed(NmtState /*state*/, std::int64_t /*now_ns*/) noexcept {}
   //! Earliest time the application wants a step [ns]; kNever for none.
   [[nodiscard]] virtual std::int64_t app_wakeup_ns() const noexcept { return kNever; }
@@ -207,7 +232,7 @@ class CanopenDevice final : private SdoWriter {
     int n = 1;                                         //!< PDO number 1..4
     ObjectId cob_obj = kNoObject;                      //!< 0x14xx/0x18xx sub 1
     ObjectId type_obj = kNoObject;                     //!< sub 2
-    ObjectId event_obj = kNoObject;                    //!< TPDO sub 5
+    ObjectId event_obj = kNoObject;                    //!< sub 5: TPDO event timer, RPDO deadline
     ObjectId count_obj = kNoObject;                    //!< 0x16xx/0x1Axx sub 0
     std::array<ObjectId, kMaxMapEntries> entry_obj{};  //!< subs 1..8
     bool valid = false;                                //!< COB-ID bit 31 clear
@@ -224,6 +249,8 @@ class CanopenDevice final : private SdoWriter {
     bool sent_once = false;                            //!< TPDO type 0: data holds the last sent
     std::uint8_t sync_count = 0;                       //!< TPDO: SYNCs since the last transmission
     std::int64_t next_event_ns = kNever;  //!< TPDO 254/255: next event timer expiry [ns]
+    std::uint16_t deadline_ms = 0;        //!< RPDO: sub 5 [ms], 0 = not monitored
+    std::int64_t deadline_ns = kNever;    //!< RPDO: timeout when no RPDO by then [ns]; kNever: off
   };
   //! One 0x1016 entry.
   struct Consumer {

@@ -5,9 +5,8 @@
 // Torque law: in operation enabled with mode 10 (CST) the motor gets
 //   τ = clamp(0x6071, ±0x6072) · 0.001 · 0x6076 · 0.001      [Nm]  (0.1 % units, rated in mNm)
 // held from one event to the next; everywhere else τ = 0 (the motor coasts) except during a quick
-// stop, which brakes with ∓0x6072 against the speed until |ω| < standstill_rad_s or ω changes
-// sign. Actual values: 0x6064 = round(q · cpr / 2π) [counts] (wraps as I32), 0x606C =
-// round(ω · cpr / 2π) [counts/s], 0x6077 = τ applied [0.1 % of rated].
+// stop, which brakes (below). Actual values: 0x6064 = round(q · cpr / 2π) [counts] (wraps as
+// I32), 0x606C = round(ω · cpr / 2π) [counts/s], 0x6077 = τ applied [0.1 % of rated].
 //
 // Statusword: the state bits | 0x0010 voltage enabled (main voltage present) | 0x0080 warning
 // (main voltage missing) | 0x0200 remote (always) | 0x0800 internal limit (target clamped by
@@ -19,19 +18,51 @@
 // (and is dropped from an RPDO). 0x6060 starts at DriveConfig::initial_mode (default 0: no mode,
 // no torque until the master selects CST). 0x6061 follows 0x6060 at once. 0x6502 = 0x200.
 //
-// Quick stop option 0x605A (0..8): 0 → switch on disabled at once (coast); 1..4 → brake, then
-// switch on disabled (12); 5..8 → brake and stay in quick stop active (16 allowed). Ramps are
-// not told apart: every braking option uses 0x6072.
+// Quick stop option 0x605A (I16 0..8): 0 → switch on disabled at once (coast); 1..4 → brake,
+// then switch on disabled (12); 5..8 → brake and stay in quick stop active (16 allowed). Every
+// braking option brakes toward τ_b = −sign(ω₀) · 0x6072 (ω₀: the speed when the quick stop
+// began) until |ω| <= standstill_rad_s or ω changes sign; then τ = 0.
+// Torque slope 0x6087 (U32 rw [0.1 % of rated torque per s], default DriveConfig::torque_slope
+// = 0 = no limit) shapes that brake: 0 → τ = τ_b from the quick stop's first instant; s > 0 →
+// τ(t) = τ₀ + clamp(τ_b − τ₀, ±s · 0.001 · rated · (t − t₀)) [Nm], a ramp at s from τ₀, the
+// torque applied when the quick stop began (at t₀), to τ_b. Over each step the motor gets the
+// ramp's mean (the exact impulse); 0x6077 and torque_Nm() show its value at the step. The value
+// is read when the quick stop begins.
+// Quick stop deceleration 0x6085 (U32 rw [counts/s^2], default 0xFFFFFFFF = no limit, from
+// DriveConfig::quick_stop_deceleration): stored and read back only. A CST drive stops on torque
+// (0x6072 shaped by 0x6087); the emulator has no velocity ramp for 0x6085 to bound.
+//
 // Fault: EMCY <code> with error register for the code, 0x603F = code, then fault reaction
 // active (coast) for fault_reaction_ns, then fault. Fault reset (rising edge of controlword
 // bit 7) → switch on disabled, 0x603F = 0, 0x1001 = 0, EMCY 0x0000.
-// Heartbeat consumer (0x1016, off by default): when the monitored heartbeat stops, 0x6007 says
-// what happens: 0 EMCY 0x8130 only, 1 (default) fault 0x8130, 2 disable voltage, 3 quick stop.
+//
+// Abort connection (0x6007, I16 rw 0..3, default DriveConfig::abort_connection_option = 1):
+// the drive stops itself when it loses its master, on any of
+//   - heartbeat lost: the 0x1016 consumer (off by default; canopen_device.hpp) timed out:
+//     EMCY 0x8130, reaction code 0x8130;
+//   - RPDO deadline: no RPDO n within 0x1400+n-1:05 [ms] (off by default; canopen_device.hpp):
+//     EMCY 0x8250, reaction code 0x8250;
+//   - NMT leaves operational (NMT stop, enter pre-operational, reset communication; CiA 402):
+//     no EMCY of its own, reaction code 0x8100. Reset node resets the application anyway
+//     (switch on disabled, no reaction).
+// The reaction (0x6007 read at the event) applies only while the power stage is on or could be
+// switched on — ready to switch on, switched on, operation enabled, quick stop active:
+//   0  none (the EMCY above only);
+//   1  fault with the reaction code: EMCY code, 0x603F = code, fault reaction, fault;
+//   2  the EMCY, then disable voltage: switch on disabled (7 / 9 / 10 / 12), the motor coasts;
+//   3  the EMCY, then quick stop: operation enabled → quick stop active (11; 0x605A and 0x6087
+//      as for a commanded quick stop), ready / switched on → switch on disabled (7 / 10), quick
+//      stop active goes on.
+// In not ready to switch on, switch on disabled, fault reaction active and fault there is
+// nothing to stop: the EMCY only (heartbeat, RPDO deadline), nothing for NMT. An EMCY goes out
+// in pre-operational and operational only (CiA 301), so the reactions to an NMT stop are silent
+// (a fault still sets 0x603F and 0x1001). A heartbeat loss is reported once per loss, an RPDO
+// deadline once per expiry; both are re-armed by the next heartbeat / RPDO.
+//
 // The following-error window 0x6065 is kept but not monitored (CST has no position demand);
 // inject_fault(0x8611) stands in for a following error.
 // Also there: 0x6502 supported modes (CST), 0x608F encoder resolution (counts_per_rev / 1 rev),
-// 0x60C2 interpolation period (stored, not used). 0x6007 abort connection option 0..3.
-// NMT state changes do not change the 402 state (a master stops a drive before NMT stop).
+// 0x60C2 interpolation period (stored, not used).
 //
 // The actual values and the statusword are refreshed whenever an input changes: a write through
 // SDO or RPDO, a fault hook, a 402 transition, a motor that moved since they were last written
@@ -74,11 +105,14 @@ struct DriveConfig {
   std::uint32_t following_error_window = 10000;  //!< 0x6065 default [counts]
   std::int16_t quick_stop_option = 2;            //!< 0x605A default, 0..8
   std::int16_t abort_connection_option = 1;      //!< 0x6007 default, 0..3
-  std::int8_t initial_mode = 0;                  //!< 0x6060 at power-on (0 or 10)
-  std::int64_t self_test_ns = 0;                 //!< not ready to switch on lasts [ns]
-  std::int64_t fault_reaction_ns = 1'000'000;    //!< fault reaction active lasts [ns]
-  double standstill_rad_s = 0.05;                //!< a quick stop is done below this speed [rad/s]
-  FirstOrderMotor::Params motor{};               //!< the built-in motor (no MotorModel given)
+  std::size_t consumer_heartbeats = 1;           //!< entries of 0x1016, 1..8 (all off)
+  std::uint32_t quick_stop_deceleration = 0xFFFFFFFFU;  //!< 0x6085 default [counts/s^2]
+  std::uint32_t torque_slope = 0;  //!< 0x6087 default [0.1 % of rated per s], 0 = no ramp
+  std::int8_t initial_mode = 0;    //!< 0x6060 at power-on (0 or 10)
+  std::int64_t self_test_ns = 0;   //!< not ready to switch on lasts [ns]
+  std::int64_t fault_reaction_ns = 1'000'000;  //!< fault reaction active lasts [ns]
+  double standstill_rad_s = 0.05;              //!< a quick stop is done below this speed [rad/s]
+  FirstOrderMotor::Params motor{};             //!< the built-in motor (no MotorModel given)
 };
 
 //! The default PDO mapping of the emulated drive (what many drives ship with).
@@ -155,9 +189,16 @@ class DriveEmulator final : private DeviceApplication {
   void written(ObjectId id, std::int64_t now_ns) noexcept override;
   bool before_tpdo(std::int64_t now_ns) noexcept override;
   void heartbeat_lost(std::uint8_t node, std::int64_t now_ns) noexcept override;
+  void rpdo_timeout(int n, std::int64_t now_ns) noexcept override;
+  void nmt_changed(NmtState state, std::int64_t now_ns) noexcept override;
   [[nodiscard]] std::int64_t app_wakeup_ns() const noexcept override;
 
   void fault(std::uint16_t code) noexcept;
+  //! The 0x6007 reaction to a lost connection (file comment); emcy: send EMCY code first.
+  void abort_connection(std::uint16_t code, bool emcy) noexcept;
+  //! Torque of the quick stop brake at t_ns [Nm] and its mean over [a_ns, b_ns] [Nm].
+  [[nodiscard]] double brake_torque_at(std::int64_t t_ns) const noexcept;
+  [[nodiscard]] double brake_torque_mean(std::int64_t a_ns, std::int64_t b_ns) const noexcept;
   void after_transition(int transition) noexcept;
   void update_outputs() noexcept;
   //! True when the motor is not where the last update_outputs() read it (NaN: always).
@@ -179,13 +220,17 @@ class DriveEmulator final : private DeviceApplication {
   ObjectId mode_ = kNoObject, mode_display_ = kNoObject, quick_stop_option_ = kNoObject;
   ObjectId abort_option_ = kNoObject, position_ = kNoObject, velocity_ = kNoObject;
   ObjectId target_torque_ = kNoObject, max_torque_ = kNoObject, rated_torque_ = kNoObject;
-  ObjectId torque_actual_ = kNoObject;
+  ObjectId torque_actual_ = kNoObject, torque_slope_ = kNoObject;
 
   double tau_Nm_ = 0.0;                       //!< torque applied until the next event [Nm]
   bool limited_ = false;                      //!< target clamped by 0x6072
   bool voltage_ = true;                       //!< main voltage present
   bool braking_ = false;                      //!< quick stop function running
   double brake_sign_ = 0.0;                   //!< sign of ω when the quick stop began
+  double brake_tau0_Nm_ = 0.0;                //!< torque applied when it began [Nm]
+  double brake_slope_Nm_s_ = 0.0;             //!< 0x6087 then [Nm/s], 0 = no ramp
+  std::int64_t brake_start_ns_ = 0;           //!< when it began [ns]
+  NmtState nmt_ = NmtState::kUnknown;         //!< NMT state as last told (nmt_changed)
   std::int64_t last_ns_ = -1;                 //!< time the motor was advanced to [ns]
   std::int64_t self_test_end_ns_ = 0;         //!< not ready → switch on disabled at [ns]
   std::int64_t fault_reaction_end_ns_ = 0;    //!< fault reaction → fault at [ns]

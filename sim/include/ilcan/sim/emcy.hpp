@@ -13,10 +13,12 @@ inline constexpr std::uint16_t kGeneric = 0x1000;         //!< generic error
 inline constexpr std::uint16_t kOverCurrent = 0x2310;     //!< continuous over-current (motor side)
 inline constexpr std::uint16_t kUnderVoltage = 0x3220;    //!< DC link under-voltage
 inline constexpr std::uint16_t kDeviceHardware = 0x5000;  //!< device hardware
+inline constexpr std::uint16_t kCommunication = 0x8100;   //!< communication (NMT left operational)
 inline constexpr std::uint16_t kCanOverrun = 0x8110;      //!< CAN overrun (objects lost)
 inline constexpr std::uint16_t kHeartbeat = 0x8130;       //!< life guard / heartbeat error
 inline constexpr std::uint16_t kPdoLength = 0x8210;       //!< PDO not processed: length error
 inline constexpr std::uint16_t kPdoLengthExceeded = 0x8220;  //!< PDO length exceeded
+inline constexpr std::uint16_t kRpdoTimeout = 0x8250;        //!< RPDO timeout (deadline 0x14xx:05)
 inline constexpr std::uint16_t kFollowingError = 0x8611;     //!< following error (CiA 402)
 
 // --- Error register bits (0x1001) -------------------------------------------------------------

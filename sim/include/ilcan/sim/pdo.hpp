@@ -33,7 +33,7 @@ struct PdoDefault {
   bool enabled = false;                //!< COB-ID bit 31 clear
   std::uint32_t cob_id = 0;            //!< CAN-ID; 0 = the predefined connection set's
   std::uint8_t transmission_type = 1;  //!< 0..240 synchronous, 254/255 event-driven
-  std::uint16_t event_timer_ms = 0;    //!< TPDO 254/255: period [ms], 0 = none
+  std::uint16_t event_timer_ms = 0;    //!< sub 5 [ms], 0 = none: TPDO 254/255 period, RPDO deadline
   std::vector<std::uint32_t> mapping;  //!< entries index<<16 | sub<<8 | bits
 };
 
