@@ -15,7 +15,7 @@ packages=(
   can-utils iproute2 qemu-system-x86 busybox-static cpio xz-utils
   # scripts, cross-checks and plots (Debian's /usr/bin/python3)
   python3 python3-can python3-matplotlib python3-numpy python3-scipy python3-canmatrix
-  python3-yaml
+  python3-yaml rt-tests
 )
 
 missing=()
