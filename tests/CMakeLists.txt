@@ -79,6 +79,20 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   ilcan_cli_test(learn_time_scale_range "--time-scale: Value 0 not in range 1 to 100"
     learn --trace tests/data/bad.log --tables ${PROJECT_BINARY_DIR}/tables0.csv --time-scale 0
     --out ${PROJECT_BINARY_DIR}/never.csv)
+  # ilcan sim --start-from: the tables are read and checked against the configuration before
+  # any bus is opened (these run without SocketCAN); each error says what, where, expected.
+  if(TARGET ilcan::sim)
+    ilcan_cli_test(sim_help_start_from "--start-from.*first motor-side reference" sim --help)
+    ilcan_cli_test(sim_start_from_missing
+      "--start-from: tests/data/no-such-tables.csv: cannot open the tables file for reading"
+      sim --config config/default.yaml --start-from tests/data/no-such-tables.csv)
+    ilcan_cli_test(sim_start_from_mismatch
+      "--start-from tests/data/tables-other-robot.csv: the tables do not match the robot configuration config/default.yaml:\ntests/data/tables-other-robot.csv:3: robot: expected 'fanuc-m16ib20' \\(robot of default.yaml\\), found 'other-robot'\ntests/data/tables-other-robot.csv:5: sample_period_s: expected 0.001 s"
+      sim --config config/default.yaml --start-from tests/data/tables-other-robot.csv)
+    ilcan_cli_test(sim_start_from_excludes_start "--start excludes --start-from"
+      sim --config config/default.yaml --start 0,0,0,0,-90,0
+      --start-from ${PROJECT_BINARY_DIR}/tables0.csv)
+  endif()
   # The study, shortened (two settings, three iterations): schema, determinism, learning helps.
   find_program(ILCAN_SYSTEM_PYTHON /usr/bin/python3)
   if(ILCAN_SYSTEM_PYTHON)

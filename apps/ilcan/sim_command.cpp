@@ -19,6 +19,11 @@
 // torque: a position jump that made the controller's derivative kick.) A hold is lifted when
 // the slowest device saw no SYNC for 10 control periods (it lost one: a socket overflow).
 //
+// --start-from T.csv starts the robot at rest at the first posture of a tables file instead of
+// home: the motor angles equal its first reference q̄_md(0) (what ilcan-rt compares before it
+// enables), the load posture is the one whose spring deflection holds gravity there
+// (sim::set_equilibrium_at_motor, with the true robot's parameters).
+//
 // --write-table makes the tables file of a gravity-compensated joint move from the start
 // posture instead (the nominal model's G(q), reference N (q + K⁻¹ G), feedforward G/N), for a
 // first run or a test; it opens no bus.
@@ -84,6 +89,7 @@ struct SimOptions {
   std::string tracker_path;
   double duration_s = 0;
   std::vector<double> start_deg;
+  std::string start_from;  // tables file: start at rest at its first posture
   std::int64_t step_us = 100;
   std::optional<std::uint64_t> noise_seed;
   int priority = 0;  // SCHED_FIFO priority of the loop (0 = leave the policy alone)
@@ -105,6 +111,28 @@ model::JointVector start_posture(const SimOptions& o) {
   for (int j = 0; j < model::kJoints; ++j)
     q(j) = o.start_deg[static_cast<std::size_t>(j)] * std::numbers::pi / 180.0;
   return q;
+}
+
+// The motor-side reference of sample 0 of the --start-from tables [rad], per joint.
+model::JointVector first_reference(const SimOptions& o, const config::RobotConfig& cfg) {
+  control::Tables t;
+  try {
+    t = control::read_tables(o.start_from);
+  } catch (const control::TablesError& e) {
+    throw UserError("--start-from: " + std::string(e.what()));
+  }
+  try {
+    control::check_tables(t, cfg);
+  } catch (const control::TablesError& e) {
+    throw UserError("--start-from " + o.start_from + ": the tables do not match the robot "
+                    "configuration " + o.config_path + ":\n" + e.what());
+  }
+  if (t.header.samples == 0)
+    throw UserError("--start-from " + o.start_from + ": expected at least 1 sample, found 0");
+  model::JointVector q_m;
+  for (int j = 0; j < model::kJoints; ++j)
+    q_m(j) = t.reference_rad[t.at(0, static_cast<std::size_t>(j))];
+  return q_m;
 }
 
 // The joint move: q(t) = q0 + a·(1 − cos(π t/T_m))/2 on every joint over T_m, then rest.
@@ -136,8 +164,10 @@ int write_table(const SimOptions& o, const config::RobotConfig& cfg) {
   }
   control::check_tables(t, cfg);
   control::write_tables(o.table_path, t);
-  const auto p0 = model::pose_WE(m, ws, q0).translation();
-  const auto p1 = model::pose_WE(m, ws, q0 + model::JointVector::Constant(a)).translation();
+  // Copies: translation() of the returned temporary is a view into it.
+  const model::Vector3d p0 = model::pose_WE(m, ws, q0).translation();
+  const model::Vector3d p1 =
+      model::pose_WE(m, ws, q0 + model::JointVector::Constant(a)).translation();
   std::printf(
       "wrote %s: %zu samples (%.3f s), every joint +%.2f deg over %.3f s from the start posture; "
       "TCP (%.4f, %.4f, %.4f) -> (%.4f, %.4f, %.4f) m\n",
@@ -166,10 +196,21 @@ int run_sim(const SimOptions& o) {
   po.seed = o.seed;
   po.mismatch_scale = o.mismatch;
   po.noise_seed = o.noise_seed;
-  po.initial_q_l = start_posture(o);
+  if (o.start_from.empty())
+    po.initial_q_l = start_posture(o);
+  else
+    po.initial_q_m = first_reference(o, cfg);
   po.tracker.capacity =
       static_cast<std::size_t>((o.duration_s > 0 ? o.duration_s : 600.0) * rate_hz) + 16;
   sim::RobotPhysics physics(cfg, po);
+  if (po.initial_q_m) {
+    const model::JointVector& q_m = physics.plant().state().q_m;
+    std::printf("sim: start at rest at the first posture of %s: motor q [rad]",
+                o.start_from.c_str());
+    for (int j = 0; j < model::kJoints; ++j) std::printf(" %.6f", q_m(j));
+    std::printf(" (max |q_m - reference(0)| %.1e rad)\n",
+                (q_m - *po.initial_q_m).cwiseAbs().maxCoeff());
+  }
 
   // One socket per device: the devices see each other's frames as real nodes do.
   std::vector<std::unique_ptr<drivers::SocketCanBus>> sockets;
@@ -224,7 +265,7 @@ int run_sim(const SimOptions& o) {
   }
   std::printf("sim: seed %" PRIu64 ", mismatch %.2f, start q [deg]", o.seed, o.mismatch);
   for (int j = 0; j < model::kJoints; ++j)
-    std::printf(" %.2f", (*po.initial_q_l)(j) * 180.0 / std::numbers::pi);
+    std::printf(" %.2f", physics.plant().state().q_l(j) * 180.0 / std::numbers::pi);
   std::printf("; stepping every %" PRId64 " us; the plant steps once per SYNC (%.0f Hz)\n",
               o.step_us, rate_hz);
   std::printf("sim: running%s; SIGINT/SIGTERM to stop\n",
@@ -386,7 +427,9 @@ void add_sim_command(CLI::App& app) {
       "The virtual robot in real time on SocketCAN: six CiA 402 drive emulators and the IMU "
       "node, each on its own socket on its configured bus, bound to the elastic-joint plant "
       "(seeded mismatch from the nominal configuration), stepped every ~100 us on the monotonic "
-      "clock; the plant advances once per SYNC. Run the controller (ilcan-rt) against it. "
+      "clock; the plant advances once per SYNC. It starts at rest at home, at --start, or at "
+      "the first posture of a tables file (--start-from). Run the controller (ilcan-rt) "
+      "against it. "
       "SIGINT/SIGTERM stop it and write the tracker CSV. With --write-table it only writes a "
       "tables file (a gravity-compensated joint move from the start posture) and exits.");
   static SimOptions o;
@@ -407,10 +450,17 @@ void add_sim_command(CLI::App& app) {
                   "selects the sensor noise draws alone (default: --seed); a study gives every "
                   "run its own");
   cmd->add_option("--duration", o.duration_s, "stop after S seconds (default: run until a signal)");
-  cmd->add_option("--start", o.start_deg,
-                  "start posture q1,...,q6 [deg] at rest (default: home, q5 = -90)")
-      ->delimiter(',')
-      ->allow_extra_args(false);
+  auto* start = cmd->add_option("--start", o.start_deg,
+                                "start posture q1,...,q6 [deg] at rest (default: home, q5 = -90)")
+                    ->delimiter(',')
+                    ->allow_extra_args(false);
+  cmd->add_option("--start-from", o.start_from,
+                  "start at rest at the first posture of this tables file instead (what "
+                  "`ilcan tables init` or `ilcan learn` wrote for this configuration): the motor "
+                  "angles equal its first motor-side reference q_md(0) (ilcan-rt checks them "
+                  "before it enables), the load posture is solved so that the joint springs' "
+                  "deflection holds the true robot's gravity there (a few fixed-point steps)")
+      ->excludes(start);
   cmd->add_flag("--all-frames", o.all_frames,
                "devices receive every frame (no acceptance filters: NMT, SYNC, own RPDOs/SDO, "
                "heartbeats)");
@@ -425,9 +475,10 @@ void add_sim_command(CLI::App& app) {
                   "(with --priority and a controller on the same CPU: it finishes sending its "
                   "cycle first, so the SYNCs of one cycle stay together on the buses)")
       ->capture_default_str();
-  cmd->add_option("--write-table", o.table_path,
+  auto* write = cmd->add_option("--write-table", o.table_path,
                   "write a tables file instead of running: every joint moves by --move-deg "
                   "over --move-s from the start posture, then holds, --table-s in all");
+  write->excludes("--start-from");
   cmd->add_option("--table-s", o.table_s, "length of the --write-table table [s]")
       ->capture_default_str();
   cmd->add_option("--move-deg", o.move_deg, "joint move of the --write-table table [deg]")

@@ -2,8 +2,10 @@
 #include "ilcan/sim/robot_physics.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
 
 namespace ilcan::sim {
 
@@ -13,13 +15,42 @@ JointVector home_posture() noexcept {
   return q;
 }
 
+JointVector set_equilibrium_at_motor(ElasticPlant& plant, const JointVector& q_m, double tol_rad,
+                                     int max_iterations) {
+  const JointVector& N = plant.params().gear_ratio;
+  JointVector q_l = q_m.cwiseQuotient(N);
+  JointVector residual = JointVector::Zero();
+  for (int it = 0; it <= max_iterations; ++it) {
+    plant.set_equilibrium(q_l);
+    residual = q_m - plant.state().q_m;
+    if (residual.allFinite() && residual.cwiseAbs().maxCoeff() <= tol_rad) return q_l;
+    q_l += residual.cwiseQuotient(N);
+  }
+  int j = 0;
+  const double worst = residual.cwiseAbs().maxCoeff(&j);
+  char msg[256];
+  std::snprintf(msg, sizeof msg,
+                "set_equilibrium_at_motor: joint %d: expected the rest motor angle within %.3g "
+                "rad of the requested %.9g rad after %d iterations, found %.3g rad off (the "
+                "spring cannot hold gravity there)",
+                j + 1, tol_rad, q_m(j), max_iterations, worst);
+  throw std::invalid_argument(msg);
+}
+
 RobotPhysics::RobotPhysics(const config::RobotConfig& cfg, const PhysicsOptions& options)
     : model_(model::RobotModel::from_config(cfg)),
       period_s_(static_cast<double>(cfg.control_period_us) * 1e-6),
       plant_(model_, sim::true_params(cfg, options.seed, options.mismatch_scale)),
       imu_(plant_, options.imu_noise, options.noise_seed.value_or(options.seed) ^ 0x1A2B3C4D5E6F7081ULL),
       tracker_(options.tracker, options.noise_seed.value_or(options.seed) ^ 0x7E57ED5EED000001ULL) {
-  plant_.set_equilibrium(options.initial_q_l.value_or(home_posture()));
+  if (options.initial_q_m) {
+    if (options.initial_q_l)
+      throw std::invalid_argument(
+          "PhysicsOptions: initial_q_l and initial_q_m both set; expected one start");
+    (void)set_equilibrium_at_motor(plant_, *options.initial_q_m);
+  } else {
+    plant_.set_equilibrium(options.initial_q_l.value_or(home_posture()));
+  }
   for (int j = 0; j < kJoints; ++j) {
     motors_.push_back(std::make_unique<PlantMotor>(plant_, static_cast<std::size_t>(j)));
     plant_.set_brake(static_cast<std::size_t>(j), true);

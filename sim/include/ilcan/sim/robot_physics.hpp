@@ -46,7 +46,21 @@ struct PhysicsOptions {
   ImuNoise imu_noise{};           //!< IMU noise and bias (ImuNoise::none() for an ideal IMU)
   TrackerOptions tracker{};       //!< tracker resolution, noise, capacity
   std::optional<JointVector> initial_q_l;  //!< start posture [rad], at rest (default: home)
+  //! Start at rest with these motor angles θ_m [rad, motor side] instead (a tables file's first
+  //! reference q̄_md(0)): the load posture is solved for (set_equilibrium_at_motor). Not
+  //! together with initial_q_l.
+  std::optional<JointVector> initial_q_m;
 };
+
+//! Puts the plant at rest at the load posture q_l whose equilibrium has the motor angles
+//! q_m [rad, motor side] — θ_m = N (q_l + K_J⁻¹ G(q_l)) = q_m, the spring deflection holding
+//! gravity (and the payload) of the plant's own, true parameters — and returns that q_l [rad].
+//! Fixed point q_l ← q_l + (q_m − θ_m(q_l)) / N from q_l = q_m / N, one set_equilibrium per
+//! step: the error shrinks by ≈ ‖K_J⁻¹ ∂G/∂q‖ per step (stiff joints: a few steps to 1e-12).
+//! @throws std::invalid_argument when some joint's |θ_m − q_m| is still above tol_rad after
+//! max_iterations (a spring too soft to hold that posture), naming the joint and the residual.
+JointVector set_equilibrium_at_motor(ElasticPlant& plant, const JointVector& q_m,
+                                     double tol_rad = 1e-10, int max_iterations = 100);
 
 class RobotPhysics {
  public:
