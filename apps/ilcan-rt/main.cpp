@@ -28,6 +28,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -50,7 +51,9 @@
 #include "ilcan/rt/clock.hpp"
 #include "ilcan/rt/controller.hpp"
 #include "ilcan/rt/device_boot.hpp"
+#include "ilcan/drivers/nmt.hpp"
 #include "ilcan/rt/rt_setup.hpp"
+#include "ilcan/rt/runner.hpp"
 #include "ilcan/rt/supervisor.hpp"
 #include "ilcan/rt/telemetry.hpp"
 #include "ilcan/rt/trace_recorder.hpp"
@@ -72,8 +75,13 @@ std::atomic<rt::Controller*> g_controller{nullptr};
 static_assert(std::atomic<rt::Controller*>::is_always_lock_free);
 static_assert(std::atomic<int>::is_always_lock_free);
 
+std::atomic<int> g_signals{0};  //!< stop signals received so far
+
+// SIGINT, SIGTERM, SIGHUP (the ssh session dropped), SIGQUIT: the first asks for a controlled
+// halt, a second one for an immediate stop (each counted by the controller).
 extern "C" void on_stop_signal(int sig) {
   g_signal.store(sig, std::memory_order_relaxed);
+  g_signals.fetch_add(1, std::memory_order_relaxed);
   rt::Controller* c = g_controller.load(std::memory_order_acquire);
   if (c != nullptr) c->request_stop(sig);
 }
@@ -83,8 +91,12 @@ void install_signal_handlers() {
   sa.sa_handler = on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = 0;  // no SA_RESTART: a boot wait returns with EINTR and sees the signal
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT}) sigaction(sig, &sa, nullptr);
+  // A closed stdout (a dropped pipe to `tee`) must not kill the loop with the drives enabled.
+  struct sigaction ignore {};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  sigaction(SIGPIPE, &ignore, nullptr);
 }
 
 // --- options -----------------------------------------------------------------------------------
@@ -103,7 +115,17 @@ struct Options {
   std::size_t trace_capacity = 1U << 16;  //!< trace ring slots (power of two)
   bool histograms = false;             //!< print the telemetry histograms too
   std::uint32_t time_scale = 1;        //!< wall period = time_scale x control period
+  bool simulation = false;             //!< the robot is simulated (ilcan sim on vcan)
+  bool allow_non_rt = false;           //!< run even when the real-time setup fails
 };
+
+// Bounds of the knobs that weaken supervision (docs/deployment.md). Beyond them only with
+// --simulation, which accepts vcan interfaces only: a real arm never sees these values.
+constexpr std::uint32_t kMaxFeedbackTimeoutCycles = 10;
+constexpr std::uint32_t kMaxFeedbackTimeoutSim = 100'000;
+constexpr std::uint32_t kMaxOverrunsLimit = 100;
+constexpr std::uint16_t kMinHeartbeatMs = 10;
+constexpr std::uint16_t kMaxHeartbeatMs = 1000;
 
 // A CanBus that has the configured interfaces and sends nowhere: the controller is built on
 // it at configure time so that its checks run before any socket is opened.
@@ -152,6 +174,42 @@ struct Configured {
   std::uint64_t max_cycles = 0;         //!< safety bound of the loop [cycles]
 };
 
+//! The knobs that weaken supervision: bounded, and beyond the bounds only for a simulated robot
+//! on vcan (--simulation). @throws std::invalid_argument naming the knob, the value, the bound.
+void check_safety_knobs(const Options& o, const std::vector<std::string>& interfaces) {
+  const auto need_sim = [&](const std::string& what) {
+    if (!o.simulation)
+      throw std::invalid_argument(what + " weakens the supervision of a real robot; allowed only "
+                                         "with --simulation (a simulated robot on vcan)");
+  };
+  if (o.feedback_timeout == 0)
+    throw std::invalid_argument("--feedback-timeout: expected >= 1 cycle, found 0");
+  if (o.feedback_timeout > kMaxFeedbackTimeoutSim)
+    throw std::invalid_argument("--feedback-timeout: expected <= " +
+                                std::to_string(kMaxFeedbackTimeoutSim) + " cycles, found " +
+                                std::to_string(o.feedback_timeout));
+  if (o.feedback_timeout > kMaxFeedbackTimeoutCycles)
+    need_sim("--feedback-timeout " + std::to_string(o.feedback_timeout) + " (above " +
+             std::to_string(kMaxFeedbackTimeoutCycles) + " cycles)");
+  if (o.max_overruns == 0) need_sim("--max-overruns 0 (overruns never stop the robot)");
+  if (o.max_overruns > kMaxOverrunsLimit)
+    need_sim("--max-overruns " + std::to_string(o.max_overruns) + " (above " +
+             std::to_string(kMaxOverrunsLimit) + ")");
+  if (o.heartbeat_ms == 0) need_sim("--heartbeat-ms 0 (no device heartbeats watched)");
+  if (o.heartbeat_ms != 0 && (o.heartbeat_ms < kMinHeartbeatMs || o.heartbeat_ms > kMaxHeartbeatMs))
+    throw std::invalid_argument("--heartbeat-ms: expected 0 (with --simulation) or " +
+                                std::to_string(kMinHeartbeatMs) + ".." +
+                                std::to_string(kMaxHeartbeatMs) + " ms, found " +
+                                std::to_string(o.heartbeat_ms));
+  if (o.time_scale != 1) need_sim("--time-scale " + std::to_string(o.time_scale));
+  if (o.simulation)
+    for (const std::string& i : interfaces)
+      if (i.rfind("vcan", 0) != 0)
+        throw std::invalid_argument("--simulation: interface '" + i +
+                                    "' is not a vcan; a simulated robot runs on vcan only, a "
+                                    "real bus gets the full supervision");
+}
+
 //! @throws on any configuration problem (the caller exits with 2).
 Configured configure(const Options& o) {
   Configured c;
@@ -178,16 +236,17 @@ Configured configure(const Options& o) {
     throw std::invalid_argument("--priority: expected 0..99, found " + std::to_string(o.priority));
   if (o.report_every_s < 0)
     throw std::invalid_argument("--report-every: expected >= 0 s");
-  if (o.feedback_timeout == 0)
-    throw std::invalid_argument("--feedback-timeout: expected >= 1 cycle");
   if (o.time_scale < 1 || o.time_scale > 100)
     throw std::invalid_argument("--time-scale: expected 1..100, found " +
                                 std::to_string(o.time_scale));
+  check_safety_knobs(o, c.interfaces);
   if (o.trace_capacity < 2 || (o.trace_capacity & (o.trace_capacity - 1)) != 0)
     throw std::invalid_argument("--trace-capacity: expected a power of two >= 2, found " +
                                 std::to_string(o.trace_capacity));
 
   c.boot.heartbeat_ms = o.heartbeat_ms;
+  c.boot.time_scale = o.time_scale;
+  (void)rt::master_consumer_ms(c.cfg, c.boot);  // fits 0x1016 (throws otherwise)
   c.controller.heartbeat_timeout_ms = 3U * o.heartbeat_ms;  // three heartbeats missed
   c.controller.supervisor.feedback_timeout_cycles = o.feedback_timeout;
   c.controller.supervisor.max_consecutive_overruns = o.max_overruns;
@@ -239,6 +298,15 @@ void print_plan(const Configured& c, const Options& o) {
       co.enable_timeout_cycles, co.settle_cycles, h.samples, co.final_hold_cycles,
       c.boot.heartbeat_ms, co.heartbeat_timeout_ms, co.supervisor.feedback_timeout_cycles,
       co.supervisor.max_consecutive_overruns, c.max_cycles);
+  std::printf("configure: master node %u: heartbeat every %u ms from the loop; every device "
+              "consumes it (0x1016, %u ms) and on loss: 0x6007 = %d (%s); RPDO deadline %u ms\n",
+              c.cfg.master.node, c.cfg.master.heartbeat_ms, rt::master_consumer_ms(c.cfg, c.boot),
+              c.cfg.master.abort_connection,
+              c.cfg.master.abort_connection == 0   ? "no action"
+              : c.cfg.master.abort_connection == 1 ? "fault"
+              : c.cfg.master.abort_connection == 2 ? "disable voltage"
+                                                   : "quick stop",
+              c.cfg.master.rpdo_timeout_ms * std::max(1U, o.time_scale));
   std::printf("configure: ok (all checks passed)\n");
   std::fflush(stdout);
 }
@@ -355,9 +423,13 @@ int run(const Options& o, Configured& c) {
                 cfg.imu ? " and the IMU" : "");
     std::fflush(stdout);
     const auto infos = rt::boot_devices(runner, cfg, {}, c.boot);
-    std::printf("activate: boot ok (%zu drive(s) in CST, heartbeat %u ms, NMT started), %" PRIu64
-                " frames received\n",
-                infos.size(), c.boot.heartbeat_ms, runner.frames_received());
+    std::size_t deadlines = 0;
+    for (const auto& i : infos) deadlines += i.rpdo_timeout_set ? 1 : 0;
+    std::printf("activate: boot ok (%zu drive(s) in CST, heartbeat %u ms, master heartbeat "
+                "consumed by every device, RPDO deadline on %zu of %zu drives, NMT started), "
+                "%" PRIu64 " frames received\n",
+                infos.size(), c.boot.heartbeat_ms, deadlines, infos.size(),
+                runner.frames_received());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ilcan-rt: boot failed: %s\n", e.what());
     trace.close();
@@ -374,55 +446,75 @@ int run(const Options& o, Configured& c) {
       static_cast<std::int64_t>(o.time_scale) * cfg.control_period_us * 1000;
   rt::CycleTelemetry telemetry(period_ns);
 
-  // Real-time setup of this thread, after every allocation and helper thread.
-  print_setup("lock memory", rt::lock_memory());
-  print_setup("prefault stack", rt::prefault_stack(512 * 1024));
+  // Real-time setup of this thread, after every allocation and helper thread. A step that
+  // fails refuses the run (the drives are started but not enabled: NMT stop, exit 1) unless
+  // --allow-non-rt or --simulation says timing does not matter.
+  bool rt_ok = true;
+  const auto setup = [&](const char* what, const rt::SetupResult& r) {
+    print_setup(what, r);
+    rt_ok = rt_ok && r.ok;
+  };
+  setup("lock memory", rt::lock_memory());
+  setup("prefault stack", rt::prefault_stack(512 * 1024));
   if (o.priority > 0) {
-    print_setup("SCHED_FIFO", rt::set_sched_fifo(o.priority));
+    setup("SCHED_FIFO", rt::set_sched_fifo(o.priority));
   } else {
     std::printf("activate: %-14s skipped (--priority 0)\n", "SCHED_FIFO");
+    rt_ok = false;
   }
   if (o.cpu >= 0) {
-    const rt::SetupResult r = rt::set_cpu_affinity(o.cpu);
-    print_setup("CPU affinity", r);
+    setup("CPU affinity", rt::set_cpu_affinity(o.cpu));
   } else {
     std::printf("activate: %-14s skipped (no --cpu)\n", "CPU affinity");
   }
+  print_setup("flush to zero", rt::enable_flush_to_zero());  // denormals: no slow cycles
+  rt::CpuDmaLatencyHold dma_latency(0);
+  print_setup("DMA latency 0", dma_latency.result());
   std::fflush(stdout);
+  if (!rt_ok && !o.allow_non_rt && !o.simulation) {
+    std::fprintf(stderr,
+                 "ilcan-rt: the real-time setup failed (see the activate lines); refusing to "
+                 "drive a robot without locked memory and SCHED_FIFO. Give the capabilities "
+                 "(docs/deployment.md) or, knowingly, --allow-non-rt\n");
+    for (std::size_t b = 0; b < c.interfaces.size(); ++b)
+      (void)drivers::canopen::send_nmt(*bus, b, co::NmtCommand::kStop, co::kNmtAllNodes);
+    trace.close();
+    return kExitStopped;
+  }
 
-  // Cyclic.
+  // Cyclic: the one loop (rt::Runner) on CLOCK_MONOTONIC with absolute sleeps.
   rt::MonotonicClock mono;
   g_controller.store(&controller, std::memory_order_release);
-  if (const int sig = g_signal.load(); sig != 0) controller.request_stop(sig);
+  for (int k = g_signals.load(); k > 0; --k) controller.request_stop(g_signal.load());
   const std::int64_t t_start = mono.now_ns();
   controller.activate(t_start);
-  rt::PeriodicTimer timer(mono, period_ns, t_start + period_ns, rt::OverrunPolicy::kSkip);
-  std::uint64_t clock_errors = 0;
-  bool bounded = false;
-  std::uint64_t extra = 0;
-  while (!controller.done()) {
-    const rt::Tick tick = timer.wait();
-    if (tick.status == rt::SleepStatus::kError) ++clock_errors;
-    const rt::CycleInfo info = controller.cycle(tick.woke_ns);
-    const std::int64_t end = mono.now_ns();
-    (void)telemetry.record({tick.period_ns, end - tick.woke_ns, tick.latency_ns, tick.skipped});
-    controller.note_overruns(telemetry.consecutive_overruns());
-
-    status.cycles.store(info.cycle + 1, std::memory_order_relaxed);
-    status.phase.store(static_cast<std::uint8_t>(info.phase), std::memory_order_relaxed);
-    status.sample.store(info.sample, std::memory_order_relaxed);
-    status.overruns.store(telemetry.overruns(), std::memory_order_relaxed);
-    status.max_latency_ns.store(telemetry.latency().max_ns(), std::memory_order_relaxed);
-    for (std::size_t j = 0; j < cfg.joints.size(); ++j)
-      status.statusword[j].store(controller.statusword(j), std::memory_order_relaxed);
-
-    // Safety bound: the lifecycle ends by itself well before this; if not, stop it.
-    if (!bounded && controller.cycles() >= c.max_cycles) {
-      bounded = true;
-      controller.request_stop();
-    }
-    if (bounded && ++extra > 2000) break;
-  }
+  rt::RunnerOptions ro;
+  ro.period_ns = period_ns;
+  ro.first_deadline_ns = t_start + period_ns;
+  ro.max_cycles = c.max_cycles;
+  rt::Runner loop(controller, mono, ro, &telemetry, &trace);
+  struct HookCtx {
+    LiveStatus* status;
+    const rt::Controller* controller;
+    const rt::CycleTelemetry* telemetry;
+    std::size_t joints;
+  } hook_ctx{&status, &controller, &telemetry, cfg.joints.size()};
+  loop.set_hook(
+      [](void* ctx, const rt::CycleInfo& info, const rt::Tick&) noexcept {
+        auto& h = *static_cast<HookCtx*>(ctx);
+        h.status->cycles.store(info.cycle + 1, std::memory_order_relaxed);
+        h.status->phase.store(static_cast<std::uint8_t>(info.phase), std::memory_order_relaxed);
+        h.status->sample.store(info.sample, std::memory_order_relaxed);
+        h.status->overruns.store(h.telemetry->overruns(), std::memory_order_relaxed);
+        h.status->max_latency_ns.store(h.telemetry->latency().max_ns(),
+                                       std::memory_order_relaxed);
+        for (std::size_t j = 0; j < h.joints; ++j)
+          h.status->statusword[j].store(h.controller->statusword(j), std::memory_order_relaxed);
+      },
+      &hook_ctx);
+  const rt::RunSummary run = loop.run();
+  const bool bounded = run.bounded;
+  const std::uint64_t clock_errors = run.clock_errors;
   g_controller.store(nullptr, std::memory_order_release);
   const std::int64_t t_end = mono.now_ns();
 
@@ -481,7 +573,8 @@ int run(const Options& o, Configured& c) {
   } else {
     const std::string why = controller.reason().stopped()
                                 ? rt::describe(controller.reason(), cfg)
-                                : std::string("the loop bound was reached");
+                                : std::string(bounded ? "the loop bound was reached"
+                                                          : "the loop ended without a reason");
     std::printf("report: STOPPED: %s\n", why.c_str());
   }
   std::fflush(stdout);
@@ -498,7 +591,9 @@ int main(int argc, char** argv) {
       "period and records the candump trace the offline tool learns from.\n"
       "configure (config, tables, bus budget) -> activate (links, trace, CiA 402 boot over SDO, "
       "real-time setup) -> cyclic -> shutdown -> report.\n"
-      "Stop with SIGINT/SIGTERM: a controlled halt, then the drives are disabled."};
+      "Stop with SIGINT/SIGTERM/SIGHUP/SIGQUIT: a controlled halt, then the drives are "
+      "disabled; a second signal: an immediate stop. If ilcan-rt dies, the drives stop "
+      "themselves: every one consumes its heartbeat (0x1016) and reacts per 0x6007."};
   app.footer(
       "Exit codes: 0 completed (table played, normal shutdown, trace complete); 1 stopped for "
       "another reason (operator, supervisor, boot or bus failure); 2 usage or configuration "
@@ -543,6 +638,14 @@ int main(int argc, char** argv) {
                  "frames the trace ring holds (power of two)")
       ->capture_default_str();
   app.add_flag("--histograms", o.histograms, "print the telemetry histograms in the report");
+  app.add_flag("--allow-non-rt", o.allow_non_rt,
+               "run even when locking memory or SCHED_FIFO fails (or --priority 0): timing is "
+               "then not guaranteed; never on a robot that moves fast");
+  app.add_flag("--simulation", o.simulation,
+               "the robot is simulated (ilcan sim) on vcan interfaces: allows the knobs that "
+               "weaken supervision (--time-scale, --feedback-timeout above 10, --max-overruns "
+               "0 or above 100, --heartbeat-ms 0) and runs without the real-time setup; refused "
+               "for any interface that is not a vcan");
   app.add_option("--time-scale", o.time_scale,
                  "slow motion for machines that cannot hold the control period (an emulator, "
                  "a debug build): one cycle every K control periods of wall time, the "

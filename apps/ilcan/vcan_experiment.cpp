@@ -55,6 +55,17 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
+//! True when every interface of a comma-separated list is a vcan.
+bool all_vcan(const std::string& buses) {
+  std::size_t at = 0;
+  for (;;) {
+    if (buses.compare(at, 4, "vcan") != 0) return false;
+    at = buses.find(',', at);
+    if (at == std::string::npos) return true;
+    ++at;
+  }
+}
+
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -224,6 +235,9 @@ BusRun run_on_buses(const VcanExperimentOptions& o, const fs::path& it, std::uin
   std::vector<std::string> rt_argv{find_ilcan_rt(o.ilcan_rt), "--config", o.config_path,
                                    "--tables", (it / "tables.csv").string(), "--trace",
                                    (it / "rt.log").string(), "--bus", buses};
+  // The robot is `ilcan sim`: on vcan buses ilcan-rt is told so (its slow-motion and
+  // supervision knobs need it); on real buses it gets the full supervision.
+  if (all_vcan(buses)) rt_argv.emplace_back("--simulation");
   if (o.time_scale != 1) {
     rt_argv.emplace_back("--time-scale");
     rt_argv.push_back(std::to_string(o.time_scale));

@@ -1,5 +1,6 @@
 #include "ilcan/config/robot_config.hpp"
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -42,7 +43,10 @@ void parse_limits(Problems& p, const YAML::Node& j, const std::string& joint_pat
                                "{torque_Nm, velocity_rad_s, following_error_rad, position_rad}");
   if (!l.IsDefined()) return;
   detail::check_keys(p, l, path,
-                     {"torque_Nm", "velocity_rad_s", "following_error_rad", "position_rad"});
+                     {"torque_Nm", "velocity_rad_s", "following_error_rad", "position_rad",
+                      "start_tolerance_rad"});
+  if (auto v = detail::get_double(p, l, path, "start_tolerance_rad", false, 1e-6, 1e3))
+    jc.start_tolerance_rad = *v;
   jc.limits.torque_Nm = detail::get_double(p, l, path, "torque_Nm", true, 1e-3, 1e4).value_or(0);
   jc.limits.velocity_rad_s =
       detail::get_double(p, l, path, "velocity_rad_s", true, 1e-3, 100.0).value_or(0);
@@ -62,6 +66,92 @@ void parse_limits(Problems& p, const YAML::Node& j, const std::string& joint_pat
       jc.limits.torque_Nm > 32.767 * jc.rated_torque_Nm)
     p.add(l["torque_Nm"], path + ".torque_Nm",
           "expected at most 3276.7 % of rated_torque_Nm (the drive's 0x6072 is 0.1 % units, U16)");
+}
+
+// Optional `quick_stop: {option, deceleration_rad_s2, torque_slope_permille_s}` of a joint.
+void parse_quick_stop(Problems& p, const YAML::Node& j, const std::string& joint_path,
+                      JointConfig& jc) {
+  const YAML::Node n = j["quick_stop"];
+  // Default deceleration: from the joint's velocity limit (motor side) to rest in 0.1 s.
+  const auto default_decel = [&] { return 10.0 * jc.limits.velocity_rad_s * jc.gear_ratio; };
+  if (!n.IsDefined()) {
+    jc.quick_stop.deceleration_rad_s2 = default_decel();
+    return;
+  }
+  const std::string path = joint_path + ".quick_stop";
+  if (!n.IsMap()) {
+    p.add(n, path, "expected {option, deceleration_rad_s2, torque_slope_permille_s}");
+    return;
+  }
+  detail::check_keys(p, n, path, {"option", "deceleration_rad_s2", "torque_slope_permille_s"});
+  if (auto v = detail::get_int(p, n, path, "option", false, 0, 8))
+    jc.quick_stop.option = static_cast<std::int16_t>(*v);
+  jc.quick_stop.deceleration_rad_s2 =
+      detail::get_double(p, n, path, "deceleration_rad_s2", false, 1e-3, 1e7)
+          .value_or(default_decel());
+  if (auto v = detail::get_int(p, n, path, "torque_slope_permille_s", false, 1, 4'294'967'295LL))
+    jc.quick_stop.torque_slope_permille_s = static_cast<std::uint32_t>(*v);
+}
+
+// Optional top-level `master: {node, heartbeat_ms, consumer_ms, abort_connection,
+// rpdo_timeout_ms}`.
+void parse_master(Problems& p, const YAML::Node& root, RobotConfig& cfg) {
+  const YAML::Node m = root["master"];
+  if (!m.IsDefined()) return;
+  if (!m.IsMap()) {
+    p.add(m, "master", "expected {node, heartbeat_ms, consumer_ms, abort_connection, "
+                       "rpdo_timeout_ms}");
+    return;
+  }
+  detail::check_keys(p, m, "master",
+                     {"node", "heartbeat_ms", "consumer_ms", "abort_connection", "rpdo_timeout_ms"});
+  MasterConfig& mc = cfg.master;
+  mc.line = detail::line_of(m);
+  if (auto v = detail::get_int(p, m, "master", "node", false, 1, 127))
+    mc.node = static_cast<std::uint8_t>(*v);
+  if (auto v = detail::get_int(p, m, "master", "heartbeat_ms", false, 1, 1000))
+    mc.heartbeat_ms = static_cast<std::uint32_t>(*v);
+  if (auto v = detail::get_int(p, m, "master", "consumer_ms", false, 1, 65535))
+    mc.consumer_ms = static_cast<std::uint32_t>(*v);
+  if (auto v = detail::get_int(p, m, "master", "rpdo_timeout_ms", false, 0, 65535))
+    mc.rpdo_timeout_ms = static_cast<std::uint32_t>(*v);
+  if (auto v = detail::get_string(p, m, "master", "abort_connection", false)) {
+    static constexpr std::array<const char*, 4> kNames{"none", "fault", "disable_voltage",
+                                                       "quick_stop"};
+    bool found = false;
+    for (std::size_t i = 0; i < kNames.size(); ++i)
+      if (*v == kNames[i]) {
+        mc.abort_connection = static_cast<std::int16_t>(i);
+        found = true;
+      }
+    if (!found)
+      p.add(m["abort_connection"], "master.abort_connection",
+            "expected none, fault, disable_voltage or quick_stop, found '" + *v + "'");
+  }
+  if (mc.consumer_ms <= mc.heartbeat_ms)
+    p.add(m, "master.consumer_ms",
+          "expected more than heartbeat_ms (" + std::to_string(mc.heartbeat_ms) +
+              " ms): the drives would lose a master that is alive, found " +
+              std::to_string(mc.consumer_ms) + " ms");
+}
+
+// The master's node id must be nobody else's on any bus (its heartbeat is 0x700 + id).
+void check_master_node(Problems& p, const YAML::Node& root, const RobotConfig& cfg) {
+  const YAML::Node at = root["master"].IsDefined() ? root["master"] : root;
+  for (const auto& j : cfg.joints)
+    if (j.node == cfg.master.node)
+      p.add(at, "master.node",
+            "node id " + std::to_string(cfg.master.node) + " is also joint " + j.name +
+                "'s; the master needs a node id of its own (its heartbeat 0x" +
+                [](unsigned id) {
+                  char b[8];
+                  std::snprintf(b, sizeof b, "%03X", id);
+                  return std::string(b);
+                }(0x700U + cfg.master.node) +
+                ")");
+  if (cfg.imu && cfg.imu->node == cfg.master.node)
+    p.add(at, "master.node", "node id " + std::to_string(cfg.master.node) +
+                                 " is also the IMU's; the master needs a node id of its own");
 }
 
 void parse_pid(Problems& p, const YAML::Node& j, const std::string& joint_path, PidGains& g) {
@@ -169,7 +259,8 @@ namespace {
 // them, `robot` and `control_period_us` override. Nothing else may be changed here, so a
 // variant cannot silently drift from its base.
 RobotConfig parse_derived(Problems& p, const YAML::Node& root, const std::string& source) {
-  detail::check_keys(p, root, "<top>", {"base", "robot", "control_period_us", "buses", "bus_map"});
+  detail::check_keys(p, root, "<top>",
+                     {"base", "robot", "control_period_us", "buses", "bus_map", "master"});
   const auto base_name = detail::get_string(p, root, "<top>", "base", true);
   if (!base_name) throw ConfigError(p.list());
   std::filesystem::path base_path(*base_name);
@@ -223,6 +314,8 @@ RobotConfig parse_derived(Problems& p, const YAML::Node& root, const std::string
   };
   for (const auto& j : cfg.joints) check("joint " + j.name, j.bus, j.node);
   if (cfg.imu) check("imu", cfg.imu->bus, cfg.imu->node);
+  parse_master(p, root, cfg);
+  check_master_node(p, root, cfg);
   if (!p.list().empty()) throw ConfigError(p.list());
   return cfg;
 }
@@ -246,7 +339,7 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
   }
   if (root["base"].IsDefined()) return parse_derived(p, root, source);
   detail::check_keys(p, root, "<top>",
-                     {"robot", "urdf", "control_period_us", "buses", "joints", "imu"});
+                     {"robot", "urdf", "control_period_us", "buses", "joints", "imu", "master"});
   if (auto v = detail::get_string(p, root, "<top>", "robot", true)) cfg.robot = *v;
   if (auto v = detail::get_string(p, root, "<top>", "urdf", true)) {
     std::filesystem::path u(*v);
@@ -287,7 +380,7 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
       }
       detail::check_keys(p, j, path,
                          {"name", "bus", "node", "encoder_counts_per_rev", "gear_ratio",
-                          "rated_torque_Nm", "limits", "pid", "elastic"});
+                          "rated_torque_Nm", "limits", "pid", "elastic", "quick_stop"});
       JointConfig jc;
       jc.line = detail::line_of(j);
       if (auto v = detail::get_string(p, j, path, "name", true)) jc.name = *v;
@@ -302,6 +395,8 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
       parse_limits(p, j, path, jc);
       parse_pid(p, j, path, jc.pid);
       parse_elastic(p, j, path, jc.elastic);
+      parse_quick_stop(p, j, path, jc);
+      if (jc.start_tolerance_rad == 0) jc.start_tolerance_rad = jc.limits.following_error_rad;
       check_bus_ref(p, cfg, j["bus"], path + ".bus", jc.bus);
       claim_node(j["node"], path + ".node", jc.bus, jc.node, jc.line);
       if (!jc.name.empty()) {
@@ -344,6 +439,8 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
     }
   }
 
+  parse_master(p, root, cfg);
+  check_master_node(p, root, cfg);
   if (!p.list().empty()) throw ConfigError(p.list());
   return cfg;
 }

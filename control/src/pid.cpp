@@ -59,7 +59,9 @@ void Pid::reset() noexcept {
   terms_ = PidTerms{};
 }
 
-double Pid::step(double reference_rad, double measured_rad, double feedforward_Nm) noexcept {
+double Pid::step(double reference_rad, double measured_rad, double feedforward_Nm,
+                 double periods) noexcept {
+  const double n = periods > 0.0 ? periods : 1.0;
   if (!std::isfinite(reference_rad) || !std::isfinite(measured_rad) ||
       !std::isfinite(feedforward_Nm)) {
     status_ = PidStatus::kNonFinite;
@@ -69,10 +71,10 @@ double Pid::step(double reference_rad, double measured_rad, double feedforward_N
   const double e = reference_rad - measured_rad;
   const double e_prev = primed_ ? e_prev_ : e;  // no derivative kick on the first step
   const double p = gains_.kp * e;
-  const double d = a_ * d_ + b_ * (e - e_prev);
+  const double d = a_ * d_ + b_ * (e - e_prev) / n;
 
   // Anti-windup rule 1: the integral clamp.
-  double i = std::fmin(std::fmax(i_ + ki_T_ * e, -i_max_), i_max_);
+  double i = std::fmin(std::fmax(i_ + ki_T_ * n * e, -i_max_), i_max_);
   // Rule 2: conditional integration — drop an increment that pushes further into the clamp.
   const double u_try = p + i + d + feedforward_Nm;
   const bool held = (u_try > u_max_ && i > i_) || (u_try < -u_max_ && i < i_);

@@ -44,7 +44,41 @@ std::string pdo_name(bool transmit, std::uint16_t number) {
   return (transmit ? "TPDO" : "RPDO") + std::to_string(number);
 }
 
+// Writes value to index:sub and reads it back; a drive that stores something else is refused.
+template <typename T>
+void write_verified(SdoRunner& runner, std::size_t iface, std::uint8_t node, std::uint16_t index,
+                    std::uint8_t sub, T value, std::int64_t to, const char* what) {
+  runner.download_value<T>(iface, node, index, sub, value, to);
+  const T back = runner.upload_value<T>(iface, node, index, sub, to);
+  if (back != value)
+    throw BootError(iface, node,
+                    runner.node_name(iface, node) + ": " + what + " " + detail::hex(index, 4) +
+                        ":" + detail::hex(sub, 2) + " reads " +
+                        std::to_string(static_cast<std::int64_t>(back)) + " after writing " +
+                        std::to_string(static_cast<std::int64_t>(value)) +
+                        "; expected the value written (a safety setting the drive does not "
+                        "keep)");
+}
+
 }  // namespace
+
+void configure_master_consumer(SdoRunner& runner, std::size_t iface, std::uint8_t node,
+                               std::uint8_t master_node, std::uint16_t consumer_ms,
+                               std::int64_t to) {
+  check_node(runner, iface, node, "configure_master_consumer");
+  if (!valid_node_id(master_node) || master_node == node)
+    throw std::invalid_argument(runner.node_name(iface, node) + ": master node id must be 1..127 "
+                                "and not the device's own, found " +
+                                std::to_string(master_node));
+  if (consumer_ms == 0)
+    throw std::invalid_argument(runner.node_name(iface, node) +
+                                ": consumer heartbeat time must be > 0 ms");
+  const std::uint32_t entry = (std::uint32_t{master_node} << 16) | consumer_ms;
+  // Cleared first: CiA 301 refuses an entry whose node another entry already watches.
+  runner.download_value<std::uint32_t>(iface, node, kConsumerHeartbeat, 1, 0, to);
+  write_verified<std::uint32_t>(runner, iface, node, kConsumerHeartbeat, 1, entry, to,
+                                "consumer heartbeat of the master");
+}
 
 std::pair<std::uint8_t, std::int8_t> interpolation_period(std::uint32_t period_us) {
   if (period_us == 0) throw std::invalid_argument("interpolation period must be > 0 us, found 0");
@@ -218,15 +252,39 @@ DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
       disable_pdo(runner, c.iface, c.node, true, n, to);
   }
 
-  // (c) heartbeat
+  // (c) heartbeat; the drive's own watch of the master
   runner.download_value<std::uint16_t>(c.iface, c.node, kProducerHeartbeat, 0, c.heartbeat_ms, to);
+  if (c.master_node != 0) {
+    configure_master_consumer(runner, c.iface, c.node, c.master_node, c.consumer_ms, to);
+    write_verified<std::int16_t>(runner, c.iface, c.node, kAbortConnectionOption, 0,
+                                 c.abort_connection, to, "abort connection option");
+  }
+  if (c.rpdo_timeout_ms != 0) {
+    try {
+      write_verified<std::uint16_t>(runner, c.iface, c.node, kRpdoComm, kPdoCommEventTimer,
+                                    c.rpdo_timeout_ms, to, "RPDO1 deadline (event timer)");
+      info.rpdo_timeout_set = true;
+    } catch (const SdoTransferError& e) {
+      // Optional in CiA 301: a drive without RPDO deadline monitoring relies on 0x1016.
+      if (!(e.error() == SdoError::kServerAbort &&
+            (e.abort_code() == kAbortNoObject || e.abort_code() == kAbortNoSubindex)))
+        throw;
+    }
+  }
 
-  // (d) limits
-  runner.download_value<std::uint16_t>(c.iface, c.node, kMaxTorque, 0, c.max_torque_permille, to);
+  // (d) limits and the drive's own stop
+  write_verified<std::uint16_t>(runner, c.iface, c.node, kMaxTorque, 0, c.max_torque_permille, to,
+                                "max torque");
   runner.download_value<std::uint32_t>(c.iface, c.node, kFollowingErrorWindow, 0,
                                        c.following_error_window, to);
-  runner.download_value<std::int16_t>(c.iface, c.node, kQuickStopOption, 0, c.quick_stop_option,
-                                      to);
+  write_verified<std::int16_t>(runner, c.iface, c.node, kQuickStopOption, 0, c.quick_stop_option,
+                               to, "quick stop option");
+  if (c.quick_stop_deceleration != 0)
+    write_verified<std::uint32_t>(runner, c.iface, c.node, kQuickStopDeceleration, 0,
+                                  c.quick_stop_deceleration, to, "quick stop deceleration");
+  if (c.torque_slope != 0)
+    write_verified<std::uint32_t>(runner, c.iface, c.node, kTorqueSlope, 0, c.torque_slope, to,
+                                  "torque slope");
   if (ip) {
     runner.download_value<std::uint8_t>(c.iface, c.node, kInterpolationPeriod, 1, ip->first, to);
     runner.download_value<std::int8_t>(c.iface, c.node, kInterpolationPeriod, 2, ip->second, to);
@@ -272,6 +330,8 @@ void boot_imu(SdoRunner& runner, const ImuBootConfig& c) {
     for (std::uint16_t n = c.gyro_tpdo ? 3 : 2; n <= 4; ++n)
       disable_pdo(runner, c.iface, c.node, true, n, to);
   runner.download_value<std::uint16_t>(c.iface, c.node, kProducerHeartbeat, 0, c.heartbeat_ms, to);
+  if (c.master_node != 0)
+    configure_master_consumer(runner, c.iface, c.node, c.master_node, c.consumer_ms, to);
 }
 
 }  // namespace ilcan::drivers::canopen

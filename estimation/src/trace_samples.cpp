@@ -283,6 +283,8 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       }
       t[id] = {role, dev};
     }
+    // The master's own heartbeat (ilcan-rt sends it from its loop; the drives consume it).
+    t[0x700U + (cfg.master.node & 0x7FU)] = {Role::kOther, 0};
   }
   auto unknown_error = [&](std::size_t e, std::size_t b, const Slot& sl) {
     const drivers::CanFrame& f = entries[e].frame;

@@ -66,6 +66,7 @@ void BusExchange::push(const BusEvent& e) noexcept {
     events_[n_events_++] = e;
   } else {
     ++events_dropped_;
+    ++dropped_last_;
   }
 }
 
@@ -95,6 +96,7 @@ void BusExchange::on_frame(const drivers::RxFrame& rx, std::size_t b) noexcept {
       jf.torque = p.torque;
       jf.t_ns = rx.t_ns;
       jf.fresh = true;
+      jf.seen = true;
       return;
     }
     case FrameRole::kDriveTpdo2: {
@@ -150,9 +152,20 @@ void BusExchange::on_frame(const drivers::RxFrame& rx, std::size_t b) noexcept {
     case FrameRole::kNmt:
     case FrameRole::kDriveRpdo1:
     case FrameRole::kSdoRequest:
+      // Only the master sends these: unless it is the echo of our own, another master is here.
+      if (!rx.tx_echo)
+        push({BusEventKind::kForeignFrame, k.device, bus8, f.id,
+              f.len > 0 ? std::int64_t{f.data[0]} : -1, 0, cycle_});
+      return;
     case FrameRole::kSdoResponse:
-      return;  // our own traffic (echoed) or configure-time traffic: nothing to do here
+      return;  // configure-time traffic: nothing to do here
     case FrameRole::kUnknown:
+      if (master_node_ != 0 && f.id == co::heartbeat_id(master_node_) && !f.extended()) {
+        if (!rx.tx_echo)  // someone else sends with our node id
+          push({BusEventKind::kForeignFrame, kNoDevice, bus8, f.id,
+                f.len > 0 ? std::int64_t{f.data[0]} : -1, 0, cycle_});
+        return;
+      }
       push({BusEventKind::kUnknownFrame, kNoDevice, bus8, f.id, f.len, 0, cycle_});
       return;
   }
@@ -160,6 +173,7 @@ void BusExchange::on_frame(const drivers::RxFrame& rx, std::size_t b) noexcept {
 
 void BusExchange::receive(std::int64_t now_ns) noexcept {
   n_events_ = 0;
+  dropped_last_ = 0;
   for (std::size_t j = 0; j < n_joints_; ++j) joints_[j].fresh = false;
   imu_.accel_fresh = imu_.gyro_fresh = false;
   // Bounded: a flooding bus cannot hold the cycle; what is left waits for the next cycle.
@@ -177,6 +191,7 @@ void BusExchange::receive(std::int64_t now_ns) noexcept {
   }
   for (std::size_t j = 0; j < n_joints_; ++j)
     joints_[j].missing_cycles = joints_[j].fresh ? 0 : joints_[j].missing_cycles + 1;
+  imu_.missing_cycles = imu_.accel_fresh ? 0 : imu_.missing_cycles + 1;
 
   // Heartbeats: compare every watched node with what we knew before this poll.
   const auto nodes = heartbeats_.nodes();
@@ -219,22 +234,41 @@ void BusExchange::set_command(std::size_t j, std::uint16_t controlword,
 }
 
 drivers::BusStatus BusExchange::transmit() noexcept {
-  drivers::BusStatus worst = drivers::BusStatus::kOk;
-  auto send = [&](std::size_t b, const drivers::CanFrame& f) {
-    const drivers::SendResult r = bus_.send(iface_of_bus_[b], std::span(&f, 1));
-    tx_count_ += r.sent;
-    if (r.sent != 1) {
-      push({BusEventKind::kTxRefused, kNoDevice, static_cast<std::uint8_t>(b), f.id,
-            static_cast<std::int64_t>(r.status), 0, cycle_});
-      worst = r.status;
-    }
-  };
-  for (std::size_t j = 0; j < n_joints_; ++j) send(joint_bus_[j], rpdo_[j]);
+  // One batch per bus, in the order the cycle needs: the RPDOs (before the SYNC that applies
+  // them), the SYNC, then the master heartbeat when it is due.
+  std::array<std::size_t, kMaxBuses> count{};
+  for (std::size_t j = 0; j < n_joints_; ++j) {
+    const std::size_t b = joint_bus_[j];
+    batch_[b][count[b]++] = rpdo_[j];
+  }
   drivers::CanFrame sync;
   sync.id = co::kSyncId;
-  for (std::size_t b = 0; b < n_buses_; ++b) send(b, sync);
+  const bool beat = heartbeat_every_ != 0 && !heartbeat_muted_ && cycle_ % heartbeat_every_ == 0;
+  drivers::CanFrame hb;
+  hb.id = co::heartbeat_id(master_node_);
+  hb.len = 1;
+  hb.data[0] = static_cast<std::uint8_t>(co::NmtState::kOperational);
+  refused_last_ = 0;
+  refusal_last_ = drivers::BusStatus::kOk;
+  for (std::size_t b = 0; b < n_buses_; ++b) {
+    batch_[b][count[b]++] = sync;
+    if (beat) batch_[b][count[b]++] = hb;
+    const std::span<const drivers::CanFrame> frames(batch_[b].data(), count[b]);
+    const drivers::SendResult r = bus_.send(iface_of_bus_[b], frames);
+    tx_count_ += r.sent;
+    if (beat && r.sent == count[b]) ++heartbeats_sent_;
+    if (r.sent < count[b]) {
+      push({BusEventKind::kTxRefused, kNoDevice, static_cast<std::uint8_t>(b),
+            frames[r.sent].id, static_cast<std::int64_t>(r.status), 0, cycle_});
+      if (refused_last_ == 0) {
+        refusal_last_ = r.status;
+        refused_bus_last_ = b;
+      }
+      refused_last_ += count[b] - r.sent;
+    }
+  }
   ++cycle_;
-  return worst;
+  return refusal_last_;
 }
 
 std::string describe(const BusEvent& e, const config::RobotConfig& cfg) {
@@ -293,6 +327,10 @@ std::string describe(const BusEvent& e, const config::RobotConfig& cfg) {
     case BusEventKind::kTxRefused:
       what = std::string("could not send ") + id + ": " +
              std::string(drivers::to_string(static_cast<drivers::BusStatus>(e.value)));
+      break;
+    case BusEventKind::kForeignFrame:
+      what = std::string("frame ") + id + " that only the master sends, not sent by us: " +
+             "another master is on the bus";
       break;
   }
   return "cycle " + std::to_string(e.cycle) + ": " + who + ": " + what;

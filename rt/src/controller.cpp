@@ -13,6 +13,9 @@ namespace ilcan::rt {
 
 namespace co = drivers::canopen;
 
+static_assert(std::atomic<int>::is_always_lock_free);
+static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
+
 std::string_view to_string(Phase p) noexcept {
   switch (p) {
     case Phase::kEnabling: return "enabling";
@@ -20,11 +23,44 @@ std::string_view to_string(Phase p) noexcept {
     case Phase::kPlaying: return "playing";
     case Phase::kHolding: return "holding";
     case Phase::kHalting: return "halting";
+    case Phase::kDisableOperation: return "disable operation";
     case Phase::kQuickStop: return "quick stop";
     case Phase::kDisabling: return "disabling";
     case Phase::kDone: return "done";
   }
   return "?";
+}
+
+Phase next_phase(Phase p, const PhaseInputs& in) noexcept {
+  const bool immediate = in.stop == StopCategory::kImmediate || in.escalated;
+  const bool any_stop = in.stop != StopCategory::kNone;
+  switch (p) {
+    case Phase::kEnabling:
+      if (any_stop) return Phase::kQuickStop;  // nothing holds yet: the drives' own stop
+      return in.all_enabled ? Phase::kSettling : p;
+    case Phase::kSettling:
+    case Phase::kPlaying:
+    case Phase::kHolding:
+      if (immediate) return Phase::kQuickStop;
+      if (any_stop) return Phase::kHalting;
+      if (!in.phase_done) return p;
+      return p == Phase::kSettling  ? Phase::kPlaying
+             : p == Phase::kPlaying ? Phase::kHolding
+                                    : Phase::kDisableOperation;
+    case Phase::kHalting:
+      if (in.escalated) return Phase::kQuickStop;
+      return in.phase_done ? Phase::kDisableOperation : p;
+    case Phase::kDisableOperation:
+      if (immediate) return Phase::kQuickStop;
+      return in.phase_done ? Phase::kDisabling : p;
+    case Phase::kQuickStop:
+      return in.phase_done || in.phase_timeout ? Phase::kDisabling : p;
+    case Phase::kDisabling:
+      return in.phase_done || in.phase_timeout ? Phase::kDone : p;
+    case Phase::kDone:
+      return p;
+  }
+  return Phase::kQuickStop;
 }
 
 Controller::Controller(const config::RobotConfig& cfg, const control::Tables& tables,
@@ -48,7 +84,15 @@ Controller::Controller(const config::RobotConfig& cfg, const control::Tables& ta
     pid_[j] = control::Pid::for_joint(jc, period_s_);
     rad_per_count_[j] = 2.0 * std::numbers::pi / static_cast<double>(jc.encoder_counts);
     torque_per_unit_[j] = jc.rated_torque_Nm * 1e-3;
-    master_[j].enable();
+    ref0_[j] = tables.reference_rad[tables.at(0, j)];
+    // master_[j] starts with target switch-on disabled: nothing is enabled before the start
+    // check (enabling_step).
+  }
+  if (options_.master_heartbeat) {
+    const std::uint32_t every = std::max<std::uint32_t>(
+        1, static_cast<std::uint32_t>(std::lround(cfg.master.heartbeat_ms * 1000.0 /
+                                                  static_cast<double>(cfg.control_period_us))));
+    exchange_.set_master_heartbeat(cfg.master.node, every);
   }
 }
 
@@ -58,7 +102,14 @@ void Controller::note_overruns(std::uint64_t consecutive) noexcept {
   if (phase_ < Phase::kQuickStop) supervisor_.check_overruns(cycle_, consecutive);
 }
 
-void Controller::measure() noexcept {
+void Controller::note_timing(bool overrun, std::uint64_t consecutive, double late_periods,
+                             bool clock_error) noexcept {
+  if (phase_ < Phase::kQuickStop)
+    supervisor_.check_timing(cycle_, overrun, consecutive, late_periods, clock_error);
+}
+
+void Controller::measure(std::uint32_t periods) noexcept {
+  periods_ += std::max<std::uint32_t>(1, periods);
   for (std::size_t j = 0; j < n_; ++j) {
     const JointFeedback& f = exchange_.joint(j);
     if (!f.fresh) continue;
@@ -72,40 +123,27 @@ void Controller::measure() noexcept {
     const double q = static_cast<double>(static_cast<std::int64_t>(f.position) +
                                          turns_[j] * (std::int64_t{1} << 32)) *
                      rad_per_count_[j];
-    // Over the cycles since the last TPDO: a TPDO lost on the bus must not double the speed.
-    const auto dt_cycles = static_cast<double>(std::max<std::uint64_t>(1, cycle_ - seen_cycle_[j]));
-    qd_[j] = seen_[j] ? (q - q_[j]) / (dt_cycles * period_s_) : 0.0;
+    // Over the periods since the last TPDO: a TPDO lost on the bus or a skipped period must
+    // not double the speed.
+    const auto dt = static_cast<double>(std::max<std::uint64_t>(1, periods_ - seen_period_[j]));
+    qd_[j] = seen_[j] ? (q - q_[j]) / (dt * period_s_) : 0.0;
     q_[j] = q;
     seen_[j] = true;
-    seen_cycle_[j] = cycle_;
+    seen_period_[j] = periods_;
   }
 }
 
-void Controller::compute(std::span<const double> reference,
-                         std::span<const double> feedforward) noexcept {
+void Controller::compute(std::span<const double> reference, std::span<const double> feedforward,
+                         double periods) noexcept {
   for (std::size_t j = 0; j < n_; ++j) {
-    u_[j] = pid_[j].step(reference[j], q_[j], feedforward[j]);
+    u_[j] = pid_[j].step(reference[j], q_[j], feedforward[j], periods);
     last_ff_[j] = feedforward[j];
     if (pid_[j].status() == control::PidStatus::kNonFinite) nonfinite_ = true;
+    const std::uint16_t sw = exchange_.joint(j).statusword;
     checks_[j] = {reference[j], q_[j], qd_[j],
-                  static_cast<double>(exchange_.joint(j).torque) * torque_per_unit_[j]};
+                  static_cast<double>(exchange_.joint(j).torque) * torque_per_unit_[j],
+                  pid_[j].saturated() || (sw & co::kSwInternalLimit) != 0};
   }
-}
-
-void Controller::begin_stop() noexcept {
-  const StopReason& r = supervisor_.reason();
-  if (r.category() == StopCategory::kControlled && enabled_[0] && phase_ <= Phase::kHolding &&
-      phase_ != Phase::kEnabling) {
-    for (std::size_t j = 0; j < n_; ++j) {
-      hold_ref_[j] = q_[j];
-      hold_ff_[j] = last_ff_[j];  // the sample's feedforward (gravity and all) at the stop
-    }
-    phase_ = Phase::kHalting;
-  } else {
-    for (auto& m : master_) m.quick_stop();
-    phase_ = Phase::kQuickStop;
-  }
-  phase_cycles_ = 0;
 }
 
 void Controller::send_nmt_stop() noexcept {
@@ -113,7 +151,181 @@ void Controller::send_nmt_stop() noexcept {
     (void)drivers::canopen::send_nmt(bus_, iface, co::NmtCommand::kStop, co::kNmtAllNodes);
 }
 
-CycleInfo Controller::cycle(std::int64_t now_ns) noexcept {
+bool Controller::drives_in(bool (*ok)(co::DriveState)) const noexcept {
+  for (std::size_t j = 0; j < n_; ++j)
+    if (!ok(co::decode_statusword(exchange_.joint(j).statusword))) return false;
+  return true;
+}
+
+void Controller::supervise_bus() noexcept {
+  if (phase_ >= Phase::kQuickStop) return;
+  supervisor_.check_bus(cycle_, exchange_.events(), exchange_,
+                        std::span<const bool>(enabled_.data(), n_));
+  supervisor_.check_events_dropped(cycle_, exchange_.events_dropped_last());
+  // Operator requests: the first is a controlled halt, a second one an immediate stop.
+  const std::uint32_t requests = stop_requests_.load(std::memory_order_relaxed);
+  if (requests != stops_handled_) {
+    const int sig = stop_signal_.load(std::memory_order_relaxed);
+    const double value = sig > 0 ? static_cast<double>(sig) : 0.0;
+    if (stops_handled_ == 0)
+      supervisor_.trip({StopCause::kOperator, kNoJoint, 0, value, 0, cycle_});
+    if (requests >= 2)
+      supervisor_.trip({StopCause::kOperatorImmediate, kNoJoint, 0, value, 0, cycle_});
+    stops_handled_ = requests;
+  }
+}
+
+void Controller::enabling_step() noexcept {
+  if (!enable_requested_) {
+    // The start check, once every drive has reported its position.
+    for (std::size_t j = 0; j < n_; ++j)
+      if (!seen_[j]) return;
+    for (std::size_t j = 0; j < n_; ++j) {
+      const double d = std::abs(q_[j] - ref0_[j]);
+      const double tol = cfg_->joints[j].start_tolerance_rad;
+      if (!(d <= tol)) {
+        supervisor_.trip(
+            {StopCause::kStartPosition, static_cast<std::uint8_t>(j), 0, d, tol, cycle_});
+        return;
+      }
+    }
+    for (std::size_t j = 0; j < n_; ++j) master_[j].enable();
+    enable_requested_ = true;
+    phase_cycles_ = 0;  // the enable timeout counts from the request
+    return;
+  }
+  for (std::size_t j = 0; j < n_; ++j)
+    if (!enabled_[j] && exchange_.joint(j).fresh &&
+        co::decode_statusword(exchange_.joint(j).statusword) == co::DriveState::kOperationEnabled)
+      enabled_[j] = true;
+  if (phase_cycles_ > options_.enable_timeout_cycles) {
+    std::size_t j = 0;
+    while (j < n_ && enabled_[j]) ++j;
+    if (j < n_)
+      supervisor_.trip({StopCause::kEnableTimeout, static_cast<std::uint8_t>(j), 0,
+                        static_cast<double>(exchange_.joint(j).statusword),
+                        static_cast<double>(options_.enable_timeout_cycles), cycle_});
+  }
+}
+
+// A command sent in cycle k takes effect at SYNC k and shows in the TPDO answering SYNC k+1,
+// received in cycle k+2: a drive's state is judged only from then on.
+constexpr std::uint32_t kCommandLatencyCycles = 3;
+
+PhaseInputs Controller::inputs() const noexcept {
+  PhaseInputs in;
+  in.stop = supervisor_.reason().category();
+  in.escalated = supervisor_.escalation().stopped();
+  in.all_enabled = true;
+  for (std::size_t j = 0; j < n_; ++j) in.all_enabled = in.all_enabled && enabled_[j];
+  const bool answered = phase_cycles_ >= kCommandLatencyCycles;
+  switch (phase_) {
+    case Phase::kSettling: in.phase_done = phase_cycles_ > options_.settle_cycles; break;
+    case Phase::kPlaying: in.phase_done = table_finished_; break;
+    case Phase::kHolding: in.phase_done = phase_cycles_ > options_.final_hold_cycles; break;
+    case Phase::kHalting: in.phase_done = phase_cycles_ > options_.halt_cycles; break;
+    case Phase::kDisableOperation:
+      in.phase_done = answered && drives_in([](co::DriveState s) {
+        return s == co::DriveState::kSwitchedOn || s == co::DriveState::kReadyToSwitchOn ||
+               s == co::DriveState::kSwitchOnDisabled || s == co::DriveState::kFault;
+      });
+      break;
+    case Phase::kQuickStop:
+      in.phase_done = answered && drives_in([](co::DriveState s) {
+        return s == co::DriveState::kQuickStopActive || s == co::DriveState::kSwitchOnDisabled ||
+               s == co::DriveState::kFault;
+      });
+      in.phase_timeout = phase_cycles_ > options_.stop_timeout_cycles;
+      break;
+    case Phase::kDisabling:
+      in.phase_done = answered && drives_in([](co::DriveState s) {
+        return s == co::DriveState::kSwitchOnDisabled || s == co::DriveState::kFault;
+      });
+      in.phase_timeout = phase_cycles_ > options_.stop_timeout_cycles;
+      break;
+    case Phase::kEnabling:
+    case Phase::kDone:
+      break;
+  }
+  return in;
+}
+
+void Controller::enter(Phase next) noexcept {
+  const Phase from = phase_;
+  phase_ = next;
+  phase_cycles_ = 0;
+  switch (next) {
+    case Phase::kSettling:
+      for (std::size_t j = 0; j < n_; ++j) pid_[j].reset();  // the first law step: a clean PID
+      break;
+    case Phase::kPlaying:
+      player_.start();
+      play_start_ = static_cast<std::int64_t>(cycle_);
+      break;
+    case Phase::kHalting:
+      for (std::size_t j = 0; j < n_; ++j) {
+        hold_ref_[j] = q_[j];
+        hold_ff_[j] = last_ff_[j];  // the sample's feedforward (gravity and all) at the stop
+        pid_[j].rebase(hold_ref_[j] - q_[j]);
+      }
+      supervisor_.set_halting(true);
+      break;
+    case Phase::kDisableOperation:
+      if (from == Phase::kHolding) {
+        hold_done_ = true;
+        for (std::size_t j = 0; j < n_; ++j) {
+          hold_ref_[j] = checks_[j].reference_rad;  // the final reference, as held
+          hold_ff_[j] = last_ff_[j];
+        }
+      }
+      supervisor_.set_halting(false);
+      enabled_.fill(false);  // we take them out of operation enabled ourselves now
+      for (auto& m : master_) m.request(co::DriveTarget::kSwitchedOn);
+      break;
+    case Phase::kQuickStop:
+      supervisor_.set_halting(false);
+      enabled_.fill(false);
+      for (auto& m : master_) m.quick_stop();
+      break;
+    case Phase::kDisabling:
+      for (auto& m : master_) m.disable_voltage();
+      break;
+    case Phase::kDone:
+      completed_ = hold_done_ && !supervisor_.stopped();
+      send_nmt_stop();
+      break;
+    case Phase::kEnabling:
+    case Phase::kHolding:
+      break;
+  }
+}
+
+void Controller::law(double periods) noexcept {
+  switch (phase_) {
+    case Phase::kEnabling:
+    case Phase::kQuickStop:
+    case Phase::kDisabling:
+    case Phase::kDone:
+      u_.fill(0.0);
+      return;
+    case Phase::kSettling:
+    case Phase::kPlaying:
+    case Phase::kHolding: {
+      const control::TableSample s = player_.step();
+      sample_ = s.index;
+      if (phase_ == Phase::kPlaying && s.status == control::PlayerStatus::kFinished)
+        table_finished_ = true;
+      compute(s.reference_rad, s.feedforward_Nm, periods);
+      return;
+    }
+    case Phase::kHalting:
+    case Phase::kDisableOperation:
+      compute({hold_ref_.data(), n_}, {hold_ff_.data(), n_}, periods);
+      return;
+  }
+}
+
+CycleInfo Controller::cycle(std::int64_t now_ns, std::uint32_t periods) noexcept {
   CycleInfo info;
   info.cycle = cycle_;
   if (phase_ == Phase::kDone) {
@@ -121,123 +333,47 @@ CycleInfo Controller::cycle(std::int64_t now_ns) noexcept {
     ++cycle_;
     return info;
   }
+  const double dt_periods = static_cast<double>(std::max<std::uint32_t>(1, periods));
   exchange_.receive(now_ns);
-  measure();
-  if (phase_ < Phase::kQuickStop) {
-    supervisor_.check_bus(cycle_, exchange_.events(), exchange_,
-                          std::span<const bool>(enabled_.data(), n_));
-    const int sig = stop_signal_.load(std::memory_order_relaxed);
-    if (sig != 0)
-      supervisor_.trip({StopCause::kOperator, kNoJoint, 0, sig > 0 ? double(sig) : 0.0, 0, cycle_});
-  }
+  measure(periods);
+  supervise_bus();
   ++phase_cycles_;
-
-  // Phase transitions that do not depend on this cycle's law.
-  if (phase_ == Phase::kEnabling) {
-    bool all = true;
-    for (std::size_t j = 0; j < n_; ++j) {
-      if (!enabled_[j] && exchange_.joint(j).fresh &&
-          co::decode_statusword(exchange_.joint(j).statusword) == co::DriveState::kOperationEnabled)
-        enabled_[j] = true;
-      all = all && enabled_[j];
-    }
-    if (all) {
-      for (std::size_t j = 0; j < n_; ++j) pid_[j].reset();
-      phase_ = Phase::kSettling;
-      phase_cycles_ = 0;
-    } else if (phase_cycles_ > options_.enable_timeout_cycles && !supervisor_.stopped()) {
-      std::size_t j = 0;
-      while (j < n_ && enabled_[j]) ++j;
-      supervisor_.trip({StopCause::kEnableTimeout, static_cast<std::uint8_t>(j), 0,
-                        static_cast<double>(exchange_.joint(j).statusword),
-                        static_cast<double>(options_.enable_timeout_cycles), cycle_});
-    }
-  }
-  if (supervisor_.stopped() && phase_ < Phase::kHalting) begin_stop();
-  // Control lost during a controlled halt (supervisor.hpp, escalation): stop at once.
-  if (phase_ == Phase::kHalting && supervisor_.escalation().stopped()) {
-    for (auto& m : master_) m.quick_stop();
-    phase_ = Phase::kQuickStop;
-    phase_cycles_ = 0;
+  if (phase_ == Phase::kEnabling) enabling_step();
+  if (phase_ == Phase::kDisableOperation && phase_cycles_ > options_.stop_timeout_cycles) {
+    std::size_t j = 0;
+    while (j < n_ && co::decode_statusword(exchange_.joint(j).statusword) !=
+                         co::DriveState::kOperationEnabled)
+      ++j;
+    supervisor_.trip({StopCause::kDisableTimeout, static_cast<std::uint8_t>(j < n_ ? j : 0), 0,
+                      static_cast<double>(exchange_.joint(j < n_ ? j : 0).statusword),
+                      static_cast<double>(options_.stop_timeout_cycles), cycle_});
   }
 
-  // The law.
-  switch (phase_) {
-    case Phase::kEnabling:
-    case Phase::kSettling:
-    case Phase::kPlaying:
-    case Phase::kHolding: {
-      if (phase_ == Phase::kSettling && phase_cycles_ > options_.settle_cycles) {
-        player_.start();
-        phase_ = Phase::kPlaying;
-        phase_cycles_ = 0;
-        play_start_ = static_cast<std::int64_t>(cycle_);
-      }
-      const control::TableSample s = player_.step();
-      sample_ = s.index;
-      info.sample = s.index;
-      info.playing = phase_ == Phase::kPlaying || phase_ == Phase::kHolding;
-      compute(s.reference_rad, s.feedforward_Nm);
-      if (phase_ != Phase::kEnabling) supervisor_.check_control(cycle_, {checks_.data(), n_});
+  // Phase changes before this cycle's law, then the law and its checks; a cause the checks
+  // find changes the phase again in the same cycle, and the new phase's law is what is sent.
+  for (int pass = 0; pass < 3; ++pass) {
+    const Phase next = next_phase(phase_, inputs());
+    if (next != phase_) enter(next);
+    if (phase_ == Phase::kDone) {
+      info.phase = phase_;
+      ++cycle_;
+      return info;
+    }
+    law(dt_periods);
+    if (phase_ >= Phase::kSettling && phase_ <= Phase::kHalting) {
+      supervisor_.check_control(cycle_, {checks_.data(), n_});
       if (nonfinite_) supervisor_.trip({StopCause::kNonFinite, kNoJoint, 0, 0, 0, cycle_});
-      if (phase_ == Phase::kPlaying && s.status == control::PlayerStatus::kFinished) {
-        phase_ = Phase::kHolding;
-        phase_cycles_ = 0;
-      } else if (phase_ == Phase::kHolding && phase_cycles_ > options_.final_hold_cycles) {
-        completed_ = !supervisor_.stopped();
-        for (auto& m : master_) m.quick_stop();
-        for (std::size_t j = 0; j < n_; ++j) u_[j] = 0;
-        phase_ = Phase::kQuickStop;
-        phase_cycles_ = 0;
-      }
-      if (supervisor_.stopped() && phase_ < Phase::kHalting) {
-        begin_stop();
-        if (phase_ == Phase::kQuickStop) u_.fill(0.0);
-      }
-      break;
     }
-    case Phase::kHalting:
-      compute({hold_ref_.data(), n_}, {hold_ff_.data(), n_});
-      if (phase_cycles_ > options_.halt_cycles || nonfinite_) {
-        for (auto& m : master_) m.quick_stop();
-        u_.fill(0.0);
-        phase_ = Phase::kQuickStop;
-        phase_cycles_ = 0;
-      }
-      break;
-    case Phase::kQuickStop: {
-      u_.fill(0.0);
-      bool all = true;
-      for (std::size_t j = 0; j < n_; ++j) {
-        const co::DriveState s = co::decode_statusword(exchange_.joint(j).statusword);
-        all = all && (s == co::DriveState::kQuickStopActive ||
-                      s == co::DriveState::kSwitchOnDisabled || s == co::DriveState::kFault);
-      }
-      if (all || phase_cycles_ > options_.stop_timeout_cycles) {
-        for (auto& m : master_) m.disable_voltage();
-        phase_ = Phase::kDisabling;
-        phase_cycles_ = 0;
-      }
-      break;
-    }
-    case Phase::kDisabling: {
-      u_.fill(0.0);
-      bool all = true;
-      for (std::size_t j = 0; j < n_; ++j) {
-        const co::DriveState s = co::decode_statusword(exchange_.joint(j).statusword);
-        all = all && (s == co::DriveState::kSwitchOnDisabled || s == co::DriveState::kFault);
-      }
-      if (all || phase_cycles_ > options_.stop_timeout_cycles) {
-        phase_ = Phase::kDone;
-        send_nmt_stop();
-        info.phase = phase_;
-        ++cycle_;
-        return info;
-      }
-      break;
-    }
-    case Phase::kDone:
-      break;
+    if (next_phase(phase_, inputs()) == phase_ || pass == 2) break;
+    // Only a stop can change the phase here (the phase's own conditions were taken above):
+    // redo the cycle's law in the phase the stop calls for. The PIDs stepped once already;
+    // kHalting rebases them, kQuickStop sends zero torque.
+    if (supervisor_.stopped()) continue;
+    break;
+  }
+  if (phase_ == Phase::kSettling || phase_ == Phase::kPlaying || phase_ == Phase::kHolding) {
+    info.sample = sample_;
+    info.playing = phase_ != Phase::kSettling;
   }
 
   for (std::size_t j = 0; j < n_; ++j) {
@@ -246,6 +382,10 @@ CycleInfo Controller::cycle(std::int64_t now_ns) noexcept {
                           static_cast<std::int16_t>(units));
   }
   (void)exchange_.transmit();
+  // A refused send is seen in the cycle it happened (the next receive() starts a new list).
+  if (phase_ < Phase::kQuickStop)
+    supervisor_.check_transmit(cycle_, exchange_.refused_last(), exchange_.refusal_last(),
+                               exchange_.refused_bus_last());
   info.phase = phase_;
   ++cycle_;
   return info;

@@ -1,11 +1,22 @@
 #include "ilcan/rt/device_boot.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
 namespace ilcan::rt {
 
 namespace co = drivers::canopen;
+
+std::uint16_t master_consumer_ms(const config::RobotConfig& cfg, const BootOptions& o) {
+  const std::uint64_t ms = std::uint64_t{cfg.master.consumer_ms} * std::max(1U, o.time_scale);
+  if (ms > 65535)
+    throw config::ConfigError({cfg.source + ": master.consumer_ms " +
+                               std::to_string(cfg.master.consumer_ms) + " x time scale " +
+                               std::to_string(o.time_scale) + " = " + std::to_string(ms) +
+                               " ms; the devices' 0x1016 takes at most 65535 ms"});
+  return static_cast<std::uint16_t>(ms);
+}
 
 co::DriveBootConfig drive_boot_config(const config::RobotConfig& cfg, std::size_t j,
                                       std::size_t iface, const BootOptions& o) {
@@ -17,6 +28,18 @@ co::DriveBootConfig drive_boot_config(const config::RobotConfig& cfg, std::size_
   b.heartbeat_ms = o.heartbeat_ms;
   b.velocity_tpdo = o.velocity_tpdo;
   b.interpolation_period_us = cfg.control_period_us;
+  if (o.watch_master) {
+    b.master_node = cfg.master.node;
+    b.consumer_ms = master_consumer_ms(cfg, o);
+    b.abort_connection = cfg.master.abort_connection;
+    b.rpdo_timeout_ms = static_cast<std::uint16_t>(
+        std::min<std::uint64_t>(65535, std::uint64_t{cfg.master.rpdo_timeout_ms} *
+                                           std::max(1U, o.time_scale)));
+  }
+  b.quick_stop_option = jc.quick_stop.option;
+  b.torque_slope = jc.quick_stop.torque_slope_permille_s;
+  const double decel_counts =
+      std::round(jc.quick_stop.deceleration_rad_s2 * jc.encoder_counts / (2.0 * 3.14159265358979323846));
   const double permille = std::round(1000.0 * jc.limits.torque_Nm / jc.rated_torque_Nm);
   const double counts =
       std::round(jc.limits.following_error_rad * jc.encoder_counts / (2.0 * 3.14159265358979323846));
@@ -30,7 +53,12 @@ co::DriveBootConfig drive_boot_config(const config::RobotConfig& cfg, std::size_
   if (!(counts >= 1 && counts < 4294967295.0))
     problems.push_back(where + "following-error limit gives " + std::to_string(counts) +
                        " counts; the drive's 0x6065 takes 1..4294967294");
+  if (!(decel_counts >= 0 && decel_counts <= 4294967295.0))
+    problems.push_back(where + "quick_stop.deceleration_rad_s2 gives " +
+                       std::to_string(decel_counts) +
+                       " counts/s^2; the drive's 0x6085 takes 0..4294967295");
   if (!problems.empty()) throw config::ConfigError(problems);
+  b.quick_stop_deceleration = static_cast<std::uint32_t>(decel_counts);
   b.max_torque_permille = static_cast<std::uint16_t>(permille);
   b.following_error_window = static_cast<std::uint32_t>(counts);
   return b;
@@ -60,6 +88,10 @@ std::vector<co::DriveBootInfo> boot_devices(co::SdoRunner& runner, const config:
     b.node = cfg.imu->node;
     b.reset = o.reset;
     b.heartbeat_ms = o.heartbeat_ms;
+    if (o.watch_master) {
+      b.master_node = cfg.master.node;
+      b.consumer_ms = master_consumer_ms(cfg, o);
+    }
     try {
       co::boot_imu(runner, b);
     } catch (const std::exception& e) {

@@ -20,12 +20,28 @@ StopCategory category_of(StopCause c) noexcept {
     case StopCause::kBusOff:
     case StopCause::kBusDown:
     case StopCause::kNonFinite:
-    case StopCause::kEnableTimeout: return StopCategory::kImmediate;
+    case StopCause::kEnableTimeout:
+    case StopCause::kDeviceReset:
+    case StopCause::kNmtStateLost:
+    case StopCause::kForeignFrame:
+    case StopCause::kEventOverflow:
+    case StopCause::kTxRefused:
+    case StopCause::kStatusBits:
+    case StopCause::kStartPosition:
+    case StopCause::kClockError:
+    case StopCause::kLateCycle:
+    case StopCause::kOperatorImmediate:
+    case StopCause::kDisableTimeout: return StopCategory::kImmediate;
     case StopCause::kFollowingError:
     case StopCause::kVelocityLimit:
     case StopCause::kTorqueLimit:
     case StopCause::kErrorPassive:
     case StopCause::kOverruns:
+    case StopCause::kOverrunRate:
+    case StopCause::kPositionLimit:
+    case StopCause::kSaturation:
+    case StopCause::kEmcyWarning:
+    case StopCause::kImuLost:
     case StopCause::kOperator: return StopCategory::kControlled;
   }
   return StopCategory::kImmediate;
@@ -42,6 +58,22 @@ std::string_view to_string(StopCause c) noexcept {
     case StopCause::kBusDown: return "bus refuses frames";
     case StopCause::kNonFinite: return "non-finite value in the control law";
     case StopCause::kEnableTimeout: return "drive not enabled in time";
+    case StopCause::kDeviceReset: return "device reset (boot-up message)";
+    case StopCause::kNmtStateLost: return "device left NMT operational";
+    case StopCause::kForeignFrame: return "another master on the bus";
+    case StopCause::kEventOverflow: return "bus event list overflow";
+    case StopCause::kTxRefused: return "bus refuses frames";
+    case StopCause::kStatusBits: return "drive statusword lost a required bit";
+    case StopCause::kStartPosition: return "joint too far from the table's start to enable";
+    case StopCause::kClockError: return "cyclic clock failed";
+    case StopCause::kLateCycle: return "cycle far too late";
+    case StopCause::kOperatorImmediate: return "operator stop, second signal";
+    case StopCause::kDisableTimeout: return "drive did not disable operation in time";
+    case StopCause::kOverrunRate: return "overrun rate";
+    case StopCause::kPositionLimit: return "position beyond limit";
+    case StopCause::kSaturation: return "torque command saturated";
+    case StopCause::kEmcyWarning: return "EMCY (drive still enabled)";
+    case StopCause::kImuLost: return "IMU lost";
     case StopCause::kFollowingError: return "following error";
     case StopCause::kVelocityLimit: return "velocity beyond limit";
     case StopCause::kTorqueLimit: return "torque beyond limit";
@@ -56,7 +88,7 @@ std::string_view to_string(StopCategory c) noexcept {
   switch (c) {
     case StopCategory::kNone: return "none";
     case StopCategory::kImmediate: return "immediate stop (zero torque, quick stop)";
-    case StopCategory::kControlled: return "controlled halt (hold position, then quick stop)";
+    case StopCategory::kControlled: return "controlled halt (hold position, then disable operation)";
   }
   return "?";
 }
@@ -69,9 +101,11 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
     who = " on joint " + std::to_string(r.joint + 1) + " (node " + std::to_string(j.node) +
           " on " + j.bus + ")";
   } else if (r.cause == StopCause::kBusOff || r.cause == StopCause::kErrorPassive ||
-             r.cause == StopCause::kBusDown) {
+             r.cause == StopCause::kBusDown || r.cause == StopCause::kTxRefused ||
+             r.cause == StopCause::kForeignFrame) {
     who = r.bus < cfg.buses.size() ? " on bus " + cfg.buses[r.bus].interface : "";
-  } else if (r.cause == StopCause::kHeartbeatLost || r.cause == StopCause::kEmcy) {
+  } else if (r.cause == StopCause::kHeartbeatLost || r.cause == StopCause::kEmcy ||
+             r.cause == StopCause::kDeviceReset || r.cause == StopCause::kNmtStateLost) {
     who = " of the IMU";
   }
   char buf[160];
@@ -93,6 +127,7 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
                         .c_str());
       break;
     case StopCause::kEnableTimeout:
+    case StopCause::kDisableTimeout:
       std::snprintf(buf, sizeof buf, ": statusword 0x%04X after %.0f cycles",
                     static_cast<unsigned>(r.value), r.limit);
       break;
@@ -117,6 +152,68 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
     case StopCause::kOverruns:
       std::snprintf(buf, sizeof buf, ": %.0f in a row (limit %.0f)", r.value, r.limit);
       break;
+    case StopCause::kDeviceReset:
+      std::snprintf(buf, sizeof buf, ": it lost its configuration; reboot with ilcan-rt");
+      break;
+    case StopCause::kNmtStateLost:
+      std::snprintf(buf, sizeof buf, ": reports %s",
+                    std::string(drivers::canopen::to_string(
+                                    static_cast<drivers::canopen::NmtState>(r.value)))
+                        .c_str());
+      break;
+    case StopCause::kForeignFrame:
+      std::snprintf(buf, sizeof buf, ": frame 0x%03X not sent by ilcan-rt",
+                    static_cast<unsigned>(r.value));
+      break;
+    case StopCause::kEventOverflow:
+      std::snprintf(buf, sizeof buf, ": %.0f event(s) beyond the %.0f a cycle keeps", r.value,
+                    r.limit);
+      break;
+    case StopCause::kTxRefused:
+      std::snprintf(buf, sizeof buf, ": %.0f cycles in a row (limit %.0f)", r.value, r.limit);
+      break;
+    case StopCause::kStatusBits:
+      std::snprintf(buf, sizeof buf, ": statusword 0x%04X without bit 0x%04X (%s)",
+                    static_cast<unsigned>(r.value), static_cast<unsigned>(r.limit),
+                    static_cast<unsigned>(r.limit) == drivers::canopen::kSwRemote
+                        ? "remote: the drive no longer obeys the bus"
+                        : "drive follows the command value");
+      break;
+    case StopCause::kStartPosition:
+      std::snprintf(buf, sizeof buf,
+                    ": motor position %.4g rad from the table's first reference, tolerance "
+                    "%.4g rad (start the robot at the table's first posture)",
+                    r.value, r.limit);
+      break;
+    case StopCause::kLateCycle:
+      std::snprintf(buf, sizeof buf, ": %.1f periods late (limit %.0f)", r.value, r.limit);
+      break;
+    case StopCause::kOverrunRate:
+      std::snprintf(buf, sizeof buf, ": %.0f per mille of the window (limit %.0f)", r.value,
+                    r.limit);
+      break;
+    case StopCause::kPositionLimit:
+      std::snprintf(buf, sizeof buf, ": %.4g rad beyond %.4g rad (load side)", r.value, r.limit);
+      break;
+    case StopCause::kSaturation:
+      std::snprintf(buf, sizeof buf, ": %.0f cycles in a row at the limit (allowed %.0f)",
+                    r.value, r.limit);
+      break;
+    case StopCause::kEmcyWarning:
+      std::snprintf(buf, sizeof buf, ": error code 0x%04X, error register 0x%02X",
+                    static_cast<unsigned>(r.value), static_cast<unsigned>(r.limit));
+      break;
+    case StopCause::kImuLost:
+      if (r.limit > 0) {
+        std::snprintf(buf, sizeof buf, ": no sample for %.0f cycles (limit %.0f)", r.value,
+                      r.limit);
+      } else if (r.limit < 0) {
+        std::snprintf(buf, sizeof buf, ": EMCY 0x%04X", static_cast<unsigned>(r.value));
+      } else {
+        std::snprintf(buf, sizeof buf, ": heartbeat silent for %.0f ms", r.value);
+      }
+      break;
+    case StopCause::kOperatorImmediate:
     case StopCause::kOperator:
       if (r.value > 0) {
         std::snprintf(buf, sizeof buf, ": signal %.0f", r.value);
@@ -139,15 +236,20 @@ Supervisor::Supervisor(const config::RobotConfig& cfg, const SupervisorOptions& 
   for (std::size_t j = 0; j < n_; ++j) {
     const auto& jc = cfg.joints[j];
     limits_[j] = {jc.limits.following_error_rad, jc.limits.velocity_rad_s, jc.limits.torque_Nm,
-                  jc.gear_ratio};
+                  jc.gear_ratio, jc.limits.position_min_rad, jc.limits.position_max_rad};
   }
+  if (options_.overrun_window == 0 || options_.overrun_window > 64 * window_.size())
+    throw std::invalid_argument("supervisor: overrun window must be 1.." +
+                                std::to_string(64 * window_.size()) + " cycles, found " +
+                                std::to_string(options_.overrun_window));
+  has_imu_ = cfg.imu.has_value();
 }
 
 void Supervisor::trip(const StopReason& r) noexcept {
   if (reason_.stopped()) {
     ++later_;
     if (!escalation_.stopped() && reason_.category() == StopCategory::kControlled &&
-        r.category() == StopCategory::kImmediate)
+        (r.category() == StopCategory::kImmediate || halting_))
       escalation_ = r;
     return;
   }
@@ -158,16 +260,41 @@ const StopReason& Supervisor::check_bus(std::uint64_t cycle, std::span<const Bus
                                         const BusExchange& ex,
                                         std::span<const bool> enabled) noexcept {
   namespace co = drivers::canopen;
+  const auto still_enabled = [&](std::uint8_t j) {
+    return j < n_ && j < enabled.size() && enabled[j] &&
+           co::decode_statusword(ex.joint(j).statusword) == co::DriveState::kOperationEnabled;
+  };
   for (const BusEvent& e : events) {
     const std::uint8_t joint = e.device < n_ ? e.device : kNoJoint;
+    const bool imu = e.device == kImuDevice;
     switch (e.kind) {
       case BusEventKind::kHeartbeatLost:
-        trip({StopCause::kHeartbeatLost, joint, e.bus, static_cast<double>(e.value), 0, cycle});
+        if (imu) {
+          trip({StopCause::kImuLost, kNoJoint, e.bus, static_cast<double>(e.value), 0, cycle});
+        } else {
+          trip({StopCause::kHeartbeatLost, joint, e.bus, static_cast<double>(e.value), 0, cycle});
+        }
+        break;
+      case BusEventKind::kBootUp:
+        trip({StopCause::kDeviceReset, joint, e.bus, 0, 0, cycle});
+        break;
+      case BusEventKind::kNmtState:
+        trip({StopCause::kNmtStateLost, joint, e.bus, static_cast<double>(e.value),
+              static_cast<double>(e.expected), cycle});
         break;
       case BusEventKind::kEmcy:
-        if (e.value != 0)  // 0x0000 = error reset / no error
+        if (e.value == 0) break;  // 0x0000 = error reset / no error
+        if (imu) {
+          trip({StopCause::kImuLost, kNoJoint, e.bus, static_cast<double>(e.value), -1, cycle});
+        } else if (still_enabled(joint)) {
+          // A warning: the drive still follows. If it faults, its statusword trips below (now
+          // or at its next TPDO) and escalates the halt.
+          trip({StopCause::kEmcyWarning, joint, e.bus, static_cast<double>(e.value),
+                static_cast<double>(e.expected), cycle});
+        } else {
           trip({StopCause::kEmcy, joint, e.bus, static_cast<double>(e.value),
                 static_cast<double>(e.expected), cycle});
+        }
         break;
       case BusEventKind::kErrorFrame: {
         const auto classes = static_cast<std::uint32_t>(e.value);
@@ -182,24 +309,36 @@ const StopReason& Supervisor::check_bus(std::uint64_t cycle, std::span<const Bus
         break;
       }
       case BusEventKind::kTxRefused:
-        if (static_cast<drivers::BusStatus>(e.value) == drivers::BusStatus::kDown)
-          trip({StopCause::kBusDown, kNoJoint, e.bus, static_cast<double>(e.value), 0, cycle});
-        break;  // ENOBUFS/EAGAIN are counted, not fatal (the next cycle sends again)
-      default:
+        break;  // check_transmit() sees refusals in the cycle they happen
+      case BusEventKind::kForeignFrame:
+        trip({StopCause::kForeignFrame, kNoJoint, e.bus, static_cast<double>(e.id), 0, cycle});
         break;
+      case BusEventKind::kPdoLength:
+      case BusEventKind::kUnknownFrame:
+      case BusEventKind::kImuGap:
+        break;  // counted in the trace; a short PDO also leaves the feedback missing
     }
   }
   for (std::size_t j = 0; j < n_ && j < enabled.size(); ++j) {
     const JointFeedback& f = ex.joint(j);
+    const auto jj = static_cast<std::uint8_t>(j);
     if (f.missing_cycles > options_.feedback_timeout_cycles)
-      trip({StopCause::kFeedbackMissing, static_cast<std::uint8_t>(j), 0,
-            static_cast<double>(f.missing_cycles),
+      trip({StopCause::kFeedbackMissing, jj, 0, static_cast<double>(f.missing_cycles),
             static_cast<double>(options_.feedback_timeout_cycles), cycle});
-    if (enabled[j] && f.fresh &&
-        co::decode_statusword(f.statusword) != co::DriveState::kOperationEnabled)
-      trip({StopCause::kDriveLeftOperation, static_cast<std::uint8_t>(j), 0,
-            static_cast<double>(f.statusword), 0, cycle});
+    if (!enabled[j] || !f.fresh) continue;
+    if (co::decode_statusword(f.statusword) != co::DriveState::kOperationEnabled) {
+      trip({StopCause::kDriveLeftOperation, jj, 0, static_cast<double>(f.statusword), 0, cycle});
+    } else if ((f.statusword & co::kSwRemote) == 0) {
+      trip({StopCause::kStatusBits, jj, 0, static_cast<double>(f.statusword),
+            static_cast<double>(co::kSwRemote), cycle});
+    } else if ((f.statusword & co::kSwDriveFollows) == 0) {
+      trip({StopCause::kStatusBits, jj, 0, static_cast<double>(f.statusword),
+            static_cast<double>(co::kSwDriveFollows), cycle});
+    }
   }
+  if (has_imu_ && ex.imu().missing_cycles > options_.feedback_timeout_cycles)
+    trip({StopCause::kImuLost, kNoJoint, 0, static_cast<double>(ex.imu().missing_cycles),
+          static_cast<double>(options_.feedback_timeout_cycles), cycle});
   return reason_;
 }
 
@@ -215,15 +354,90 @@ const StopReason& Supervisor::check_control(std::uint64_t cycle,
       continue;
     }
     const double follow = std::abs(c.reference_rad - c.position_rad);
-    if (L.following_rad > 0 && follow > L.following_rad)
+    if (!halting_ && L.following_rad > 0 && follow > L.following_rad)
       trip({StopCause::kFollowingError, jj, 0, follow, L.following_rad, cycle});
+    // While a controlled halt runs, the robot decelerates from where the stop found it: its
+    // speed, torque and saturation are the stop at work; holding is judged by the following
+    // error against the hold reference and the position range (any of them escalates).
+    if (halting_) {
+      if (L.following_rad > 0 && follow > L.following_rad)
+        trip({StopCause::kFollowingError, jj, 0, follow, L.following_rad, cycle});
+      if (L.position_max_rad > L.position_min_rad) {
+        const double q_l = c.position_rad / L.gear;
+        if (q_l > L.position_max_rad || q_l < L.position_min_rad)
+          trip({StopCause::kPositionLimit, jj, 0, q_l,
+                q_l > L.position_max_rad ? L.position_max_rad : L.position_min_rad, cycle});
+      }
+      continue;
+    }
     const double v_load = std::abs(c.velocity_rad_s / L.gear);
     if (L.velocity_rad_s > 0 && v_load > L.velocity_rad_s)
       trip({StopCause::kVelocityLimit, jj, 0, v_load, L.velocity_rad_s, cycle});
     const double tq = std::abs(c.torque_actual_Nm);
     if (L.torque_Nm > 0 && tq > L.torque_Nm * options_.torque_margin)
       trip({StopCause::kTorqueLimit, jj, 0, tq, L.torque_Nm, cycle});
+    if (L.position_max_rad > L.position_min_rad) {
+      const double q_l = c.position_rad / L.gear;
+      if (q_l > L.position_max_rad)
+        trip({StopCause::kPositionLimit, jj, 0, q_l, L.position_max_rad, cycle});
+      if (q_l < L.position_min_rad)
+        trip({StopCause::kPositionLimit, jj, 0, q_l, L.position_min_rad, cycle});
+    }
+    saturated_[j] = c.saturated ? saturated_[j] + 1 : 0;
+    if (options_.max_saturated_cycles > 0 && saturated_[j] > options_.max_saturated_cycles)
+      trip({StopCause::kSaturation, jj, 0, static_cast<double>(saturated_[j]),
+            static_cast<double>(options_.max_saturated_cycles), cycle});
   }
+  return reason_;
+}
+
+const StopReason& Supervisor::check_timing(std::uint64_t cycle, bool overrun,
+                                           std::uint64_t consecutive, double late_periods,
+                                           bool clock_error) noexcept {
+  if (clock_error) trip({StopCause::kClockError, kNoJoint, 0, 0, 0, cycle});
+  if (options_.max_late_periods > 0 && late_periods > options_.max_late_periods)
+    trip({StopCause::kLateCycle, kNoJoint, 0, late_periods,
+          static_cast<double>(options_.max_late_periods), cycle});
+  // The window: one bit per cycle; the oldest leaves when a new one enters.
+  const std::uint32_t w = options_.overrun_window;
+  const std::uint32_t word = window_pos_ / 64, bit = window_pos_ % 64;
+  const bool old = (window_[word] >> bit) & 1U;
+  if (window_filled_ >= w && old) --window_count_;
+  window_[word] = (window_[word] & ~(std::uint64_t{1} << bit)) |
+                  (static_cast<std::uint64_t>(overrun) << bit);
+  if (overrun) ++window_count_;
+  window_pos_ = window_pos_ + 1 == w ? 0 : window_pos_ + 1;
+  if (window_filled_ < w) ++window_filled_;
+  if (options_.max_overrun_permille > 0 &&
+      std::uint64_t{window_count_} * 1000 > std::uint64_t{options_.max_overrun_permille} * w)
+    trip({StopCause::kOverrunRate, kNoJoint, 0, 1000.0 * window_count_ / w,
+          static_cast<double>(options_.max_overrun_permille), cycle});
+  return check_overruns(cycle, consecutive);
+}
+
+const StopReason& Supervisor::check_transmit(std::uint64_t cycle, std::size_t refused,
+                                             drivers::BusStatus status,
+                                             std::size_t bus) noexcept {
+  if (refused == 0) {
+    refused_cycles_ = 0;
+    return reason_;
+  }
+  ++refused_cycles_;
+  const auto bus8 = static_cast<std::uint8_t>(bus);
+  if (status == drivers::BusStatus::kDown || status == drivers::BusStatus::kInvalid ||
+      status == drivers::BusStatus::kError)
+    trip({StopCause::kBusDown, kNoJoint, bus8, static_cast<double>(status), 0, cycle});
+  if (refused_cycles_ >= options_.max_refused_cycles)
+    trip({StopCause::kTxRefused, kNoJoint, bus8, static_cast<double>(refused_cycles_),
+          static_cast<double>(options_.max_refused_cycles), cycle});
+  return reason_;
+}
+
+const StopReason& Supervisor::check_events_dropped(std::uint64_t cycle,
+                                                   std::uint64_t dropped) noexcept {
+  if (dropped > 0)
+    trip({StopCause::kEventOverflow, kNoJoint, 0, static_cast<double>(dropped),
+          static_cast<double>(kMaxEvents), cycle});
   return reason_;
 }
 

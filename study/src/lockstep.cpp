@@ -6,6 +6,7 @@
 
 #include "ilcan/drivers/sdo_runner.hpp"
 #include "ilcan/rt/device_boot.hpp"
+#include "ilcan/rt/runner.hpp"
 #include "ilcan/rt/trace_recorder.hpp"
 #include "ilcan/sim/device_rig.hpp"
 #include "ilcan/sim/sensors.hpp"
@@ -54,34 +55,45 @@ LockstepResult run_lockstep(const config::RobotConfig& cfg, const control::Table
 
   rt::Controller controller(cfg, tables, rig.controller(), {}, options.controller);
   if (trace) controller.exchange().set_frame_observer(&rt::TraceRecorder::observer, trace.get());
-  std::int64_t t = rig.network().now_ns();
-  controller.activate(t);
+  const std::int64_t t0 = rig.network().now_ns();
+  controller.activate(t0);
   LockstepResult r;
   sim::RobotPhysics& physics = *rig.physics();
-  if (options.record_truth) r.truth.reserve(max_cycles + 2016);
-  const double T = static_cast<double>(period_ns) * 1e-9;
-  auto record_truth = [&] {
-    while (options.record_truth && r.truth.size() < physics.steps()) {
-      const sim::PlantState& ps = physics.plant().state();
-      r.truth.push_back({static_cast<double>(r.truth.size() + 1) * T, ps.q_l, ps.q_m});
-    }
-  };
-  while (!controller.done() && controller.cycles() < max_cycles) {
-    t += period_ns;
-    rig.run_until(t);
-    record_truth();
-    (void)controller.cycle(t);
-    if (trace && (controller.cycles() & 63) == 0) trace->drain();
-  }
-  if (!controller.done()) {
-    controller.request_stop();
-    for (int k = 0; k < 2000 && !controller.done(); ++k) {
-      t += period_ns;
-      rig.run_until(t);
-      record_truth();
-      (void)controller.cycle(t);
-    }
-  }
+  if (options.record_truth) r.truth.reserve(max_cycles + 4016);
+
+  // The one loop (rt::Runner) on a virtual clock whose every advance runs the robot up to the
+  // new time first: the devices answer each SYNC before the controller's next cycle.
+  rt::VirtualClock clock(t0);
+  clock.set_listener(
+      [](void* ctx, std::int64_t, std::int64_t to) noexcept {
+        static_cast<sim::DeviceRig*>(ctx)->run_until(to);
+      },
+      &rig);
+  rt::RunnerOptions ro2;
+  ro2.period_ns = period_ns;
+  ro2.first_deadline_ns = t0 + period_ns;
+  ro2.max_cycles = max_cycles;
+  ro2.drain_every = trace ? 64 : 0;
+  rt::Runner runner2(controller, clock, ro2, nullptr, trace.get());
+  struct TruthCtx {
+    const LockstepOptions* o;
+    LockstepResult* r;
+    sim::RobotPhysics* physics;
+    double T;
+  } truth_ctx{&options, &r, &physics, static_cast<double>(period_ns) * 1e-9};
+  if (options.record_truth)
+    runner2.set_hook(
+        [](void* ctx, const rt::CycleInfo&, const rt::Tick&) noexcept {
+          auto& c = *static_cast<TruthCtx*>(ctx);
+          while (c.r->truth.size() < c.physics->steps()) {
+            const sim::PlantState& ps = c.physics->plant().state();
+            c.r->truth.push_back(
+                {static_cast<double>(c.r->truth.size() + 1) * c.T, ps.q_l, ps.q_m});
+          }
+        },
+        &truth_ctx);
+  (void)runner2.run();
+  const std::int64_t t = clock.now_ns();
   rig.run_until(t + 5 * period_ns);  // the last frames (NMT stop) reach the devices
   if (trace) {
     trace->close();

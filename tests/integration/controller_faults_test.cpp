@@ -1,7 +1,10 @@
-// The real controller against the virtual robot in lockstep, with a fault injected mid-run: each
-// stop cause ends with the expected cause and stop category, the drives end in switch on
-// disabled (a faulted drive in fault — never left enabled), NMT stop went out on every bus and
-// the stop is reported. The loop is written out (as study/src/lockstep.cpp) so that faults can
+// The fault matrix: the real controller against the virtual robot in lockstep, with a fault
+// injected mid-run (or in another phase): each stop cause ends with the expected cause and stop
+// category within the stated cycles, the drives end in switch on disabled (a faulted drive in
+// fault — never left enabled), NMT stop went out on every bus and the stop is reported. Faults
+// the controller cannot see because it is gone (killed, hung) end with the drives stopping
+// themselves on the master heartbeat they no longer get (0x1016 → 0x6007). docs/deployment.md
+// lists the same table as the user's contract. The loop is written out (as study/src/lockstep.cpp) so that faults can
 // be injected between cycles; error frames, which a SimPort cannot send, come from a CanBus
 // decorator in front of the controller's port.
 #include <gtest/gtest.h>
@@ -87,6 +90,8 @@ class FaultBus final : public drivers::CanBus {
                            std::span<const drivers::CanFrame> frames) noexcept override {
     for (const auto& f : frames)
       if (f.id == co::kNmtId && f.len == 2) nmt.push_back({iface, f.data[0], f.data[1]});
+    if (iface < refuse.size() && refuse[iface] != drivers::BusStatus::kOk)
+      return {0, refuse[iface]};
     return inner_.send(iface, frames);
   }
   std::size_t receive(std::span<drivers::RxFrame> out) noexcept override {
@@ -102,6 +107,7 @@ class FaultBus final : public drivers::CanBus {
         ++dropped;
         continue;
       }
+      if (mutate) mutate(out[n]);
       ++n;
     }
     return n;
@@ -123,6 +129,9 @@ class FaultBus final : public drivers::CanBus {
   };
   std::vector<Nmt> nmt;
   std::function<bool(const drivers::RxFrame&)> drop;
+  std::function<void(drivers::RxFrame&)> mutate;  //!< changes a received frame in place
+  //! Interfaces whose sends are refused with this status (kOk: none).
+  std::array<drivers::BusStatus, 8> refuse{};
   std::uint64_t dropped = 0;
 
  private:
@@ -193,13 +202,19 @@ void expect_safe_stop(FaultRun& r, StopCause cause, StopCategory category,
   EXPECT_NE(text.find(std::string(rt::to_string(cause))), std::string::npos) << text;
   EXPECT_NE(text.find(std::string(rt::to_string(category))), std::string::npos) << text;
   EXPECT_NE(text.find("cycle " + std::to_string(r.ctl->reason().cycle)), std::string::npos);
-  // Controlled: the halt ran (hold position) before the quick stop; immediate: no halt.
+  // Controlled: the halt ran (hold position), then operation was disabled (no quick stop
+  // unless the halt escalated); immediate: no halt, a quick stop.
   if (category == StopCategory::kControlled) {
     EXPECT_GT(r.cycles_in(Phase::kHalting), 0U);
+    if (!r.ctl->supervisor().escalation().stopped()) {
+      EXPECT_GT(r.cycles_in(Phase::kDisableOperation), 0U);
+      EXPECT_EQ(r.cycles_in(Phase::kQuickStop), 0U);
+    }
   } else {
     EXPECT_EQ(r.cycles_in(Phase::kHalting), 0U);
+    EXPECT_GT(r.cycles_in(Phase::kQuickStop), 0U);
   }
-  EXPECT_GT(r.cycles_in(Phase::kQuickStop) + r.cycles_in(Phase::kDisabling), 0U);
+  EXPECT_GT(r.cycles_in(Phase::kDisabling), 0U);
   for (std::size_t j = 0; j < r.rig.drive_count(); ++j) {
     const co::DriveState s = r.rig.drive(j).state();
     const bool may_fault = std::find(faulted.begin(), faulted.end(), j) != faulted.end();
@@ -207,7 +222,9 @@ void expect_safe_stop(FaultRun& r, StopCause cause, StopCategory category,
       EXPECT_TRUE(s == co::DriveState::kFault || s == co::DriveState::kSwitchOnDisabled)
           << "joint " << j << ": " << co::to_string(s);
     } else {
-      EXPECT_EQ(s, co::DriveState::kSwitchOnDisabled) << "joint " << j << ": " << co::to_string(s);
+      EXPECT_EQ(s, co::DriveState::kSwitchOnDisabled)
+          << "joint " << j << ": " << co::to_string(s) << ", error code 0x" << std::hex
+          << r.rig.drive(j).error_code() << std::dec;
     }
     EXPECT_EQ(r.rig.drive(j).torque_Nm(), 0.0) << j;
     EXPECT_EQ(r.rig.drive(j).nmt_state(), co::NmtState::kStopped) << j;
@@ -234,6 +251,10 @@ TEST(ControllerFaults, WithoutAFaultTheRunCompletes) {
   EXPECT_LT(static_cast<std::uint64_t>(r.ctl->play_start_cycle()), kFaultCycle - 100);
   for (std::size_t j = 0; j < 6; ++j)
     EXPECT_EQ(r.rig.drive(j).state(), co::DriveState::kSwitchOnDisabled) << j;
+  // The normal end: hold, disable operation (0x07), disable voltage; never a quick stop.
+  EXPECT_GT(r.cycles_in(Phase::kDisableOperation), 0U);
+  EXPECT_EQ(r.cycles_in(Phase::kQuickStop), 0U);
+  EXPECT_EQ(r.cycles_in(Phase::kHalting), 0U);
 }
 
 TEST(ControllerFaults, MutedDriveIsFeedbackMissing) {
@@ -272,7 +293,8 @@ TEST(ControllerFaults, EmcyWarningWithoutStateChange) {
   r.run([&](std::uint64_t k) {
     if (k == kFaultCycle) r.rig.drive(5).raise_emcy(0x4210);  // excess temperature, warning
   });
-  expect_safe_stop(r, StopCause::kEmcy, StopCategory::kImmediate);
+  // The drive still follows: a controlled halt, not a drop of the arm.
+  expect_safe_stop(r, StopCause::kEmcyWarning, StopCategory::kControlled);
   EXPECT_EQ(r.ctl->reason().joint, 5);
   EXPECT_EQ(r.ctl->reason().value, 0x4210);
 }
@@ -419,7 +441,8 @@ TEST(ControllerFaults, OperatorStopWhileEnabling) {
   EXPECT_EQ(r.ctl->reason().cause, StopCause::kOperator);
   EXPECT_EQ(r.cycles_in(Phase::kHalting), 0U);
   for (std::size_t j = 0; j < 6; ++j)
-    EXPECT_EQ(r.rig.drive(j).state(), co::DriveState::kSwitchOnDisabled) << j;
+    EXPECT_EQ(r.rig.drive(j).state(), co::DriveState::kSwitchOnDisabled)
+        << j << ": error code 0x" << std::hex << r.rig.drive(j).error_code();
 }
 
 TEST(ControllerFaults, ImmediateCauseDuringAControlledHaltEndsTheHaltAtOnce) {
@@ -438,6 +461,369 @@ TEST(ControllerFaults, ImmediateCauseDuringAControlledHaltEndsTheHaltAtOnce) {
   EXPECT_LE(r.cycles_in(Phase::kHalting), 52U);
   ASSERT_GT(quick_stop_at, 0U);
   EXPECT_LT(quick_stop_at, kFaultCycle + 60) << "the halt went on after the drive fault";
+}
+
+// --- faults the controller sees ----------------------------------------------------------------
+
+// A node that sends on the bus like another master would (cansend on the robot's bus).
+drivers::SimPort& intruder(FaultRun& r) {
+  drivers::SimPortConfig pc;
+  pc.buses = r.rig.network().all_buses();
+  return r.rig.network().attach(pc);
+}
+
+drivers::CanFrame nmt_stop_all() {
+  drivers::CanFrame f;
+  f.id = co::kNmtId;
+  f.len = 2;
+  f.data[0] = static_cast<std::uint8_t>(co::NmtCommand::kStop);
+  f.data[1] = 0;
+  return f;
+}
+
+TEST(ControllerFaults, ForeignNmtStopIsAnImmediateStopAndNoDriveStaysEnabled) {
+  FaultRun r(default_config(), default_move(default_config()));
+  drivers::SimPort& other = intruder(r);
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) {
+      // On can0: its three drives go NMT stopped (the master cannot reach them any more); the
+      // others get the master's quick stop.
+      const drivers::CanFrame f = nmt_stop_all();
+      EXPECT_EQ(other.send(0, std::span(&f, 1)).sent, 1U);
+    }
+  });
+  ASSERT_TRUE(r.ctl->done());
+  EXPECT_EQ(r.ctl->reason().cause, StopCause::kForeignFrame) << rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_EQ(r.ctl->reason().category(), StopCategory::kImmediate);
+  EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 2);
+  // The three drives on can0 left operational and took their own 0x6007 reaction (fault).
+  for (std::size_t j = 0; j < 6; ++j) {
+    const co::DriveState s = r.rig.drive(j).state();
+    EXPECT_TRUE(s == co::DriveState::kSwitchOnDisabled || s == co::DriveState::kFault)
+        << "joint " << j << ": " << co::to_string(s);
+    EXPECT_EQ(r.rig.drive(j).torque_Nm(), 0.0) << j;
+  }
+}
+
+TEST(ControllerFaults, ForeignSyncIsAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  drivers::SimPort& other = intruder(r);
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) {
+      drivers::CanFrame f;
+      f.id = co::kSyncId;
+      (void)other.send(1, std::span(&f, 1));
+    }
+  });
+  expect_safe_stop(r, StopCause::kForeignFrame, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().value, 0x080);
+  EXPECT_EQ(r.ctl->reason().bus, 1);
+  EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 2);
+}
+
+TEST(ControllerFaults, ForeignRpdoToOurDriveIsAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.bus.inject(co::encode_drive_rpdo1(2, {}), 0);  // not an echo
+  });
+  expect_safe_stop(r, StopCause::kForeignFrame, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().value, 0x202);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle);
+}
+
+drivers::CanFrame heartbeat(std::uint8_t node, co::NmtState s) {
+  drivers::CanFrame f;
+  f.id = co::heartbeat_id(node);
+  f.len = 1;
+  f.data[0] = static_cast<std::uint8_t>(s);
+  return f;
+}
+
+TEST(ControllerFaults, BootUpOfAConfiguredNodeIsAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.bus.inject(heartbeat(4, co::NmtState::kBootUp), 1);
+  });
+  expect_safe_stop(r, StopCause::kDeviceReset, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 3);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle);
+}
+
+TEST(ControllerFaults, HeartbeatReportingPreOperationalIsAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.bus.inject(heartbeat(5, co::NmtState::kPreOperational), 1);
+  });
+  expect_safe_stop(r, StopCause::kNmtStateLost, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 4);
+}
+
+TEST(ControllerFaults, InterfaceDownIsSeenInTheCycleItHappens) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.bus.refuse[1] = drivers::BusStatus::kDown;
+  });
+  SCOPED_TRACE(rt::describe(r.ctl->reason(), r.cfg));
+  ASSERT_TRUE(r.ctl->done());
+  EXPECT_EQ(r.ctl->reason().cause, StopCause::kBusDown);
+  EXPECT_EQ(r.ctl->reason().bus, 1);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle);  // not "feedback missing" cycles later
+  // The drives on can1 (joints 4-6) cannot hear the quick stop: they stop themselves on the
+  // master heartbeat they no longer get; the others got the quick stop and NMT stop.
+  r.rig.run_until(r.t + 40 * kPeriod);
+  for (std::size_t j = 0; j < 6; ++j) {
+    const co::DriveState s = r.rig.drive(j).state();
+    if (j >= 3) {
+      EXPECT_EQ(s, co::DriveState::kFault) << j << ": " << co::to_string(s);
+      EXPECT_EQ(r.rig.drive(j).error_code(), 0x8130) << j;
+    } else {
+      EXPECT_EQ(s, co::DriveState::kSwitchOnDisabled) << j << ": " << co::to_string(s);
+      EXPECT_EQ(r.rig.drive(j).nmt_state(), co::NmtState::kStopped) << j;
+    }
+    EXPECT_EQ(r.rig.drive(j).torque_Nm(), 0.0) << j;
+  }
+}
+
+TEST(ControllerFaults, ThreeCyclesOfRefusedFramesAreAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  bool stopped_early = false;
+  r.run([&](std::uint64_t k) {
+    // Two cycles of ENOBUFS are survived (the next cycle sends again), then three in a row.
+    if (k == kFaultCycle) r.bus.refuse[2] = drivers::BusStatus::kNoBuffers;
+    if (k == kFaultCycle + 2) {
+      stopped_early = r.ctl->reason().stopped();
+      r.bus.refuse[2] = drivers::BusStatus::kOk;
+    }
+    if (k == kFaultCycle + 10) r.bus.refuse[2] = drivers::BusStatus::kNoBuffers;
+  });
+  EXPECT_FALSE(stopped_early);
+  expect_safe_stop(r, StopCause::kTxRefused, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().bus, 2);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle + 12);
+}
+
+TEST(ControllerFaults, EventListOverflowIsAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t k) {
+    if (k != kFaultCycle) return;
+    for (int i = 0; i < 80; ++i) {  // TPDO1 of node 0x40, which nobody has: one event each
+      drivers::CanFrame f;
+      f.id = 0x1C0;
+      f.len = 8;
+      r.bus.inject(f, 0);
+    }
+  });
+  expect_safe_stop(r, StopCause::kEventOverflow, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle);
+  EXPECT_GT(r.ctl->reason().value, 0.0);
+}
+
+TEST(ControllerFaults, DriveLosingTheRemoteBitIsAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  bool on = false;
+  r.bus.mutate = [&](drivers::RxFrame& f) {
+    if (on && f.frame.id == 0x183 && !f.tx_echo) f.frame.data[1] &= 0xFD;  // clear bit 9
+  };
+  r.run([&](std::uint64_t k) { on = k >= kFaultCycle; });
+  expect_safe_stop(r, StopCause::kStatusBits, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 2);
+  EXPECT_EQ(r.ctl->reason().limit, static_cast<double>(co::kSwRemote));
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle);
+}
+
+TEST(ControllerFaults, DriveNotFollowingTheCommandIsAnImmediateStop) {
+  FaultRun r(default_config(), default_move(default_config()));
+  bool on = false;
+  r.bus.mutate = [&](drivers::RxFrame& f) {
+    if (on && f.frame.id == 0x186 && !f.tx_echo) f.frame.data[1] &= 0xEF;  // clear bit 12
+  };
+  r.run([&](std::uint64_t k) { on = k >= kFaultCycle; });
+  expect_safe_stop(r, StopCause::kStatusBits, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 5);
+  EXPECT_EQ(r.ctl->reason().limit, static_cast<double>(co::kSwDriveFollows));
+}
+
+TEST(ControllerFaults, ImuLossIsAControlledHalt) {
+  FaultRun r(default_config(), default_move(default_config()));
+  ASSERT_NE(r.rig.imu(), nullptr);
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) r.rig.imu()->comm_faults().mute = true;
+  });
+  expect_safe_stop(r, StopCause::kImuLost, StopCategory::kControlled);
+  EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 5);
+}
+
+TEST(ControllerFaults, DriveAtItsInternalLimitTooLongIsAControlledHalt) {
+  // Joint 4's drive reports its internal limit (statusword bit 11: the target torque clamped by
+  // 0x6072) from kFaultCycle on: the command is not what the robot gets.
+  rt::ControllerOptions o;
+  o.supervisor.max_saturated_cycles = 5;
+  FaultRun r(default_config(), default_move(default_config()), o);
+  bool on = false;
+  r.bus.mutate = [&](drivers::RxFrame& f) {
+    if (on && f.frame.id == 0x184 && !f.tx_echo) f.frame.data[1] |= 0x08;  // set bit 11
+  };
+  r.run([&](std::uint64_t k) { on = k >= kFaultCycle; });
+  expect_safe_stop(r, StopCause::kSaturation, StopCategory::kControlled);
+  EXPECT_EQ(r.ctl->reason().joint, 3);
+  EXPECT_EQ(r.ctl->reason().cycle, kFaultCycle + 5);
+}
+
+TEST(ControllerFaults, StartFarFromTheTableIsRefusedBeforeAnythingIsEnabled) {
+  const auto cfg = default_config();
+  control::Tables t = default_move(cfg);
+  // The table starts 1.5 x joint 3's start tolerance away from where the robot stands.
+  const double off = 1.5 * cfg.joints[2].start_tolerance_rad;
+  for (std::size_t j = 0; j < t.header.samples; ++j) t.reference_rad[t.at(j, 2)] += off;
+  FaultRun r(cfg, t);
+  bool ever_enabled = false;
+  r.run([&](std::uint64_t) {
+    for (std::size_t j = 0; j < 6; ++j)
+      ever_enabled = ever_enabled || r.rig.drive(j).state() == co::DriveState::kOperationEnabled;
+  });
+  expect_safe_stop(r, StopCause::kStartPosition, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 2);
+  // |q_m − q̄_md(0)|: the offset plus where this (mismatched) robot's equilibrium puts joint 3.
+  EXPECT_GT(r.ctl->reason().value, cfg.joints[2].start_tolerance_rad);
+  EXPECT_LT(r.ctl->reason().value, off + 0.5);
+  EXPECT_EQ(r.ctl->reason().limit, cfg.joints[2].start_tolerance_rad);
+  EXPECT_FALSE(ever_enabled);
+  EXPECT_LT(r.ctl->reason().cycle, 5U);  // at the first feedback
+  const std::string text = rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_NE(text.find("joint 3"), std::string::npos) << text;
+}
+
+TEST(ControllerFaults, ZeroTorqueUntilEveryDriveIsEnabled) {
+  FaultRun r(default_config(), default_move(default_config()));
+  std::uint64_t enabling = 0;
+  bool nonzero = false;
+  r.run([&](std::uint64_t) {
+    if (r.ctl->phase() != Phase::kEnabling) return;
+    ++enabling;
+    for (std::size_t j = 0; j < 6; ++j) nonzero = nonzero || r.ctl->command_Nm(j) != 0.0;
+  });
+  EXPECT_TRUE(r.ctl->completed()) << rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_GT(enabling, 3U);
+  EXPECT_FALSE(nonzero);
+}
+
+TEST(ControllerFaults, ASkippedPeriodDoesNotDoubleTheVelocity) {
+  // As the lost-TPDO case, but the loop itself skips a period every 7th cycle: the robot moved
+  // for two periods, and the controller is told so.
+  auto cfg = default_config();
+  cfg.joints[0].limits.velocity_rad_s = 0.3;  // peak 0.196; twice that would trip it
+  FaultRun r(cfg, default_move(cfg));
+  std::uint64_t skips = 0;
+  while (!r.ctl->done() && r.ctl->cycles() < 6000) {
+    const std::uint32_t periods = (r.ctl->cycles() % 7 == 6) ? 2 : 1;
+    skips += periods - 1;
+    r.t += periods * kPeriod;
+    r.rig.run_until(r.t);
+    r.phases.push_back(r.ctl->cycle(r.t, periods).phase);
+  }
+  EXPECT_TRUE(r.ctl->completed()) << rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_GT(skips, 100U);
+}
+
+TEST(ControllerFaults, TimingRulesOfTheLoop) {
+  struct Case {
+    const char* name;
+    StopCause cause;
+    std::function<void(rt::Controller&, std::uint64_t)> inject;
+  };
+  const std::vector<Case> cases = {
+      {"clock error", StopCause::kClockError,
+       [](rt::Controller& c, std::uint64_t k) {
+         c.note_timing(false, 0, 0.0, k == kFaultCycle);
+       }},
+      {"one cycle 12 periods late", StopCause::kLateCycle,
+       [](rt::Controller& c, std::uint64_t k) {
+         const bool late = k == kFaultCycle;
+         c.note_timing(late, late ? 1 : 0, late ? 12.0 : 0.0, false);
+       }},
+      {"every 10th cycle overruns", StopCause::kOverrunRate,
+       [](rt::Controller& c, std::uint64_t k) {
+         const bool o = k >= kFaultCycle && k % 10 == 0;  // 100 per mille > 50
+         c.note_timing(o, o ? 1 : 0, 0.0, false);
+       }},
+  };
+  for (const Case& tc : cases) {
+    SCOPED_TRACE(tc.name);
+    FaultRun r(default_config(), default_move(default_config()));
+    r.run([&](std::uint64_t k) { tc.inject(*r.ctl, k); });
+    expect_safe_stop(r, tc.cause, rt::category_of(tc.cause));
+    EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 600);
+  }
+}
+
+TEST(ControllerFaults, ASecondOperatorStopEndsTheHaltWithAnImmediateStop) {
+  rt::ControllerOptions o;
+  o.halt_cycles = 1000;
+  FaultRun r(default_config(), default_move(default_config()), o);
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle || k == kFaultCycle + 20) r.ctl->request_stop(2);
+  });
+  expect_safe_stop(r, StopCause::kOperator, StopCategory::kControlled);
+  EXPECT_EQ(r.ctl->supervisor().escalation().cause, StopCause::kOperatorImmediate);
+  EXPECT_EQ(r.ctl->supervisor().escalation().cycle, kFaultCycle + 20);
+  EXPECT_LE(r.cycles_in(Phase::kHalting), 22U);
+  EXPECT_GT(r.cycles_in(Phase::kQuickStop), 0U);
+}
+
+// --- faults the controller cannot act on: the drives stop themselves ----------------------------
+
+// The controller stops cycling at `at` (killed, crashed, hung): nothing more is sent. Runs the
+// robot on for up to after_ms and returns when [ms after the last cycle] no drive was in
+// operation enabled any more (-1: some drive still was at the end).
+double drives_stop_themselves(FaultRun& r, std::uint64_t at, int after_ms) {
+  r.run([](std::uint64_t) {}, at);
+  EXPECT_FALSE(r.ctl->done());
+  const std::int64_t t_dead = r.t;
+  for (int k = 1; k <= after_ms * 10; ++k) {
+    r.rig.run_until(t_dead + k * 100'000);
+    bool any = false;
+    for (std::size_t j = 0; j < r.rig.drive_count(); ++j)
+      any = any || r.rig.drive(j).state() == co::DriveState::kOperationEnabled;
+    if (!any) return k * 0.1;
+  }
+  return -1;
+}
+
+TEST(ControllerFaults, ADeadMasterIsStoppedByTheDrivesInEveryPhase) {
+  const auto cfg = default_config();
+  const double consumer_ms = cfg.master.consumer_ms;
+  // Cycles in: enabling (the drives are on the way up), settling, playing, holding.
+  for (const std::uint64_t at : std::array<std::uint64_t, 5>{8, 100, 300, kFaultCycle, 1500}) {
+    SCOPED_TRACE("master dies at cycle " + std::to_string(at));
+    FaultRun r(cfg, default_move(cfg));
+    const double stopped_ms = drives_stop_themselves(r, at, 200);
+    ASSERT_GE(stopped_ms, 0.0) << "a drive stayed in operation enabled without its master";
+    // The consumer time plus the fault reaction (1 ms in the emulator) and a heartbeat period.
+    EXPECT_LE(stopped_ms, consumer_ms + cfg.master.heartbeat_ms + 2.0);
+    std::printf("master dead at cycle %llu: no drive enabled %.1f ms later\n",
+                static_cast<unsigned long long>(at), stopped_ms);
+    if (at >= 100) {
+      // Enabled drives went to fault (EMCY 0x8130, heartbeat) and hold no torque.
+      for (std::size_t j = 0; j < 6; ++j) {
+        const co::DriveState s = r.rig.drive(j).state();
+        EXPECT_TRUE(s == co::DriveState::kFault || s == co::DriveState::kFaultReactionActive)
+            << j << ": " << co::to_string(s);
+        EXPECT_EQ(r.rig.drive(j).torque_Nm(), 0.0) << j;
+      }
+    }
+  }
+}
+
+TEST(ControllerFaults, WithoutTheMasterHeartbeatADeadMasterLeavesTheDrivesEnabled) {
+  // The defect this matrix guards against, kept so that the test above is known to be able to
+  // fail: no master heartbeat, nothing for the drives to consume, they stay enabled (and no
+  // RPDO deadline, the drives' second watch of the master).
+  auto cfg = default_config();
+  cfg.master.rpdo_timeout_ms = 0;
+  rt::ControllerOptions o;
+  o.master_heartbeat = false;
+  FaultRun r(cfg, default_move(cfg), o);
+  EXPECT_LT(drives_stop_themselves(r, kFaultCycle, 200), 0.0);
 }
 
 }  // namespace

@@ -294,10 +294,14 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
                 ra.errors.kkf_tcp_rms_mm / ra.errors.motor_tcp_rms_mm);
 }
 
-// A short run (the vcan test's 1 s line, robot seed 2): the deflection z is nearly its static
-// part, collinear with the fit's constant, and the unbounded compliance fit took θ = −1.03 on
-// joint 3 — the fused TCP estimate was 5.0 mm from the tracker against 1.0 mm motor-only. A θ
-// beyond EstimatorOptions::compliance_limit is held at 0 and the fit redone.
+// A short run (the vcan test's 1 s line): the deflection z is nearly its static part, collinear
+// with the fit's constant, and the unbounded compliance fit goes wild — on robot seed 2 it took
+// θ = −1.03 on joint 3, the fused TCP estimate 5.0 mm from the tracker against 1.0 mm
+// motor-only. A θ beyond EstimatorOptions::compliance_limit is held at 0 and the fit redone.
+// Since the controller commands 0 Nm until every drive is enabled (issue 14), seed 2's run no
+// longer produces such a θ; robot seed 4 does (3.14 mm without the limit, 0.626 mm with it,
+// 0.637 mm motor-only). Seeds 1, 7, 8 behave alike; seeds 5 and 6 are open (issue 19: KKF-EM
+// 2.4–2.7 mm against 0.4–0.5 mm motor-only, no θ beyond the limit).
 TEST(EstimatorLockstep, ShortLineCompliancesStayPlausibleAndFusionDoesNotHurt) {
   const auto cfg =
       config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
@@ -308,7 +312,7 @@ TEST(EstimatorLockstep, ShortLineCompliancesStayPlausibleAndFusionDoesNotHurt) {
       T);
   const control::Tables tables = ilc::initial_tables(cfg, robot, traj);
   sim::PhysicsOptions po;
-  po.seed = 2;
+  po.seed = 4;
   po.noise_seed = 1000003;
   po.initial_q_l = traj.derivative[0].col(0);
   const std::string dir = std::string(ILCAN_BINARY_DIR) + "/estimator-line";
@@ -327,8 +331,7 @@ TEST(EstimatorLockstep, ShortLineCompliancesStayPlausibleAndFusionDoesNotHurt) {
   EXPECT_TRUE(rejected) << "no compliance beyond the limit on this run: the case is gone";
   std::printf("line: KKF-EM %.3f mm, motor-only %.3f mm\n", ra.errors.kkf_tcp_rms_mm,
               ra.errors.motor_tcp_rms_mm);
-  // Measured 0.995 vs 0.994 mm (the study's noise draw of this robot: 0.777 vs 0.995); without
-  // the limit 3.42 mm here (5.0 in the study; ILCAN_EST_NO_LIMIT=1 prints it).
+  // Measured 0.626 vs 0.637 mm; without the limit 3.14 mm (ILCAN_EST_NO_LIMIT=1 prints it).
   EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 1.1 * ra.errors.motor_tcp_rms_mm);
   if (std::getenv("ILCAN_EST_NO_LIMIT")) {
     study::AnalysisOptions free = ao;

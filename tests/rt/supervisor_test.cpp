@@ -47,6 +47,7 @@ class ScriptBus final : public drivers::CanBus {
     return n;
   }
   const drivers::BusCounters& counters(std::size_t) const noexcept override { return c_; }
+  void push_rx(const drivers::RxFrame& r) { queue_.push_back(r); }
   void push(const drivers::CanFrame& f, std::uint8_t iface) {
     drivers::RxFrame r;
     r.frame = f;
@@ -61,10 +62,24 @@ class ScriptBus final : public drivers::CanBus {
 };
 
 // Every joint fresh with the given statusword (bus of each joint from the configuration).
+// And the IMU's accelerometer sample (its counter counting on), so that the IMU is not lost.
+void feed_imu(ScriptBus& bus, const config::RobotConfig& cfg) {
+  static std::uint16_t counter = 0;
+  drivers::canopen::ImuTpdo imu{};
+  imu.counter = counter++;
+  bus.push(drivers::canopen::encode_imu_tpdo(1, cfg.imu->node, imu),
+           static_cast<std::uint8_t>(cfg.bus_index(cfg.imu->bus)));
+}
+
 void feed_all(ScriptBus& bus, const config::RobotConfig& cfg, std::uint16_t sw = 0x1237) {
   for (const auto& j : cfg.joints)
     bus.push(drivers::canopen::encode_drive_tpdo1(j.node, {sw, 0, 0}),
              static_cast<std::uint8_t>(cfg.bus_index(j.bus)));
+  static std::uint16_t counter = 0x8000;
+  drivers::canopen::ImuTpdo imu{};
+  imu.counter = counter++;
+  bus.push(drivers::canopen::encode_imu_tpdo(1, cfg.imu->node, imu),
+           static_cast<std::uint8_t>(cfg.bus_index(cfg.imu->bus)));
 }
 
 struct Fixture {
@@ -91,13 +106,19 @@ std::vector<rt::JointCheck> quiet_joints() {
 }
 
 TEST(Supervisor, EveryCauseHasTheDocumentedCategory) {
-  for (const StopCause c : {StopCause::kFeedbackMissing, StopCause::kHeartbeatLost,
-                            StopCause::kEmcy, StopCause::kDriveLeftOperation, StopCause::kBusOff,
-                            StopCause::kBusDown, StopCause::kNonFinite, StopCause::kEnableTimeout})
+  for (const StopCause c :
+       {StopCause::kFeedbackMissing, StopCause::kHeartbeatLost, StopCause::kEmcy,
+        StopCause::kDriveLeftOperation, StopCause::kBusOff, StopCause::kBusDown,
+        StopCause::kNonFinite, StopCause::kEnableTimeout, StopCause::kDeviceReset,
+        StopCause::kNmtStateLost, StopCause::kForeignFrame, StopCause::kEventOverflow,
+        StopCause::kTxRefused, StopCause::kStatusBits, StopCause::kStartPosition,
+        StopCause::kClockError, StopCause::kLateCycle, StopCause::kOperatorImmediate})
     EXPECT_EQ(rt::category_of(c), StopCategory::kImmediate) << rt::to_string(c);
   for (const StopCause c :
        {StopCause::kFollowingError, StopCause::kVelocityLimit, StopCause::kTorqueLimit,
-        StopCause::kErrorPassive, StopCause::kOverruns, StopCause::kOperator})
+        StopCause::kErrorPassive, StopCause::kOverruns, StopCause::kOverrunRate,
+        StopCause::kPositionLimit, StopCause::kSaturation, StopCause::kEmcyWarning,
+        StopCause::kImuLost, StopCause::kOperator})
     EXPECT_EQ(rt::category_of(c), StopCategory::kControlled) << rt::to_string(c);
   EXPECT_EQ(rt::category_of(StopCause::kNone), StopCategory::kNone);
   const config::RobotConfig cfg = default_config();
@@ -125,6 +146,7 @@ TEST(Supervisor, FeedbackMissingAfterTheTimeoutNamesJointAndCycles) {
       if (i != 2 || k == 0)
         f.bus.push(drivers::canopen::encode_drive_tpdo1(f.cfg.joints[i].node, {0x1237, 0, 0}),
                    static_cast<std::uint8_t>(f.cfg.bus_index(f.cfg.joints[i].bus)));
+    feed_imu(f.bus, f.cfg);
     f.bus_cycle(100 + k);
     // Missing 1..3 cycles is tolerated (feedback_timeout_cycles = 3), the 4th stops.
     if (k < 4) {
@@ -163,9 +185,11 @@ TEST(Supervisor, HeartbeatLostOfTheImuSaysSo) {
   feed_all(f.bus, f.cfg);
   const rt::BusEvent e{rt::BusEventKind::kHeartbeatLost, rt::kImuDevice, 2, 0x714, 400, 300, 9};
   f.bus_cycle(9, std::span(&e, 1));
-  EXPECT_EQ(f.sup.reason().cause, StopCause::kHeartbeatLost);
+  // The IMU is lost, the drives are not: a controlled halt.
+  EXPECT_EQ(f.sup.reason().cause, StopCause::kImuLost);
+  EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
   EXPECT_EQ(f.sup.reason().joint, rt::kNoJoint);
-  EXPECT_TRUE(has(f.text(), "heartbeat lost of the IMU: silent for 400 ms")) << f.text();
+  EXPECT_TRUE(has(f.text(), "IMU lost: heartbeat silent for 400 ms")) << f.text();
 }
 
 TEST(Supervisor, EmcyFromTheBusStopsAndAnErrorResetDoesNot) {
@@ -183,6 +207,11 @@ TEST(Supervisor, EmcyFromTheBusStopsAndAnErrorResetDoesNot) {
   em.code = 0x2310;
   em.error_register = 0x03;
   f.bus.push(drivers::canopen::encode_emcy(em), 0);
+  // The drive reports fault in the same cycle: control of it is lost, an immediate stop.
+  for (const auto& j : f.cfg.joints)
+    f.bus.push(drivers::canopen::encode_drive_tpdo1(
+                   j.node, {j.node == 2 ? std::uint16_t{0x0218} : std::uint16_t{0x1237}, 0, 0}),
+               static_cast<std::uint8_t>(f.cfg.bus_index(j.bus)));
   f.bus_cycle(2);
   ASSERT_EQ(f.sup.reason().cause, StopCause::kEmcy) << f.text();
   EXPECT_EQ(f.sup.reason().joint, 1);
@@ -190,6 +219,65 @@ TEST(Supervisor, EmcyFromTheBusStopsAndAnErrorResetDoesNot) {
   EXPECT_EQ(f.text(),
             "cycle 2: EMCY on joint 2 (node 2 on can0): error code 0x2310, error "
             "register 0x03 — immediate stop (zero torque, quick stop)");
+}
+
+TEST(Supervisor, EmcyOfADriveStillEnabledIsAWarningAndAControlledHalt) {
+  Fixture f;
+  feed_all(f.bus, f.cfg);
+  f.bus_cycle(1);
+  drivers::canopen::Emcy em;
+  em.node = 5;
+  em.code = 0x4210;  // excess temperature
+  em.error_register = 0x09;
+  f.bus.push(drivers::canopen::encode_emcy(em), 1);
+  feed_all(f.bus, f.cfg);  // still operation enabled
+  f.bus_cycle(2);
+  ASSERT_EQ(f.sup.reason().cause, StopCause::kEmcyWarning) << f.text();
+  EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
+  EXPECT_EQ(f.sup.reason().joint, 4);
+  // The drive faults afterwards: the halt escalates.
+  feed_all(f.bus, f.cfg, 0x0218);
+  f.bus_cycle(3);
+  EXPECT_EQ(f.sup.escalation().cause, StopCause::kDriveLeftOperation);
+}
+
+TEST(Supervisor, ImuLostIsAControlledHalt) {
+  Fixture f;
+  for (std::uint64_t k = 0; k < 3; ++k) {
+    feed_all(f.bus, f.cfg);
+    f.bus_cycle(k);
+  }
+  EXPECT_FALSE(f.sup.stopped()) << f.text();
+  for (std::uint64_t k = 3; k < 10; ++k) {  // the drives go on, the IMU is silent
+    for (const auto& j : f.cfg.joints)
+      f.bus.push(drivers::canopen::encode_drive_tpdo1(j.node, {0x1237, 0, 0}),
+                 static_cast<std::uint8_t>(f.cfg.bus_index(j.bus)));
+    f.bus_cycle(k);
+  }
+  ASSERT_EQ(f.sup.reason().cause, StopCause::kImuLost) << f.text();
+  EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
+  EXPECT_EQ(f.sup.reason().cycle, 6U);  // 4 cycles without a sample (limit 3)
+}
+
+TEST(Supervisor, AForeignMasterFrameIsAnImmediateStopAndOurEchoIsNot) {
+  Fixture f;
+  feed_all(f.bus, f.cfg);
+  drivers::RxFrame echo;
+  echo.frame.id = 0x080;  // our own SYNC, echoed back
+  echo.tx_echo = true;
+  drivers::CanFrame nmt;
+  nmt.id = 0x000;
+  nmt.len = 2;
+  nmt.data[0] = 0x02;  // NMT stop, from somebody else
+  f.bus.push_rx(echo);
+  f.bus_cycle(1);
+  EXPECT_FALSE(f.sup.stopped()) << f.text();
+  f.bus.push(nmt, 2);
+  feed_all(f.bus, f.cfg);
+  f.bus_cycle(2);
+  ASSERT_EQ(f.sup.reason().cause, StopCause::kForeignFrame) << f.text();
+  EXPECT_EQ(f.sup.reason().bus, 2);
+  EXPECT_TRUE(has(f.text(), "another master on the bus on bus can2: frame 0x000")) << f.text();
 }
 
 TEST(Supervisor, DriveLeavingOperationEnabledStopsOnlyWhenItWasEnabled) {
@@ -250,32 +338,40 @@ TEST(Supervisor, ErrorPassiveIsAControlledHaltAndAWarningIsNothing) {
   EXPECT_TRUE(has(f.text(), "controlled halt")) << f.text();
 }
 
-TEST(Supervisor, RefusedFramesStopOnlyWhenTheBusIsDown) {
+TEST(Supervisor, RefusedFramesStopWhenTheBusIsDownOrAfterThreeCyclesInARow) {
   Fixture f;
-  feed_all(f.bus, f.cfg);
-  const rt::BusEvent full{rt::BusEventKind::kTxRefused,
-                          rt::kNoDevice,
-                          0,
-                          0x201,
-                          static_cast<std::int64_t>(drivers::BusStatus::kNoBuffers),
-                          0,
-                          5};
-  f.bus_cycle(5, std::span(&full, 1));
-  EXPECT_FALSE(f.sup.stopped()) << "ENOBUFS is counted, not fatal: " << f.text();
-  feed_all(f.bus, f.cfg);
-  const rt::BusEvent down{rt::BusEventKind::kTxRefused,
-                          rt::kNoDevice,
-                          1,
-                          0x204,
-                          static_cast<std::int64_t>(drivers::BusStatus::kDown),
-                          0,
-                          6};
-  f.bus_cycle(6, std::span(&down, 1));
-  ASSERT_EQ(f.sup.reason().cause, StopCause::kBusDown);
+  f.sup.check_transmit(5, 2, drivers::BusStatus::kNoBuffers, 0);
+  f.sup.check_transmit(6, 1, drivers::BusStatus::kNoBuffers, 0);
+  f.sup.check_transmit(7, 0, drivers::BusStatus::kOk, 0);  // a good cycle resets the count
+  f.sup.check_transmit(8, 1, drivers::BusStatus::kWouldBlock, 0);
+  f.sup.check_transmit(9, 1, drivers::BusStatus::kNoBuffers, 0);
+  EXPECT_FALSE(f.sup.stopped()) << "ENOBUFS for two cycles is survived: " << f.text();
+  f.sup.check_transmit(10, 1, drivers::BusStatus::kNoBuffers, 2);
+  ASSERT_EQ(f.sup.reason().cause, StopCause::kTxRefused) << f.text();
+  EXPECT_EQ(f.sup.reason().bus, 2);
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kImmediate);
-  EXPECT_EQ(f.text(),
+  rt::Supervisor s(f.cfg);
+  s.check_transmit(6, 7, drivers::BusStatus::kDown, 1);
+  ASSERT_EQ(s.reason().cause, StopCause::kBusDown);
+  EXPECT_EQ(s.reason().category(), StopCategory::kImmediate);
+  EXPECT_EQ(rt::describe(s.reason(), f.cfg),
             "cycle 6: bus refuses frames on bus can1: interface down — immediate stop "
             "(zero torque, quick stop)");
+}
+
+TEST(Supervisor, OverrunRateOverTheWindow) {
+  Fixture f;  // 50 per mille of 1000 cycles allowed
+  for (std::uint64_t c = 0; c < 3000; ++c) f.sup.check_timing(c, c % 25 == 0, 1, 0.0, false);
+  EXPECT_FALSE(f.sup.stopped()) << "40 per mille: " << f.text();
+  rt::Supervisor s(f.cfg);
+  std::uint64_t c = 0;
+  while (!s.stopped() && c < 3000) {
+    s.check_timing(c, c % 15 == 0, 1, 0.0, false);
+    ++c;
+  }
+  ASSERT_EQ(s.reason().cause, StopCause::kOverrunRate);
+  EXPECT_GT(s.reason().value, 50.0);
+  EXPECT_LT(s.reason().value, 52.0);  // found when the rate passed the limit
 }
 
 TEST(Supervisor, FollowingErrorNamesJointValueAndLimit) {
@@ -290,7 +386,7 @@ TEST(Supervisor, FollowingErrorNamesJointValueAndLimit) {
   EXPECT_EQ(f.sup.reason().limit, 4.0);
   EXPECT_EQ(f.text(),
             "cycle 812: following error on joint 4 (node 4 on can1): 4.1 rad > 4 rad "
-            "(motor side) — controlled halt (hold position, then quick stop)");
+            "(motor side) — controlled halt (hold position, then disable operation)");
   // Just below the limit: nothing.
   rt::Supervisor s2(f.cfg);
   j[3].position_rad = 1.0 + 1e-9;
@@ -356,7 +452,7 @@ TEST(Supervisor, OverrunsBelowTheLimitAreSurvivedTheLimitStops) {
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
   EXPECT_EQ(f.text(),
             "cycle 50: consecutive overruns: 10 in a row (limit 10) — controlled halt "
-            "(hold position, then quick stop)");
+            "(hold position, then disable operation)");
   // A custom limit; 0 switches the check off.
   rt::SupervisorOptions o;
   o.max_consecutive_overruns = 3;
@@ -377,7 +473,7 @@ TEST(Supervisor, OperatorStopAndEnableTimeoutMessages) {
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
   EXPECT_EQ(f.text(),
             "cycle 77: operator stop: signal 2 — controlled halt (hold position, then "
-            "quick stop)");
+            "disable operation)");
   rt::Supervisor s(f.cfg);
   s.trip({StopCause::kEnableTimeout, 2, 0, 0x0231, 2000, 2001});
   EXPECT_EQ(s.reason().category(), StopCategory::kImmediate);
@@ -420,6 +516,57 @@ TEST(Supervisor, ControlledFirstThenControlledLaterDoesNotEscalate) {
   s.trip({StopCause::kEmcy, 0, 0, 0x2310, 3, 1});
   s.trip({StopCause::kBusOff, rt::kNoJoint, 0, 0x40, 0, 2});
   EXPECT_EQ(s.escalation().cause, StopCause::kNone);
+}
+
+TEST(Supervisor, MeasuredPositionBeyondTheJointRangeIsAControlledHalt) {
+  Fixture f;
+  auto j = quiet_joints();
+  // Joint 2: range [-1.5708, 2.7925] rad load side, gear 120; measured 2.80 rad load side.
+  j[1].position_rad = 2.80 * 120;
+  j[1].reference_rad = j[1].position_rad;
+  f.sup.check_control(31, j);
+  ASSERT_EQ(f.sup.reason().cause, StopCause::kPositionLimit) << f.text();
+  EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
+  EXPECT_EQ(f.sup.reason().joint, 1);
+  EXPECT_NEAR(f.sup.reason().value, 2.80, 1e-12);
+  EXPECT_EQ(f.sup.reason().limit, 2.7925);
+  rt::Supervisor s(f.cfg);
+  j[1].position_rad = -1.58 * 120;
+  j[1].reference_rad = j[1].position_rad;
+  s.check_control(32, j);
+  EXPECT_EQ(s.reason().cause, StopCause::kPositionLimit);
+  EXPECT_EQ(s.reason().limit, -1.5708);
+}
+
+TEST(Supervisor, SaturationForTooManyCyclesInARow) {
+  rt::SupervisorOptions o;
+  o.max_saturated_cycles = 4;
+  const auto cfg = default_config();
+  rt::Supervisor s(cfg, o);
+  auto j = quiet_joints();
+  j[4].saturated = true;
+  for (std::uint64_t c = 0; c < 4; ++c) s.check_control(c, j);
+  EXPECT_FALSE(s.stopped());
+  j[4].saturated = false;  // one cycle off the clamp resets the count
+  s.check_control(4, j);
+  j[4].saturated = true;
+  for (std::uint64_t c = 5; c < 10; ++c) s.check_control(c, j);
+  ASSERT_EQ(s.reason().cause, StopCause::kSaturation);
+  EXPECT_EQ(s.reason().cycle, 9U);
+  EXPECT_EQ(s.reason().joint, 4);
+}
+
+TEST(Supervisor, WhileHaltingOnlyHoldingIsJudgedAndAnyCauseEscalates) {
+  Fixture f;
+  f.sup.trip({StopCause::kOperator, rt::kNoJoint, 0, 0, 0, 1});
+  f.sup.set_halting(true);
+  auto j = quiet_joints();
+  j[0].velocity_rad_s = 1e4;  // the robot still decelerating: not a cause during the halt
+  f.sup.check_control(2, j);
+  EXPECT_FALSE(f.sup.escalation().stopped());
+  j[0].reference_rad = 10.0;  // the hold lost: following error against the held position
+  f.sup.check_control(3, j);
+  EXPECT_EQ(f.sup.escalation().cause, StopCause::kFollowingError);
 }
 
 }  // namespace

@@ -10,9 +10,10 @@ if(TARGET ilcan::sim)
   # The cyclic bus exchange with the CiA 402 master, against the emulated robot; the whole
   # controller cycle against the virtual robot (sim with physics).
   target_sources(ilcan_rt_alloc_tests PRIVATE bus_exchange_alloc_test.cpp
-                                              controller_alloc_test.cpp)
+                                              controller_alloc_test.cpp runner_alloc_test.cpp)
   target_link_libraries(ilcan_rt_alloc_tests PRIVATE ilcan::sim)
-  target_compile_definitions(ilcan_rt_alloc_tests PRIVATE ILCAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(ilcan_rt_alloc_tests PRIVATE ILCAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             ILCAN_BINARY_DIR="${PROJECT_BINARY_DIR}")
 endif()
 gtest_discover_tests(ilcan_rt_alloc_tests PROPERTIES LABELS "unit;rt;alloc"
                      DISCOVERY_TIMEOUT 60)

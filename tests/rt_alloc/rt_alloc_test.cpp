@@ -25,13 +25,58 @@
 namespace {
 std::atomic<std::uint64_t> g_news{0};  // atomic: counts right even if another thread allocates
 std::atomic<bool> g_armed{false};
+}  // namespace
+
+// malloc, calloc and realloc are counted too (C code, libc, a library that bypasses operator
+// new): this binary interposes glibc's, forwarding to its implementations. Not under the
+// sanitizers, whose runtimes own malloc (there only operator new is counted; the Release
+// build's run counts both).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define ILCAN_COUNT_MALLOC 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define ILCAN_COUNT_MALLOC 0
+#endif
+#endif
+#ifndef ILCAN_COUNT_MALLOC
+#define ILCAN_COUNT_MALLOC 1
+#endif
+
+#if ILCAN_COUNT_MALLOC
+extern "C" {
+void* __libc_malloc(std::size_t n);
+void* __libc_calloc(std::size_t n, std::size_t size);
+void* __libc_realloc(void* p, std::size_t n);
+void* malloc(std::size_t n) {
+  if (g_armed.load(std::memory_order_relaxed)) g_news.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  if (g_armed.load(std::memory_order_relaxed)) g_news.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t n) {
+  if (g_armed.load(std::memory_order_relaxed)) g_news.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, n);
+}
+}
+static void* ilcan_test_libc_malloc(std::size_t n) { return __libc_malloc(n); }
+#else
+static void* ilcan_test_libc_malloc(std::size_t n) { return std::malloc(n); }
+#endif
+
+namespace ilcan::test {
+bool counts_malloc() noexcept { return ILCAN_COUNT_MALLOC != 0; }
+}  // namespace ilcan::test
+
+namespace {
 
 void* counted_alloc(std::size_t n, std::size_t align) {
   if (g_armed.load(std::memory_order_relaxed)) g_news.fetch_add(1, std::memory_order_relaxed);
   if (n == 0) n = 1;
   void* p = nullptr;
   if (align <= alignof(std::max_align_t)) {
-    p = std::malloc(n);
+    p = ilcan_test_libc_malloc(n);
   } else if (posix_memalign(&p, align, n) != 0) {
     p = nullptr;
   }
@@ -137,6 +182,25 @@ TEST(RtAlloc, CounterSeesAnAllocation) {
     n = scope.count();
   }
   EXPECT_EQ(n, 1U);
+}
+
+TEST(RtAlloc, CounterSeesMallocCallocRealloc) {
+  if (!ilcan::test::counts_malloc()) GTEST_SKIP() << "sanitizer build: its runtime owns malloc";
+  std::uint64_t n = 0;
+  {
+    LimitAlloc scope;
+    // volatile function pointers: the compiler may not elide a call it cannot see.
+    void* (*volatile m)(std::size_t) = &std::malloc;
+    void* (*volatile c)(std::size_t, std::size_t) = &std::calloc;
+    void* (*volatile r)(void*, std::size_t) = &std::realloc;
+    void* a = m(16);
+    void* b = c(4, 8);
+    a = r(a, 64);
+    std::free(a);
+    std::free(b);
+    n = scope.count();
+  }
+  EXPECT_EQ(n, 3U);
 }
 
 TEST(RtAlloc, PidStepAllocatesNothing) {

@@ -55,6 +55,13 @@ struct ElasticParams {
 };
 
 //! One joint's drive.
+//! How a drive stops itself (CiA 402 0x605A, 0x6085, 0x6087), written and read back at boot.
+struct QuickStopConfig {
+  std::int16_t option = 2;                     //!< 0x605A: 2 = quick-stop ramp, then disabled
+  double deceleration_rad_s2 = 0;              //!< 0x6085, motor side [rad/s^2] (0: default)
+  std::uint32_t torque_slope_permille_s = 30000;  //!< 0x6087 [0.1 % of rated torque per s]
+};
+
 struct JointConfig {
   std::string name;                  //!< joint name ("j1")
   std::string bus;                   //!< name of its bus
@@ -65,6 +72,10 @@ struct JointConfig {
   JointLimits limits;                //!< limits
   PidGains pid;                      //!< motor-side PID gains
   ElasticParams elastic;             //!< nominal elastic parameters
+  QuickStopConfig quick_stop;        //!< the drive's own stop (quick stop option and ramps)
+  //! Largest |q_m − q̄_md(0)| at which the controller enables this joint [rad] (motor side);
+  //! 0: the following-error limit.
+  double start_tolerance_rad = 0;
   int line = 0;                      //!< line in the file (1-based)
 };
 
@@ -80,6 +91,17 @@ struct ImuConfig {
 };
 
 //! A validated robot configuration.
+//! The master (ilcan-rt) as the drives see it: its heartbeat, which every device consumes
+//! (0x1016), and what a drive does when it loses the master (0x6007, RPDO deadline 0x1400:05).
+struct MasterConfig {
+  std::uint8_t node = 127;            //!< the master's node id: heartbeat COB-ID 0x700 + node
+  std::uint32_t heartbeat_ms = 5;     //!< the master's heartbeat period [ms] (from the loop)
+  std::uint32_t consumer_ms = 20;     //!< 0x1016 consumer time on every device [ms]
+  std::int16_t abort_connection = 1;  //!< 0x6007: 0 none, 1 fault, 2 disable voltage, 3 quick stop
+  std::uint32_t rpdo_timeout_ms = 20; //!< RPDO1 deadline 0x1400:05 where the drive has it [ms]; 0 off
+  int line = 0;                       //!< line in the file (1-based; 0: defaults)
+};
+
 struct RobotConfig {
   std::string source;                     //!< file it came from
   std::string robot;                      //!< robot name
@@ -88,6 +110,7 @@ struct RobotConfig {
   std::vector<BusConfig> buses;           //!< buses, in file order
   std::vector<JointConfig> joints;        //!< joints, in file order
   std::optional<ImuConfig> imu;           //!< IMU, when fitted
+  MasterConfig master;                    //!< the master's heartbeat and the drives' reaction
 
   //! Index of the bus called name, or buses.size() when there is none.
   [[nodiscard]] std::size_t bus_index(std::string_view name) const noexcept;

@@ -91,10 +91,23 @@ class Pid {
   //! @param reference_rad   motor-side reference q̄_md [rad]
   //! @param measured_rad    measured motor position q_m [rad]
   //! @param feedforward_Nm  feedforward torque τ_ff [Nm], added inside the clamp
-  double step(double reference_rad, double measured_rad, double feedforward_Nm = 0.0) noexcept;
+  //! @param periods         control periods since the last step (> 1 after the loop skipped
+  //!                         periods): the integral grows by ki·periods·T·e_k and the
+  //!                         derivative sees (e_k − e_{k−1}) / periods, so a late cycle is
+  //!                         integrated over the time that really passed; ≤ 0 is taken as 1
+  double step(double reference_rad, double measured_rad, double feedforward_Nm = 0.0,
+              double periods = 1.0) noexcept;
 
   //! Forgets the integral, the derivative filter state and the previous error.
   void reset() noexcept;
+  //! The reference changes discontinuously (a controlled halt replaces the table's reference
+  //! by the position it stopped at): takes error_rad, the error against the new reference now,
+  //! as the previous error, so the next step's derivative sees the motion only, not the jump.
+  //! The integral and the derivative filter state are kept.
+  void rebase(double error_rad) noexcept {
+    e_prev_ = error_rad;
+    primed_ = true;
+  }
 
   [[nodiscard]] PidStatus status() const noexcept { return status_; }  //!< of the last step
   [[nodiscard]] bool saturated() const noexcept { return status_ == PidStatus::kSaturated; }

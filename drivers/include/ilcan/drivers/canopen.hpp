@@ -75,7 +75,10 @@ inline constexpr std::uint16_t kTpdoMapping = 0x1A00;          //!< + n-1
 inline constexpr std::uint16_t kErrorCode = 0x603F;         //!< U16: last drive error (EMCY code)
 inline constexpr std::uint16_t kControlword = 0x6040;          //!< U16
 inline constexpr std::uint16_t kStatusword = 0x6041;           //!< U16
+inline constexpr std::uint16_t kAbortConnectionOption = 0x6007; //!< I16: 0 none, 1 fault, 2 disable voltage, 3 quick stop
 inline constexpr std::uint16_t kQuickStopOption = 0x605A;      //!< I16
+inline constexpr std::uint16_t kQuickStopDeceleration = 0x6085; //!< U32 [counts/s^2]
+inline constexpr std::uint16_t kTorqueSlope = 0x6087;          //!< U32 [0.1 % of rated per s]
 inline constexpr std::uint16_t kModesOfOperation = 0x6060;     //!< I8
 inline constexpr std::uint16_t kModesOfOperationDisplay = 0x6061;  //!< I8
 inline constexpr std::uint16_t kPositionActual = 0x6064;       //!< I32 [counts]
@@ -205,6 +208,7 @@ enum StatuswordBit : std::uint16_t {
   kSwRemote = 0x0200,
   kSwTargetReached = 0x0400,
   kSwInternalLimit = 0x0800,
+  kSwDriveFollows = 0x1000,  //!< bit 12 in the cyclic synchronous modes: follows the command
 };
 //! Controlword commands (facts.md).
 enum Controlword : std::uint16_t {

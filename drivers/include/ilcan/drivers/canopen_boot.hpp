@@ -13,9 +13,17 @@
 //         TPDO2 0x1801/0x1A01 ← kDriveTpdo2Mapping (if velocity_tpdo);
 //       unused RPDO2..4 / TPDO2..4 are disabled (COB-ID read; bit 31 set when clear; objects the
 //       device lacks are skipped)
-//   (c) producer heartbeat time 0x1017 (U16 [ms])
+//   (c) producer heartbeat time 0x1017 (U16 [ms]); the master's heartbeat as consumer
+//       0x1016:01 = master node << 16 | consumer time [ms] (when master_node != 0), written and
+//       read back; abort connection option 0x6007 (I16), written and read back; RPDO1 deadline
+//       0x1400:05 (U16 [ms], when rpdo_timeout_ms != 0), written and read back — skipped when
+//       the drive has no such sub-index (abort 0x06090011 / 0x06020000: DriveBootInfo says so)
 //   (d) max torque 0x6072 (U16 [0.1 %]), following-error window 0x6065 (U32 [counts]),
-//       quick-stop option 0x605A (I16); optional interpolation period 0x60C2:01/02
+//       quick-stop option 0x605A (I16), quick stop deceleration 0x6085 (U32 [counts/s^2]) and
+//       torque slope 0x6087 (U32 [0.1 % of rated per s]) when non-zero, each read back;
+//       optional interpolation period 0x60C2:01/02
+// A read-back that differs from what was written is a BootError naming the object, the value
+// written and the value read: a drive that silently clamps a safety setting is not booted.
 //   (e) modes of operation 0x6060 = 10 (CST), verified by reading 0x6061 (mismatch → BootError
 //       "node 3: mode of operation display 0x6061:00 is 8 after writing 10 ...")
 //   (f) read rated torque 0x6076 (U32 [mNm], must be > 0)
@@ -24,8 +32,9 @@
 // start to all nodes) and enables operation in the cyclic exchange with a Cia402Master
 // (cia402.hpp) over the PDOs — that part is real time.
 //
-// boot_imu(runner, config): (a), heartbeat 0x1017, TPDO1 ← kImuTpdo1Mapping, TPDO2 ←
-// kImuTpdo2Mapping (if gyro_tpdo), unused PDOs disabled.
+// boot_imu(runner, config): (a), heartbeat 0x1017, the master's heartbeat as consumer 0x1016:01
+// (read back), TPDO1 ← kImuTpdo1Mapping, TPDO2 ← kImuTpdo2Mapping (if gyro_tpdo), unused PDOs
+// disabled.
 //
 // These functions allocate and throw (configure time): SdoTransferError for a failed transfer
 // (its message names node, object and what happened), BootError for everything else, both with
@@ -102,6 +111,12 @@ struct DriveBootConfig {
   std::uint32_t following_error_window = 0xFFFFFFFFU;  //!< 0x6065 [counts]; 0xFFFFFFFF = off
   std::int16_t quick_stop_option = 2;                  //!< 0x605A; 2 = quick-stop ramp, then
                                                        //!< switch-on disabled
+  std::uint32_t quick_stop_deceleration = 0;           //!< 0x6085 [counts/s^2]; 0 = not written
+  std::uint32_t torque_slope = 0;                      //!< 0x6087 [0.1 %/s]; 0 = not written
+  std::uint8_t master_node = 0;                        //!< master's heartbeat node; 0 = no 0x1016
+  std::uint16_t consumer_ms = 0;                       //!< 0x1016:01 consumer time [ms]
+  std::int16_t abort_connection = 1;                   //!< 0x6007 (with master_node != 0)
+  std::uint16_t rpdo_timeout_ms = 0;                   //!< 0x1400:05 [ms]; 0 = not written
   bool velocity_tpdo = false;                          //!< map TPDO2 = velocity actual
   std::uint8_t transmission_type = kTransmissionSync;  //!< of RPDO1, TPDO1, TPDO2
   std::uint32_t interpolation_period_us = 0;           //!< 0x60C2 [us]; 0 = not written
@@ -121,6 +136,7 @@ struct DriveBootInfo {
   std::uint16_t fault_statusword = 0;  //!< 0x6041 before that reset
   std::uint16_t fault_error_code = 0;  //!< 0x603F before that reset (0: not readable)
   std::optional<Emcy> last_emcy;       //!< last EMCY from the node while booting
+  bool rpdo_timeout_set = false;       //!< 0x1400:05 written and read back (the drive has it)
 };
 
 //! Boots one drive. @throws std::invalid_argument (bad config), SdoTransferError, BootError.
@@ -137,7 +153,15 @@ struct ImuBootConfig {
   bool disable_unused_pdos = true;                     //!< disable TPDO3..4 (and TPDO2 if unused)
   std::int64_t sdo_timeout_ns = kSdoDefaultTimeoutNs;  //!< per SDO request [ns]
   std::int64_t boot_up_timeout_ns = 2'000'000'000;     //!< boot-up after a reset [ns]
+  std::uint8_t master_node = 0;                        //!< master's heartbeat node; 0 = no 0x1016
+  std::uint16_t consumer_ms = 0;                       //!< 0x1016:01 consumer time [ms]
 };
+
+//! Writes the master's heartbeat as consumer entry 0x1016:01 (node << 16 | ms) and reads it
+//! back. @throws SdoTransferError, BootError on a read-back that differs.
+void configure_master_consumer(SdoRunner& runner, std::size_t iface, std::uint8_t node,
+                               std::uint8_t master_node, std::uint16_t consumer_ms,
+                               std::int64_t sdo_timeout_ns = kSdoDefaultTimeoutNs);
 
 //! Boots the IMU node. @throws std::invalid_argument, SdoTransferError, BootError.
 void boot_imu(SdoRunner& runner, const ImuBootConfig& config);

@@ -1,8 +1,11 @@
 // The master's side of one control cycle on the buses of a robot configuration: drain every
 // received frame and sort it into per-joint and IMU feedback (TPDOs), heartbeats, EMCYs and
-// error frames; then send each drive's RPDO1 (controlword + target torque) and a SYNC on
-// every bus. Everything unusual becomes a BusEvent naming the device, the frame and what was
-// expected, for the supervisor (Real-time controller issue) to act on.
+// error frames; then send, per bus as one batch, each drive's RPDO1 (controlword + target
+// torque), the SYNC and — every heartbeat period — the master's own heartbeat (0x700 + master
+// node, state operational), which every device consumes (0x1016) to stop itself when the master
+// dies. Everything unusual becomes a BusEvent naming the device, the frame and what was
+// expected, for the supervisor to act on. A SYNC, NMT, RPDO, SDO request or master heartbeat
+// that is not the echo of our own transmission is a kForeignFrame: another master is on the bus.
 //
 // Configure time: the constructor allocates and throws. Cyclic: receive(), set_command(),
 // transmit() and the observers are noexcept, allocation-free and lock-free (fixed arrays).
@@ -38,6 +41,7 @@ struct JointFeedback {
   std::int64_t t_ns = 0;            //!< receive time of the TPDO1 [ns]
   bool fresh = false;               //!< a TPDO1 arrived since the last receive()
   std::uint32_t missing_cycles = 0; //!< consecutive cycles without a TPDO1 [cycles]
+  bool seen = false;                //!< any TPDO1 yet
 };
 
 //! What came from the IMU this cycle.
@@ -49,6 +53,7 @@ struct ImuFeedback {
   bool gyro_fresh = false;              //!< gyroscope TPDO since the last receive()
   std::uint32_t gaps = 0;               //!< samples missed so far (counter jumps)
   bool seen = false;                    //!< any IMU sample yet
+  std::uint32_t missing_cycles = 0;     //!< consecutive cycles without an accelerometer TPDO
 };
 
 //! Kinds of unusual things on the bus.
@@ -62,6 +67,8 @@ enum class BusEventKind : std::uint8_t {
   kImuGap,          //!< IMU sample counter jumped (value: samples missed)
   kErrorFrame,      //!< an error frame (value: error classes, expected: ctrl<<16|tx<<8|rx)
   kTxRefused,       //!< the bus refused frames (value: BusStatus)
+  kForeignFrame,    //!< a master's frame (SYNC, NMT, RPDO, SDO request, heartbeat) not ours
+                    //!< (id, value: first data byte or -1)
 };
 
 //! One event.
@@ -102,6 +109,15 @@ class BusExchange {
     observer_ctx_ = ctx;
   }
 
+  //! The master's heartbeat: 0x700 + node, sent on every bus at transmit() of every
+  //! every_cycles-th cycle starting with the next one (0: none). Configure time.
+  void set_master_heartbeat(std::uint8_t node, std::uint32_t every_cycles) noexcept {
+    master_node_ = node;
+    heartbeat_every_ = every_cycles;
+  }
+  //! The master heartbeat stops (a hung loop as the drives see it; for tests) or resumes.
+  void mute_master_heartbeat(bool mute) noexcept { heartbeat_muted_ = mute; }
+
   //! Starts watching heartbeats from now (after boot), for devices that must be heard.
   void arm_heartbeats(std::int64_t now_ns) noexcept { heartbeats_.arm(now_ns); }
 
@@ -112,6 +128,15 @@ class BusExchange {
   [[nodiscard]] std::span<const BusEvent> events() const noexcept { return {events_.data(), n_events_}; }
   //! Events that did not fit in the list, ever.
   [[nodiscard]] std::uint64_t events_dropped() const noexcept { return events_dropped_; }
+  //! Events of the last receive() that did not fit in the list.
+  [[nodiscard]] std::uint64_t events_dropped_last() const noexcept { return dropped_last_; }
+  //! Frames the last transmit() could not send, and the status of the first refusal.
+  [[nodiscard]] std::size_t refused_last() const noexcept { return refused_last_; }
+  [[nodiscard]] drivers::BusStatus refusal_last() const noexcept { return refusal_last_; }
+  //! Bus of the first refusal of the last transmit().
+  [[nodiscard]] std::size_t refused_bus_last() const noexcept { return refused_bus_last_; }
+  //! Master heartbeats sent, ever (one per bus per heartbeat period).
+  [[nodiscard]] std::uint64_t heartbeats_sent() const noexcept { return heartbeats_sent_; }
   //! Cycles completed (transmit() calls).
   [[nodiscard]] std::uint64_t cycle() const noexcept { return cycle_; }
   //! Frames received and sent, ever.
@@ -137,6 +162,16 @@ class BusExchange {
   bool has_imu_ = false;
   std::array<JointFeedback, kMaxJoints> joints_{};
   std::array<drivers::CanFrame, kMaxJoints> rpdo_{};
+  //! Per bus: the frames of one cycle's batch (RPDOs of its drives, SYNC, heartbeat).
+  std::array<std::array<drivers::CanFrame, kMaxJoints + 2>, kMaxBuses> batch_{};
+  std::uint8_t master_node_ = 0;
+  std::uint32_t heartbeat_every_ = 0;
+  bool heartbeat_muted_ = false;
+  std::uint64_t heartbeats_sent_ = 0;
+  std::uint64_t dropped_last_ = 0;
+  std::size_t refused_last_ = 0;
+  drivers::BusStatus refusal_last_ = drivers::BusStatus::kOk;
+  std::size_t refused_bus_last_ = 0;
   ImuFeedback imu_{};
   drivers::canopen::HeartbeatConsumer heartbeats_;
   std::array<drivers::RxFrame, kRxBatch> rx_{};

@@ -6,27 +6,32 @@
 // with q̄_md and τ_ff the table's sample (control/tables.hpp), sent as target torque in 0.1 %
 // of the rated torque.
 //
-// Phases:
-//   kEnabling   CiA 402 masters walk every drive to operation enabled; the command is already
-//               the law at sample 0 (a drive ignores it until enabled; its brake holds the
-//               arm). PIDs restart when the last drive is enabled. Timeout → immediate stop.
+// Phases (the graph is next_phase(), a pure function; cycle() gathers its inputs):
+//   kEnabling   every drive's first TPDO is awaited; then each joint's motor position is checked
+//               against the table's first reference (start_tolerance_rad: farther → immediate
+//               stop kStartPosition, nothing is enabled); then the CiA 402 masters walk every
+//               drive to operation enabled. The command is 0 Nm and no PID runs until the last
+//               drive is enabled; then every PID starts from a clean state. Timeout →
+//               immediate stop.
 //   kSettling   hold sample 0 (reference and feedforward) for settle_cycles.
-//   kPlaying    one table sample per cycle.
+//   kPlaying    one table sample per cycle (a skipped period delays the rest of the table by
+//               one period: the table is never played faster than it was written; the
+//               velocity and the PID use the real elapsed time).
 //   kHolding    after the last sample: hold the final reference for final_hold_cycles, then
-//               a normal shutdown (as a controlled halt with no cause).
+//               the normal end, kDisableOperation.
 //   kHalting    controlled halt (supervisor.hpp): hold the motor positions the stop began at
-//               with that sample's feedforward for halt_cycles; an immediate cause found
-//               meanwhile (Supervisor::escalation) ends the halt at once with a quick stop.
+//               with that sample's feedforward for halt_cycles (the PIDs rebased: no derivative
+//               kick), then kDisableOperation. Any cause found meanwhile escalates to kQuickStop.
+//   kDisableOperation  the hold law still on; disable operation 0x07 until every drive is at
+//               most switched on (the drive's brake logic takes over), then kDisabling; a drive
+//               that does not follow within stop_timeout_cycles → immediate stop.
 //   kQuickStop  zero torque + quick stop on every drive until each is in quick stop active or
 //               switch on disabled (or stop_timeout_cycles), then
 //   kDisabling  disable voltage until every drive is switch on disabled (or the timeout), then
 //               NMT stop to every node and
 //   kDone       nothing more is sent. A stop is never silent: reason() says why.
-// Deterministic: the output frames depend only on the received frames and their order (no
-// clock is read inside cycle(); now_ns only stamps heartbeat supervision).
-//
-// Configure time: the constructor allocates and throws. cycle() and the requests are noexcept,
-// allocation-free and lock-free.
+// Every cycle also sends the master's heartbeat when due (BusExchange), so that every drive
+// stops itself (0x1016 consumer, 0x6007 reaction) when this loop stops cycling for any reason.
 #pragma once
 
 #include <array>
@@ -52,11 +57,25 @@ enum class Phase : std::uint8_t {
   kPlaying,
   kHolding,
   kHalting,
+  kDisableOperation,
   kQuickStop,
   kDisabling,
   kDone,
 };
 [[nodiscard]] std::string_view to_string(Phase p) noexcept;
+
+//! What the phase graph needs to know of one cycle.
+struct PhaseInputs {
+  StopCategory stop = StopCategory::kNone;  //!< category of the latched stop (kNone: none)
+  bool escalated = false;     //!< an escalation was found (supervisor.hpp)
+  bool all_enabled = false;   //!< every drive reached operation enabled (kEnabling)
+  bool phase_done = false;    //!< the phase's own condition: settle/hold/halt time over, table
+                              //!< finished, or every drive in the state the phase waits for
+  bool phase_timeout = false; //!< the phase's wait ran out (kQuickStop, kDisabling)
+};
+//! The controller's phase graph (see the file comment): the phase after p given this cycle's
+//! inputs. Pure; one transition per call.
+[[nodiscard]] Phase next_phase(Phase p, const PhaseInputs& in) noexcept;
 
 struct ControllerOptions {
   SupervisorOptions supervisor{};            //!< thresholds of the supervisor
@@ -66,6 +85,7 @@ struct ControllerOptions {
   std::uint32_t final_hold_cycles = 300;     //!< hold the last sample this long [cycles]
   std::uint32_t halt_cycles = 100;           //!< controlled halt lasts this long [cycles]
   std::uint32_t stop_timeout_cycles = 200;   //!< kQuickStop / kDisabling wait at most [cycles]
+  bool master_heartbeat = true;              //!< send cfg.master's heartbeat from the loop
 };
 
 //! What one cycle did (for telemetry and the caller's loop).
@@ -87,13 +107,24 @@ class Controller {
 
   //! Starts watching heartbeats from now_ns (call once, after the boot).
   void activate(std::int64_t now_ns) noexcept;
-  //! One control cycle at now_ns [ns] (see the file comment).
-  CycleInfo cycle(std::int64_t now_ns) noexcept;
+  //! One control cycle at now_ns [ns] (see the file comment). periods: control periods since
+  //! the previous cycle (1 on time; more after the loop skipped grid points).
+  CycleInfo cycle(std::int64_t now_ns, std::uint32_t periods = 1) noexcept;
   //! Overrun bookkeeping from the loop: consecutive overruns up to this cycle.
   void note_overruns(std::uint64_t consecutive) noexcept;
-  //! Operator stop (SIGINT/SIGTERM): a controlled halt. Safe from a signal handler (an atomic).
+  //! Timing of the cycle just run, from the loop (Supervisor::check_timing).
+  void note_timing(bool overrun, std::uint64_t consecutive, double late_periods,
+                   bool clock_error) noexcept;
+  //! Operator stop (SIGINT/SIGTERM/SIGHUP/SIGQUIT): the first a controlled halt, a second one
+  //! an immediate stop. Safe from a signal handler (lock-free atomics only).
   void request_stop(int signal_number = 0) noexcept {
     stop_signal_.store(signal_number > 0 ? signal_number : -1, std::memory_order_relaxed);
+    stop_requests_.fetch_add(1, std::memory_order_relaxed);
+  }
+  //! An immediate stop requested from outside (a second signal, a watchdog).
+  void request_immediate_stop(int signal_number = 0) noexcept {
+    stop_signal_.store(signal_number > 0 ? signal_number : -1, std::memory_order_relaxed);
+    stop_requests_.fetch_add(2, std::memory_order_relaxed);
   }
 
   [[nodiscard]] Phase phase() const noexcept { return phase_; }
@@ -117,10 +148,16 @@ class Controller {
   }
 
  private:
-  void measure() noexcept;
-  void compute(std::span<const double> reference, std::span<const double> feedforward) noexcept;
+  void measure(std::uint32_t periods) noexcept;
+  void compute(std::span<const double> reference, std::span<const double> feedforward,
+               double periods) noexcept;
   void send_nmt_stop() noexcept;
-  void begin_stop() noexcept;
+  void supervise_bus() noexcept;
+  void enabling_step() noexcept;
+  [[nodiscard]] PhaseInputs inputs() const noexcept;
+  void enter(Phase next) noexcept;
+  void law(double periods) noexcept;
+  [[nodiscard]] bool drives_in(bool (*ok)(drivers::canopen::DriveState)) const noexcept;
 
   const config::RobotConfig* cfg_;
   ControllerOptions options_;
@@ -140,7 +177,8 @@ class Controller {
   std::array<std::int32_t, kMaxJoints> last_counts_{};
   std::array<std::int64_t, kMaxJoints> turns_{};      //!< unwrapped I32 overflows
   std::array<bool, kMaxJoints> seen_{};
-  std::array<std::uint64_t, kMaxJoints> seen_cycle_{};  //!< cycle of the last TPDO1
+  std::array<std::uint64_t, kMaxJoints> seen_period_{};  //!< period of the last TPDO1
+  std::array<double, kMaxJoints> ref0_{};             //!< the table's first reference [rad]
   std::array<bool, kMaxJoints> enabled_{};
   std::array<double, kMaxJoints> u_{};                //!< command [Nm]
   std::array<double, kMaxJoints> hold_ref_{};         //!< controlled halt reference [rad]
@@ -151,10 +189,16 @@ class Controller {
   std::uint64_t cycle_ = 0;
   std::uint32_t phase_cycles_ = 0;
   std::int64_t play_start_ = -1;
+  std::uint64_t periods_ = 0;     //!< control periods elapsed (cycles + skipped)
   std::size_t sample_ = 0;
+  bool table_finished_ = false;   //!< the player passed the last sample
+  bool hold_done_ = false;        //!< the final hold ran to its end (normal end)
+  bool enable_requested_ = false; //!< the start check passed and enable() was requested
   bool completed_ = false;
   bool nonfinite_ = false;
+  std::uint32_t stops_handled_ = 0;
   std::atomic<int> stop_signal_{0};
+  std::atomic<std::uint32_t> stop_requests_{0};
 };
 
 }  // namespace ilcan::rt

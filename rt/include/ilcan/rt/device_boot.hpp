@@ -1,6 +1,8 @@
 // Activation of a robot's bus devices from its configuration (configure time): every drive
-// through the CiA 402 boot over SDO (PDO mapping, heartbeat, limits, mode 10 written and
-// verified), the IMU node likewise, then NMT start. Enabling operation happens afterwards in
+// through the CiA 402 boot over SDO (PDO mapping, heartbeat, the master's heartbeat as consumer
+// 0x1016 with the abort connection option 0x6007 and the RPDO deadline, limits, the drive's
+// quick stop 0x605A/0x6085/0x6087, mode 10; the safety settings written and read back), the IMU
+// node likewise, then NMT start. Enabling operation happens afterwards in
 // the cyclic exchange (drivers::canopen::Cia402Master), as it must on a real bus.
 #pragma once
 
@@ -20,7 +22,17 @@ struct BootOptions {
   std::uint16_t heartbeat_ms = 100;  //!< producer heartbeat every device is given [ms]
   drivers::canopen::BootReset reset = drivers::canopen::BootReset::kResetCommunication;
   bool velocity_tpdo = false;        //!< also map TPDO2 = velocity actual
+  //! Wall time per control period, in control periods (ilcan-rt --time-scale): the devices
+  //! judge the master's heartbeat and the RPDO deadline on their own clocks, so the consumer
+  //! time (cfg.master.consumer_ms) and the deadline (cfg.master.rpdo_timeout_ms) are scaled.
+  std::uint32_t time_scale = 1;
+  bool watch_master = true;          //!< configure 0x1016/0x6007/0x1400:05 from cfg.master
 };
+
+//! The consumer time written to every device's 0x1016:01 [ms]: cfg.master.consumer_ms ×
+//! time_scale, at most 65535. @throws config::ConfigError when it does not fit.
+[[nodiscard]] std::uint16_t master_consumer_ms(const config::RobotConfig& cfg,
+                                               const BootOptions& o);
 
 //! The boot parameters of joint j's drive from the configuration (0x6072 from the torque limit
 //! and the rated torque, 0x6065 from the following-error limit and the encoder resolution).
