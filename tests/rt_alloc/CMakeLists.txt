@@ -4,7 +4,7 @@
 if(NOT TARGET ilcan_test_main)
   return()
 endif()
-add_executable(ilcan_rt_alloc_tests rt_alloc_test.cpp)
+add_executable(ilcan_rt_alloc_tests rt_alloc_test.cpp ../common/alloc_counter.cpp)
 target_link_libraries(ilcan_rt_alloc_tests PRIVATE ilcan_test_main ilcan::rt ilcan_warnings)
 if(TARGET ilcan::sim)
   # The cyclic bus exchange with the CiA 402 master, against the emulated robot; the whole

@@ -14,10 +14,7 @@
 #include "ilcan/rt/device_boot.hpp"
 #include "ilcan/sim/device_rig.hpp"
 
-namespace ilcan::test {
-std::uint64_t allocations_so_far() noexcept;
-void count_allocations(bool on) noexcept;
-}  // namespace ilcan::test
+#include "alloc_counter.hpp"
 
 using namespace ilcan;
 namespace co = drivers::canopen;
