@@ -133,3 +133,13 @@ if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
     set_tests_properties(vcan_experiment PROPERTIES SKIP_RETURN_CODE 77)
   endif()
 endif()
+
+if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
+  # The README's learning loop by hand, run 0: `ilcan tables init`, `ilcan sim --start-from`
+  # the tables, `ilcan-rt` playing them on vcan0..vcan2 (slow motion in the VM): the controller
+  # completes, the motors started at the first reference, the TCP ran the square.
+  ilcan_add_vcan_test(NAME vcan_hand_flow
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hand_flow_vcan.sh $<TARGET_FILE:ilcan>
+            $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 600)
+endif()
