@@ -93,6 +93,28 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
       sim --config config/default.yaml --start 0,0,0,0,-90,0
       --start-from ${PROJECT_BINARY_DIR}/tables0.csv)
   endif()
+  # ilcan-rt's knobs that weaken supervision: only with --simulation, and that only on vcan.
+  if(TARGET ilcan-rt)
+    function(ilcan_rt_cli_test name regex)
+      add_test(NAME cli.rt.${name} COMMAND ilcan-rt --config config/default.yaml
+               --tables ${PROJECT_BINARY_DIR}/tables0.csv --trace ${PROJECT_BINARY_DIR}/never.log
+               --dry-run ${ARGN} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(cli.rt.${name} PROPERTIES LABELS "unit;cli" DEPENDS cli.tables_init
+                           PASS_REGULAR_EXPRESSION "${regex}")
+    endfunction()
+    ilcan_rt_cli_test(time_scale_needs_simulation
+      "--time-scale 20 weakens the supervision of a real robot; allowed only with --simulation"
+      --time-scale 20)
+    ilcan_rt_cli_test(max_overruns_zero_needs_simulation "--max-overruns 0 .*only with --simulation"
+      --max-overruns 0)
+    ilcan_rt_cli_test(simulation_refuses_a_real_bus
+      "--simulation: interface 'can0' is not a vcan" --simulation --time-scale 20)
+    ilcan_rt_cli_test(simulation_on_vcan_is_accepted
+      "configure: SLOW MOTION.*master node 127: heartbeat every 5 ms.*dry run: nothing opened"
+      --simulation --time-scale 20 --bus vcan0,vcan1,vcan2)
+    ilcan_rt_cli_test(heartbeat_bounded "--heartbeat-ms: expected 0 \\(with --simulation\\) or 10..1000 ms, found 5000"
+      --heartbeat-ms 5000)
+  endif()
   # The study, shortened (two settings, three iterations): schema, determinism, learning helps.
   find_program(ILCAN_SYSTEM_PYTHON /usr/bin/python3)
   if(ILCAN_SYSTEM_PYTHON)

@@ -14,6 +14,8 @@
 #               refuses frames"); the drives on vcan1 stop on the master heartbeat.
 #   emcy        an EMCY warning injected as drive 1's (`cansend vcan0 081#...`): a controlled
 #               halt, then disable operation; every drive ends in switch on disabled.
+#   sighup      SIGHUP (an ssh session dropped): a controlled halt; a second signal 0.3 s later
+#               cuts it short with an immediate stop.
 # In the VM the controller runs in slow motion (--simulation --time-scale K, K from
 # ILCAN_VCAN_TIME_SCALE, default 20): one cycle every K ms; the drives' consumer time is K times
 # the configured one (master.consumer_ms × K), so is the kill -9 reaction time.
@@ -213,6 +215,17 @@ end_rt 1 120 "EMCY (drive still enabled) on joint 1" emcy
 grep -q "controlled halt" "$work/emcy/rt.out" || fail "emcy: not a controlled halt"
 check_drives emcy disabled
 stop_case emcy
+
+# --- SIGHUP (a dropped ssh session), then a second signal ---------------------------------------
+start_case sighup
+sleep 1
+kill -HUP "$rt_pid"
+sleep 0.3
+kill -HUP "$rt_pid" 2>/dev/null || true  # the second: an immediate stop
+end_rt 1 120 "operator stop: signal 1" sighup
+grep -q "later stop cause" "$work/sighup/rt.out" || fail "sighup: the second signal was not seen"
+check_drives sighup any-but-enabled
+stop_case sighup
 
 rm -rf "$work"
 echo "PASS: ilcan-rt faults on ${ILCAN_VCAN_RUNNER:-?} vcan ($(elapsed), kernel $(uname -r))"

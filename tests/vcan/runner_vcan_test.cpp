@@ -88,6 +88,10 @@ TEST(VcanRunner, WholeLoopOnSocketCanAllocatesNothing) {
   const control::Tables tables = control::Tables::zeros(h);
   rt::ControllerOptions o;
   o.final_hold_cycles = 100;
+  // This test is about the socket path allocating nothing, not about timing: in the emulated
+  // guest the kernel's delivery of a vcan frame (softirq) sometimes lags the virtual clock by
+  // several steps (seen: 4 cycles once in 10 570), which the default 3-cycle rule would stop.
+  o.supervisor.feedback_timeout_cycles = 50;
   rt::Controller ctl(cfg, tables, master, {}, o);
   const std::string trace_path = std::string(ILCAN_BINARY_DIR) + "/runner_vcan_trace.log";
   rt::TraceRecorder trace(trace_path, ifaces, 1U << 16, 0);
