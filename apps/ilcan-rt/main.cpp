@@ -14,9 +14,16 @@
 //               The setup comes after every allocation and after the helper threads started,
 //               so that a finite RLIMIT_MEMLOCK cannot make a later allocation fail
 //               (MCL_FUTURE) and the writer thread neither inherits SCHED_FIFO nor the CPU.
-//   cyclic      PeriodicTimer on CLOCK_MONOTONIC (absolute sleeps, overruns skipped) →
-//               Controller::cycle(woke) → telemetry (period, execution, latency) →
-//               note_overruns(consecutive). SIGINT/SIGTERM request a controlled halt.
+//               A failed real-time setup refuses the run (NMT stop, exit 1) unless
+//               --allow-non-rt or --simulation; flush-to-zero is set and /dev/cpu_dma_latency
+//               held at 0 for the run.
+//   cyclic      rt::Runner, the one loop (also the lockstep's): PeriodicTimer on
+//               CLOCK_MONOTONIC (absolute sleeps, overruns skipped) → Controller::cycle(woke,
+//               periods) → telemetry → the overrun rules → trace observer. The controller
+//               sends the master heartbeat every device consumes: if this process dies, the
+//               drives stop themselves (docs/deployment.md, the fault table). SIGINT, SIGTERM,
+//               SIGHUP, SIGQUIT request a controlled halt, a second one an immediate stop;
+//               SIGPIPE is ignored.
 //   report      telemetry, bus counters, trace counts, the stop reason.
 //
 // Exit codes: 0 the table played to its end and the robot shut down normally, trace complete;
