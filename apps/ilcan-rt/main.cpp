@@ -29,7 +29,8 @@
 // Exit codes: 0 the table played to its end and the robot shut down normally, trace complete;
 // 1 the run stopped for another reason (operator, supervisor, boot failure, bus error);
 // 2 usage or configuration error (nothing was opened or sent); 3 the run completed but the
-// trace is incomplete (frames dropped or a write error) — the offline tool would refuse it.
+// trace is incomplete (frames dropped by the ring or the kernel, or a write error) — the
+// offline tool would refuse it.
 #include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
@@ -567,7 +568,14 @@ int run(const Options& o, Configured& c) {
                 c.interfaces[b].c_str(), k.tx_frames, k.rx_frames, k.rx_error_frames,
                 k.tx_enobufs, k.tx_eagain, k.rx_dropped, k.os_errors);
   }
-  const bool trace_ok = trace.dropped() == 0 && trace_error.empty();
+  // Frames the kernel dropped for us (SO_RXQ_OVFL) never reached the trace either.
+  std::uint64_t kernel_drops = 0;
+  for (std::size_t b = 0; b < c.interfaces.size(); ++b) kernel_drops += bus->counters(b).rx_dropped;
+  if (kernel_drops > 0)
+    std::printf("report: the kernel dropped %" PRIu64 " received frame(s) (socket buffer full): "
+                "the trace is incomplete\n",
+                kernel_drops);
+  const bool trace_ok = trace.dropped() == 0 && trace_error.empty() && kernel_drops == 0;
   std::printf("report: trace %" PRIu64 " frames written, %" PRIu64 " dropped -> %s%s%s\n",
               trace.written(), trace.dropped(), o.trace_path.c_str(),
               trace_ok ? "" : "  ERROR: trace incomplete", trace_error.empty() ? "" : ": ");
