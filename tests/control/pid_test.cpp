@@ -338,4 +338,33 @@ TEST(Pid, ForJointClampsAtTheTorqueLimitAndNamesTheJoint) {
   }
 }
 
+// A controlled halt replaces the table's reference by the position the robot stopped at: the
+// error jumps from e to ~0. Without rebase() the derivative turns that jump into a kick of
+// b·e (b = kd/(τ+T)); with it, the derivative sees only the motion.
+TEST(Pid, RebaseRemovesTheDerivativeKickOfAReferenceSwitch) {
+  const PidGains g = gains(0.0, 0.0, 0.143, 200);
+  Pid plain(g, kT, 1e6), rebased(g, kT, 1e6);
+  for (int k = 0; k < 50; ++k) {  // tracking with a steady error of 0.02 rad
+    plain.step(1.0 + 0.001 * k, 0.98 + 0.001 * k);
+    rebased.step(1.0 + 0.001 * k, 0.98 + 0.001 * k);
+  }
+  const double q = 0.98 + 0.05;  // the hold reference: where the robot is now
+  rebased.rebase(q - q);
+  const double kick = plain.step(q, q);
+  const double smooth = rebased.step(q, q);
+  const double b = 0.143 / (tau_of(200) + kT);
+  EXPECT_NEAR(kick - smooth, -b * 0.02, 1e-9);  // the kick plain got and rebased did not
+  EXPECT_LT(std::abs(smooth), 0.05 * std::abs(kick));
+}
+
+// After k skipped periods the integral grows over the time that really passed.
+TEST(Pid, ElapsedPeriodsScaleTheIntegral) {
+  const PidGains g = gains(0.0, 10.0, 0.0, 200);
+  Pid one(g, kT, 1e6), three(g, kT, 1e6);
+  for (int k = 0; k < 3; ++k) one.step(0.1, 0.0);
+  three.step(0.1, 0.0, 0.0, 3.0);
+  EXPECT_NEAR(three.integral_Nm(), one.integral_Nm(), 1e-15);
+  EXPECT_NEAR(three.integral_Nm(), 10.0 * 3 * kT * 0.1, 1e-15);
+}
+
 }  // namespace

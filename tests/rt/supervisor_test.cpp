@@ -17,6 +17,7 @@
 #include "ilcan/drivers/error_frame.hpp"
 #include "ilcan/drivers/pdo.hpp"
 #include "ilcan/rt/bus_exchange.hpp"
+#include "ilcan/rt/controller.hpp"
 
 using namespace ilcan;
 using rt::StopCategory;
@@ -567,6 +568,59 @@ TEST(Supervisor, WhileHaltingOnlyHoldingIsJudgedAndAnyCauseEscalates) {
   j[0].reference_rad = 10.0;  // the hold lost: following error against the held position
   f.sup.check_control(3, j);
   EXPECT_EQ(f.sup.escalation().cause, StopCause::kFollowingError);
+}
+
+// The controller's phase graph (controller.hpp), edge by edge.
+TEST(PhaseGraph, EveryEdgeAsDocumented) {
+  using rt::next_phase;
+  using rt::Phase;
+  using rt::PhaseInputs;
+  const PhaseInputs none{};
+  PhaseInputs done = none;
+  done.phase_done = true;
+  PhaseInputs controlled = none;
+  controlled.stop = StopCategory::kControlled;
+  PhaseInputs immediate = none;
+  immediate.stop = StopCategory::kImmediate;
+  PhaseInputs escalated = controlled;
+  escalated.escalated = true;
+  PhaseInputs enabled = none;
+  enabled.all_enabled = true;
+  PhaseInputs timeout = none;
+  timeout.phase_timeout = true;
+  // Enabling: nothing holds yet, so any stop is the drives' own quick stop.
+  EXPECT_EQ(next_phase(Phase::kEnabling, none), Phase::kEnabling);
+  EXPECT_EQ(next_phase(Phase::kEnabling, enabled), Phase::kSettling);
+  EXPECT_EQ(next_phase(Phase::kEnabling, controlled), Phase::kQuickStop);
+  EXPECT_EQ(next_phase(Phase::kEnabling, immediate), Phase::kQuickStop);
+  // Settling → playing → holding → disable operation, each when its time or table is over.
+  EXPECT_EQ(next_phase(Phase::kSettling, none), Phase::kSettling);
+  EXPECT_EQ(next_phase(Phase::kSettling, done), Phase::kPlaying);
+  EXPECT_EQ(next_phase(Phase::kPlaying, done), Phase::kHolding);
+  EXPECT_EQ(next_phase(Phase::kHolding, done), Phase::kDisableOperation);
+  for (const Phase p : {Phase::kSettling, Phase::kPlaying, Phase::kHolding}) {
+    EXPECT_EQ(next_phase(p, controlled), Phase::kHalting) << rt::to_string(p);
+    EXPECT_EQ(next_phase(p, immediate), Phase::kQuickStop) << rt::to_string(p);
+  }
+  // The halt: held for its time, cut short by an escalation; a controlled stop alone stays.
+  EXPECT_EQ(next_phase(Phase::kHalting, controlled), Phase::kHalting);
+  EXPECT_EQ(next_phase(Phase::kHalting, escalated), Phase::kQuickStop);
+  PhaseInputs halt_over = controlled;
+  halt_over.phase_done = true;
+  EXPECT_EQ(next_phase(Phase::kHalting, halt_over), Phase::kDisableOperation);
+  // Disable operation: done when the drives are down; an immediate cause makes it a quick stop.
+  EXPECT_EQ(next_phase(Phase::kDisableOperation, controlled), Phase::kDisableOperation);
+  EXPECT_EQ(next_phase(Phase::kDisableOperation, done), Phase::kDisabling);
+  EXPECT_EQ(next_phase(Phase::kDisableOperation, escalated), Phase::kQuickStop);
+  EXPECT_EQ(next_phase(Phase::kDisableOperation, immediate), Phase::kQuickStop);
+  // The way down never goes back up.
+  EXPECT_EQ(next_phase(Phase::kQuickStop, immediate), Phase::kQuickStop);
+  EXPECT_EQ(next_phase(Phase::kQuickStop, done), Phase::kDisabling);
+  EXPECT_EQ(next_phase(Phase::kQuickStop, timeout), Phase::kDisabling);
+  EXPECT_EQ(next_phase(Phase::kDisabling, done), Phase::kDone);
+  EXPECT_EQ(next_phase(Phase::kDisabling, timeout), Phase::kDone);
+  EXPECT_EQ(next_phase(Phase::kDone, immediate), Phase::kDone);
+  EXPECT_EQ(next_phase(Phase::kQuickStop, enabled), Phase::kQuickStop);
 }
 
 }  // namespace
