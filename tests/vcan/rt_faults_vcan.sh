@@ -17,8 +17,10 @@
 #   sighup      SIGHUP (an ssh session dropped): a controlled halt; a second signal 0.3 s later
 #               cuts it short with an immediate stop.
 # In the VM the controller runs in slow motion (--simulation --time-scale K, K from
-# ILCAN_VCAN_TIME_SCALE, default 20): one cycle every K ms; the drives' consumer time is K times
-# the configured one (master.consumer_ms × K), so is the kill -9 reaction time.
+# ILCAN_VCAN_TIME_SCALE, default 40, as the other vcan tests of ilcan-rt; at 20 a loaded guest
+# tripped the overrun-rate rule before the fault once): one cycle every K ms; the drives'
+# consumer time is K times the configured one (master.consumer_ms × K), so is the kill -9
+# reaction time.
 #
 #   scripts/vcan-vm.sh --buses 3 --fd-buses 0 -- bash tests/vcan/rt_faults_vcan.sh \
 #       build/apps/ilcan build/apps/ilcan-rt .                       (ctest: vcan_rt_faults)
@@ -56,7 +58,7 @@ rt_args=()
 sim_args=()
 pin=()
 if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
-  time_scale=${ILCAN_VCAN_TIME_SCALE:-20}
+  time_scale=${ILCAN_VCAN_TIME_SCALE:-40}
   rt_args+=(--simulation --time-scale "$time_scale" --priority 0 --cpu 0)
   sim_args+=(--step-us 1000 --priority 10 --cpu 0)
   echo 4194304 >/proc/sys/net/core/rmem_max 2>/dev/null || true
