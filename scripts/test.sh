@@ -62,7 +62,10 @@ ctest_run() {
   local junit=$root/$dir/ctest-junit.xml
   rm -f "$junit"
   local rc=0 line n=0
-  ctest --test-dir "$dir" "$@" --output-junit "$junit" || rc=$?
+  # ctest keeps 1 KiB of a passed test's output by default, cut at the end: where gtest lists
+  # its skipped cases. Keep 1 MiB, cut from the head.
+  ctest --test-dir "$dir" "$@" --output-junit "$junit" --test-output-size-passed 1048576 \
+    --test-output-truncation head || rc=$?
   if [[ ! -s $junit ]]; then
     echo "test.sh: ctest wrote no JUnit report ($junit), so skipped tests cannot be told" >&2
     return $((rc == 0 ? 1 : rc))
