@@ -4,7 +4,7 @@
 if(NOT TARGET ilcan_test_main)
   return()
 endif()
-add_executable(ilcan_drivers_alloc_tests sim_bus_alloc_test.cpp)
+add_executable(ilcan_drivers_alloc_tests sim_bus_alloc_test.cpp ../common/alloc_counter.cpp)
 target_link_libraries(ilcan_drivers_alloc_tests PRIVATE ilcan_test_main ilcan::drivers
                       ilcan_warnings)
 gtest_discover_tests(ilcan_drivers_alloc_tests PROPERTIES LABELS "unit;drivers;alloc"

@@ -1,6 +1,6 @@
 // No allocation on the real-time path of the simulated bus and the bus-load model: every
-// global operator new of this binary is counted while a LimitAlloc scope is open (in the
-// spirit of Drake's LimitMalloc). Configure-time calls (add_bus, attach) run outside it.
+// global operator new (and malloc/calloc/realloc) of this binary is counted while a LimitAlloc
+// scope is open (tests/common/alloc_counter.hpp, in the spirit of Drake's LimitMalloc). Configure-time calls (add_bus, attach) run outside it.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,73 +13,10 @@
 
 #include "ilcan/drivers/bus_load.hpp"
 #include "ilcan/drivers/sim_bus.hpp"
+#include "alloc_counter.hpp"
 #include "test_options.hpp"
 
-namespace {
-std::uint64_t g_news = 0;  // single-threaded test: no atomics needed
-bool g_armed = false;
-
-void* counted_alloc(std::size_t n, std::size_t align) {
-  if (g_armed) ++g_news;
-  if (n == 0) n = 1;
-  void* p = nullptr;
-  if (align <= alignof(std::max_align_t)) {
-    p = std::malloc(n);
-  } else if (posix_memalign(&p, align, n) != 0) {
-    p = nullptr;
-  }
-  return p;
-}
-
-void* counted_alloc_or_throw(std::size_t n, std::size_t align) {
-  void* p = counted_alloc(n, align);
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-
-//! Counts operator new calls between construction and destruction.
-class LimitAlloc {
- public:
-  LimitAlloc() noexcept {
-    start_ = g_news;
-    g_armed = true;
-  }
-  ~LimitAlloc() { g_armed = false; }
-  LimitAlloc(const LimitAlloc&) = delete;
-  LimitAlloc& operator=(const LimitAlloc&) = delete;
-  [[nodiscard]] std::uint64_t count() const noexcept { return g_news - start_; }
-
- private:
-  std::uint64_t start_ = 0;
-};
-}  // namespace
-
-void* operator new(std::size_t n) { return counted_alloc_or_throw(n, 0); }
-void* operator new[](std::size_t n) { return counted_alloc_or_throw(n, 0); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return counted_alloc(n, 0); }
-void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return counted_alloc(n, 0); }
-void* operator new(std::size_t n, std::align_val_t a) {
-  return counted_alloc_or_throw(n, static_cast<std::size_t>(a));
-}
-void* operator new[](std::size_t n, std::align_val_t a) {
-  return counted_alloc_or_throw(n, static_cast<std::size_t>(a));
-}
-void* operator new(std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
-  return counted_alloc(n, static_cast<std::size_t>(a));
-}
-void* operator new[](std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
-  return counted_alloc(n, static_cast<std::size_t>(a));
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+using ilcan::test::LimitAlloc;
 
 namespace ilcan::drivers {
 namespace {

@@ -24,8 +24,7 @@
 using namespace ilcan;
 namespace co = drivers::canopen;
 
-namespace {
-
+namespace ilcan::test {
 // A slow periodic gravity-compensated move around the home posture: q_l = q_home + a·(1 −
 // cos(2π t/T))/2 on every joint; motor reference N (q_l + K⁻¹ G), feedforward G/N.
 control::Tables periodic_move(const config::RobotConfig& cfg, std::size_t samples) {
@@ -52,6 +51,10 @@ control::Tables periodic_move(const config::RobotConfig& cfg, std::size_t sample
   }
   return t;
 }
+}  // namespace ilcan::test
+using ilcan::test::periodic_move;
+
+namespace {
 
 TEST(RtAlloc, ControllerCycleAllocatesNothingOverAWholeLockstepRun) {
   const auto cfg =

@@ -31,6 +31,11 @@
 using namespace ilcan;
 namespace co = drivers::canopen;
 
+namespace ilcan::test {
+//! controller_alloc_test.cpp: a slow periodic gravity-compensated move around home.
+control::Tables periodic_move(const config::RobotConfig& cfg, std::size_t samples);
+}  // namespace ilcan::test
+
 namespace {
 
 // In front of the controller's port, allocation-free: every 997th receive call an error-warning
@@ -102,31 +107,6 @@ class InjectBus final : public drivers::CanBus {
   std::uint64_t tpdos_ = 0;
 };
 
-control::Tables slow_move(const config::RobotConfig& cfg, std::size_t samples) {
-  control::TablesHeader h;
-  h.robot = cfg.robot;
-  h.trajectory = "periodic-move";
-  h.sample_period_s = static_cast<double>(cfg.control_period_us) * 1e-6;
-  h.joints = cfg.joints.size();
-  h.samples = samples;
-  control::Tables t = control::Tables::zeros(h);
-  const model::RobotModel m = model::RobotModel::from_config(cfg);
-  model::ModelWorkspace ws(m);
-  for (std::size_t j = 0; j < samples; ++j) {
-    const double ts = static_cast<double>(j) * h.sample_period_s;
-    const double s = 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * ts / 4.0));
-    const model::JointVector q = sim::home_posture() + model::JointVector::Constant(0.05 * s);
-    const model::JointVector G = model::gravity_torque(m, ws, q);
-    for (std::size_t i = 0; i < h.joints; ++i) {
-      const auto& jc = cfg.joints[i];
-      const int ii = static_cast<int>(i);
-      t.reference_rad[t.at(j, i)] = jc.gear_ratio * (q(ii) + G(ii) / jc.elastic.stiffness);
-      t.feedforward_Nm[t.at(j, i)] = G(ii) / jc.gear_ratio;
-    }
-  }
-  return t;
-}
-
 struct HookCounts {
   std::uint64_t cycles = 0;
   std::uint64_t played = 0;
@@ -137,7 +117,7 @@ TEST(RtAlloc, RunnerWholeLoopAllocatesNothingOver100kCyclesWithTraceAndFaults) {
   const auto cfg =
       config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
   constexpr std::size_t kSamples = 100'000;
-  const control::Tables tables = slow_move(cfg, kSamples);
+  const control::Tables tables = test::periodic_move(cfg, kSamples);
   sim::RigOptions ro;
   ro.physics = sim::PhysicsOptions{};
   ro.physics->initial_q_l = sim::home_posture();
