@@ -10,8 +10,12 @@
 #     controller's first frame (the boot) to its last (the NMT stop echoes);
 #   - every drive reported operation enabled (statusword & 0x6F == 0x27) in a TPDO, and the
 #     sim's tracker saw the TCP move.
-# The VM is slow: overruns are counted and printed, never asserted; the supervisor's overrun
-# and feedback limits are raised for the run (they are real-time rules, not functional ones).
+# The supervision is the default one (no --feedback-timeout / --max-overruns overrides, the
+# configuration's limits): the run must complete, in the VM too. The VM cannot hold the 1 ms
+# period, so there the controller runs in slow motion (--simulation --time-scale K,
+# ILCAN_VCAN_TIME_SCALE, default 60): one cycle every K ms of wall time, computing with 1 ms;
+# `ilcan sim` steps its plant once per SYNC, so robot and run are those of real time. Overruns
+# (against K periods) are counted and printed, never asserted beyond the supervisor's own rule.
 #
 #   scripts/vcan-vm.sh --buses 3 --fd-buses 0 -- bash tests/vcan/rt_sim_vcan.sh \
 #       build/apps/ilcan build/apps/ilcan-rt .                       (ctest: vcan_rt_sim)
@@ -46,19 +50,13 @@ trap cleanup EXIT
 t_start=$(date +%s.%N)
 elapsed() { awk -v a="$t_start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f s", b - a }'; }
 
-# Under software emulation everything runs ~10x slower: there the robot runs at a 2 ms control
-# period (a copy of default.yaml; same robot, buses and gains), natively at its own 1 ms.
+# Slow motion in the VM. Measured (this 2-core host, loaded by other builds, 3 runs each):
+# see ILCAN_VCAN_TIME_SCALE's default below and README "vcan tests on a real kernel".
+time_scale=1
 if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
-  cp "$src/config/default.yaml" "$src/config/m16ib20.urdf" "$work/"
-  sed -i 's/^control_period_us: 1000$/control_period_us: 2000/' "$work/default.yaml"
-  # The guest stalls for tens of ms at times (two emulated CPUs on a shared host): feedback is
-  # then late by many cycles and the hold sags more than on a real-time machine. Following
-  # error limits x4 there; the robot, gains and everything else unchanged.
-  /usr/bin/python3 -c 'import re,sys; p=sys.argv[1]; t=open(p).read(); open(p,"w").write(re.sub(r"following_error_rad: ([0-9.]+)", lambda m: "following_error_rad: %g" % (4*float(m.group(1))), t))' "$work/default.yaml"
-  grep -q '^control_period_us: 2000$' "$work/default.yaml" || fail "could not set the VM period"
-  cfg=$work/default.yaml
+  time_scale=${ILCAN_VCAN_TIME_SCALE:-60}
 fi
-echo "config: $cfg ($(grep '^control_period_us' "$cfg"))"
+echo "config: $cfg ($(grep '^control_period_us' "$cfg")), time scale $time_scale"
 
 # 1. The table: every joint +3 deg over 0.6 s, then hold; 1.2 s in all.
 "$ilcan" sim --config "$cfg" --write-table "$work/tables.csv" --table-s 1.2 --move-deg 3 \
@@ -72,22 +70,34 @@ ok "table written, ilcan-rt --dry-run accepts it ($(elapsed))"
 # Under emulation two vCPUs carry the sim (seven sockets stepped every 250 us), candump and the
 # controller. Real drives never wait for the controller's CPU; a starved sim does: the guest
 # stalls for 30-780 ms at times, and when the sim is not scheduled while the controller is, the
-# controller runs those cycles blind (its feedback late by as many cycles) and the loop goes
-# unstable. So there the sim runs SCHED_FIFO and the controller SCHED_OTHER, both on vCPU 0:
+# controller runs those cycles blind (its feedback late by as many cycles) and the supervisor
+# stops it. So there the sim runs SCHED_FIFO and the controller SCHED_OTHER, both on vCPU 0:
 # a stall of that vCPU stops both, and the sim answers each SYNC before the controller's next
-# cycle.
+# cycle (the controller's timer drops the cycles a stall swallowed, it never bursts).
 rt_args=()
 sim_args=()
+# ilcan-rt on vCPU 0 from its start, not only its loop (--cpu pins that after the boot): an SDO
+# boot on vCPU 1 timed out (100 ms) while vCPU 0, the sim's, stalled (K = 40, 1 of 3 runs).
+rt_pin=()
 if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
-  rt_args+=(--priority 0 --cpu 0)
-  sim_args+=(--step-us 250 --priority 10 --cpu 0)
+  rt_args+=(--simulation --time-scale "$time_scale" --priority 0 --cpu 0)
+  command -v taskset >/dev/null && rt_pin=(taskset -c 0)
+  # The sim steps every 1 ms, not 250 us: at 250 us one emulated step took longer than the
+  # step, the sim never slept and, SCHED_FIFO, starved the controller on its vCPU (hand flow,
+  # K = 40: 37-53 overruns per 1808 cycles, the overrun-rate rule tripped; at 1 ms: 2).
+  # A cycle is K ms of wall time here, so a SYNC is still answered within a small part of it.
+  sim_args+=(--step-us "${ILCAN_VCAN_SIM_STEP_US:-1000}" --priority 10 --cpu 0)
   # Larger socket buffers (we are root in the guest): a late step must not overflow a device.
   echo 4194304 >/proc/sys/net/core/rmem_max 2>/dev/null || true
 fi
 
 # 2. candump -l on the three buses (it writes candump-<date>.log into its working directory).
+# In the VM on vCPU 1, off the controller's and the sim's vCPU (at K = 20, unpinned: 55
+# overruns in one run; pinned: 4, 39, 17 in three; the hand flow without candump: 0-8).
+pin=()
+[[ ${ILCAN_VCAN_RUNNER:-} == vm ]] && command -v taskset >/dev/null && pin=(taskset -c 1)
 mkdir -p "$work/candump"
-(cd "$work/candump" && exec candump -l vcan0 vcan1 vcan2) &
+(cd "$work/candump" && exec "${pin[@]}" candump -l vcan0 vcan1 vcan2) &
 pids+=($!)
 # 3. The virtual robot.
 "$ilcan" sim --config "$cfg" --bus "$buses" --seed 3 --tracker "$work/tracker.csv" \
@@ -105,8 +115,8 @@ ok "candump and ilcan sim running ($(elapsed))"
 
 # 4. The controller.
 set +e
-"$ilcan_rt" --config "$cfg" --tables "$work/tables.csv" --trace "$work/rt.log" --bus "$buses" \
-  --report-every 2 --feedback-timeout 100 --max-overruns 1000000 "${rt_args[@]}" \
+"${rt_pin[@]}" "$ilcan_rt" --config "$cfg" --tables "$work/tables.csv" --trace "$work/rt.log" --bus "$buses" \
+  --report-every 10 "${rt_args[@]}" \
   >"$work/rt.out" 2>&1
 rc=$?
 set -e
@@ -121,29 +131,16 @@ cat "$work/rt.out"
 echo "--- ilcan sim output (last lines)"
 tail -n 5 "$work/sim.out"
 echo "---"
-# On an idle machine the run completes (exit 0). Under a loaded emulator the guest stalls for
-# 30-780 ms (measured, up to seconds when the host is overloaded); the sim catches up one SYNC
-# at a time, but a controller that ran while the sim did not has run blind, and the supervisor
-# halts the robot (following error, velocity): that is the supervisor working, so a stop is
-# accepted when it is reported with its reason and the shutdown reached the drives (the NMT
-# stop is checked in the traces below). Anything else fails.
-completed=0
-if [[ $rc == 0 ]]; then
-  grep -q "report: completed" "$work/rt.out" || fail "ilcan-rt exited 0 without reporting completion"
-  completed=1
-  ok "ilcan-rt completed and exited 0 ($(elapsed))"
-elif [[ $rc == 1 ]] && grep -q "^report: STOPPED: cycle [0-9]*: " "$work/rt.out"; then
-  ok "ilcan-rt stopped the robot with a reported reason (VM stalls; not asserted): $(grep '^report: STOPPED' "$work/rt.out" | head -1)"
-else
-  fail "ilcan-rt exited with $rc (expected 0: completed, or 1 with a reported stop)"
-fi
-grep "report: overruns" "$work/rt.out" | sed "s/^report: /ilcan-rt (${ILCAN_VCAN_RUNNER:-?}, counted, not asserted): /"
+[[ $rc == 0 ]] || fail "ilcan-rt exited with $rc (expected 0: completed)"
+grep -q "report: completed" "$work/rt.out" || fail "ilcan-rt exited 0 without reporting completion"
+ok "ilcan-rt completed and exited 0 ($(elapsed))"
+grep "report: overruns" "$work/rt.out" | sed "s/^report: /ilcan-rt (${ILCAN_VCAN_RUNNER:-?}; within the supervisor's rules): /"
 grep "sim: stopped" "$work/sim.out" | sed 's/^sim: /ilcan sim: /'
 
 # 5. Both traces decode to the same frames, and what they say.
 capture=$(ls "$work"/candump/candump-*.log | head -n 1)
 [[ -s $capture ]] || fail "candump wrote nothing"
-/usr/bin/python3 - "$work/rt.log" "$capture" "$work/tracker.csv" "$completed" <<'EOF'
+/usr/bin/python3 - "$work/rt.log" "$capture" "$work/tracker.csv" <<'EOF'
 import sys, math
 
 def frames(path):
@@ -229,13 +226,13 @@ with open(sys.argv[3]) as f:
     next(f)
     for line in f:
         rows.append([float(v) for v in line.split(",")])
-if len(rows) < (500 if sys.argv[4] == "1" else 2):
-    sys.exit(f"FAIL: tracker has {len(rows)} samples")
+if len(rows) < 1200:
+    sys.exit(f"FAIL: tracker has {len(rows)} samples, expected at least the table's 1200")
 p0 = rows[0][1:4]
 d = max(math.dist(p0, r[1:4]) for r in rows)
 print(f"ok - the TCP moved up to {1000 * d:.1f} mm ({len(rows)} tracker samples)")
-if sys.argv[4] == "1" and d < 0.02:
+if d < 0.02:
     sys.exit("FAIL: the run completed but the TCP moved less than 20 mm")
 EOF
 rm -rf "$work"
-echo "PASS: ilcan-rt against ilcan sim on ${ILCAN_VCAN_RUNNER:-?} vcan ($(elapsed), kernel $(uname -r))"
+echo "PASS: ilcan-rt against ilcan sim on ${ILCAN_VCAN_RUNNER:-?} vcan ($(elapsed), time scale $time_scale, kernel $(uname -r))"
