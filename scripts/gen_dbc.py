@@ -4,7 +4,7 @@
 Usage: gen_dbc.py CONFIG.yaml OUT.dbc      (config/ilcan.dbc comes from config/default.yaml)
 
 Frames (CANopen predefined connection set, the default CiA 402 mapping of ilcan):
-  NMT 0x000, SYNC 0x080; per drive n: EMCY 0x080+n, TPDO1 0x180+n (statusword, position
+  NMT 0x000, SYNC 0x080, the master's heartbeat 0x700+master node (default 127); per drive n: EMCY 0x080+n, TPDO1 0x180+n (statusword, position
   actual, torque actual), TPDO2 0x280+n (velocity actual, optional), RPDO1 0x200+n
   (controlword, target torque), SDO 0x580+n / 0x600+n, heartbeat 0x700+n; the IMU node m:
   TPDO1 0x180+m (accelerometer + counter), TPDO2 0x280+m (gyroscope + counter), EMCY, SDO,
@@ -65,6 +65,9 @@ def main():
     msgs = [message(0x000, "NMT", 2, "Master", [signal("Command", 0, 8, False, maximum=255),
                                                  signal("Node", 8, 8, False, maximum=127)]),
             message(0x080, "SYNC", 0, "Master", [])]
+    master = (cfg.get("master") or {}).get("node", 127)  # robot_config.hpp: MasterConfig::node
+    msgs.append(message(0x700 + master, "Heartbeat_Master", 1, "Master", [
+        signal("NmtState", 0, 7, False, maximum=127), signal("Toggle", 7, 1, False, maximum=1)]))
     for j in joints:
         n, name = j["node"], j["name"].upper()
         counts = j["encoder_counts_per_rev"]
@@ -95,6 +98,8 @@ def main():
             signal("Counter", 48, 16, False, maximum=65535, receivers="Master")]))
         msgs += node_common(n, "IMU")
     vals = []
+    table = " ".join(f'{k} "{v}"' for k, v in sorted(NMT_STATES.items()))
+    vals.append(f"VAL_ {0x700 + master} NmtState {table} ;")
     for j in joints + ([dict(name="imu", node=imu["node"])] if imu else []):
         name = j["name"].upper()
         table = " ".join(f'{k} "{v}"' for k, v in sorted(NMT_STATES.items()))

@@ -56,7 +56,7 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   ilcan_cli_test(busload_default "all 3 bus\\(es\\) within their limits" busload config/default.yaml)
   ilcan_cli_test(busload_fd "canfd0.*ok" busload config/fd.yaml)
   ilcan_cli_test(busload_overloaded
-    "overloaded.yaml:5: buses\\[0\\] 'can0': one 1000 us cycle needs 1705.0 us"
+    "overloaded.yaml:5: buses\\[0\\] 'can0': one 1000 us cycle needs 1770.0 us"
     busload tests/data/overloaded.yaml)
   ilcan_cli_test(trace_stats_help "gap" trace stats --help)
   ilcan_cli_test(trace_bad_line "bad.log:2: " trace stats tests/data/bad.log)

@@ -34,6 +34,10 @@ std::vector<BusPlan> cycle_plan(const config::RobotConfig& cfg) {
     plan[b].frames.push_back(pdo(0x180U + cfg.imu->node, 8, fd(b)));  // accelerometer
     plan[b].frames.push_back(pdo(0x280U + cfg.imu->node, 8, fd(b)));  // gyroscope
   }
+  // The master's heartbeat (1 byte, classic) on every bus: not in every cycle, but a worst-case
+  // cycle has it (ilcan-rt sends it with the SYNC every master.heartbeat_ms).
+  if (cfg.master.heartbeat_ms > 0)
+    for (auto& p : plan) p.frames.push_back(pdo(0x700U + cfg.master.node, 1, false));
   const std::int64_t period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
   for (auto& p : plan) p.load = drivers::cycle_load(p.frames, p.timing, period_ns);
   return plan;

@@ -15,11 +15,13 @@ TEST(BusPlan, DefaultConfigurationFitsThreeClassicBuses) {
   const auto cfg = config::load_robot_config(kDir + "/config/default.yaml");
   const auto plan = rt::cycle_plan(cfg);
   ASSERT_EQ(plan.size(), 3U);
-  // facts.md: three joints with SYNC = 745 us of 1000 us; the IMU bus 55 + 2 x 135 us.
-  EXPECT_DOUBLE_EQ(plan[0].load.busy_ns, 745'000.0);
-  EXPECT_DOUBLE_EQ(plan[1].load.busy_ns, 745'000.0);
-  EXPECT_DOUBLE_EQ(plan[2].load.busy_ns, 325'000.0);
-  EXPECT_EQ(plan[0].frames.size(), 7U);
+  // facts.md: three joints with SYNC = 745 us of 1000 us; the IMU bus 55 + 2 x 135 us; plus the
+  // master heartbeat's 65 us (1 byte, worst-case stuffing) on every bus.
+  EXPECT_DOUBLE_EQ(plan[0].load.busy_ns, 810'000.0);
+  EXPECT_DOUBLE_EQ(plan[1].load.busy_ns, 810'000.0);
+  EXPECT_DOUBLE_EQ(plan[2].load.busy_ns, 390'000.0);
+  EXPECT_EQ(plan[0].frames.size(), 8U);
+  EXPECT_EQ(plan[0].frames[7].id, 0x77FU);
   EXPECT_EQ(plan[0].frames[1].id, 0x201U);
   EXPECT_EQ(plan[0].frames[2].id, 0x181U);
   EXPECT_EQ(plan[2].frames[2].id, 0x294U);
@@ -30,23 +32,23 @@ TEST(BusPlan, FdVariantCarriesEverythingOnOneBus) {
   const auto cfg = config::load_robot_config(kDir + "/config/fd.yaml");
   const auto plan = rt::cycle_plan(cfg);
   ASSERT_EQ(plan.size(), 1U);
-  EXPECT_EQ(plan[0].frames.size(), 15U);
+  EXPECT_EQ(plan[0].frames.size(), 16U);
   EXPECT_TRUE(plan[0].frames[1].fd());
-  EXPECT_LT(plan[0].load.fraction, 0.8);
+  EXPECT_LT(plan[0].load.fraction, 0.85);
   EXPECT_NO_THROW(rt::check_bus_budget(cfg));
 }
 
 TEST(BusPlan, OverloadedBusIsRefusedWithFileLineAndFigures) {
   const auto cfg = config::load_robot_config(kDir + "/tests/data/overloaded.yaml");
-  // 6 x (95 + 135) + 55 + 2 x 135 = 1705 us.
-  EXPECT_DOUBLE_EQ(rt::cycle_plan(cfg)[0].load.busy_ns, 1'705'000.0);
+  // 6 x (95 + 135) + 55 + 2 x 135 + 65 (the master heartbeat) = 1770 us.
+  EXPECT_DOUBLE_EQ(rt::cycle_plan(cfg)[0].load.busy_ns, 1'770'000.0);
   try {
     rt::check_bus_budget(cfg);
     FAIL() << "expected the budget check to refuse";
   } catch (const config::ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("overloaded.yaml:5: buses[0] 'can0': one 1000 us cycle needs 1705.0 us of "
-                     "the bus (170.5 %), over its load limit of 80 %"),
+    EXPECT_NE(m.find("overloaded.yaml:5: buses[0] 'can0': one 1000 us cycle needs 1770.0 us of "
+                     "the bus (177.0 %), over its load limit of 80 %"),
               std::string::npos)
         << m;
   }

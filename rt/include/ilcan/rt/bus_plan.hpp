@@ -1,8 +1,9 @@
 // The frames one control cycle puts on each bus of a robot configuration, from the default
 // CiA 402 PDO mapping: per drive an RPDO (controlword + target torque, 4 bytes) and a TPDO
 // (statusword + position actual + torque actual, 8 bytes); the IMU's two TPDOs (accelerometer,
-// gyroscope, each with the sample counter, 8 bytes); the SYNC on every bus. CAN FD buses carry
-// the PDOs as FD frames with bit rate switch.
+// gyroscope, each with the sample counter, 8 bytes); the SYNC and the master's heartbeat
+// (1 byte; it goes out every master.heartbeat_ms, so a worst-case cycle carries it) on every bus.
+// CAN FD buses carry the PDOs as FD frames with bit rate switch.
 #pragma once
 
 #include <cstdint>
