@@ -103,7 +103,10 @@ endif()
 if(ILCAN_BUILD_TESTS AND TARGET ilcan::sim)
   # Our SocketCAN bus, can-utils interplay, and the bus-devices boot captured by real candump,
   # in one binary and one guest boot: vcan0..vcan2 (the default robot's buses) and vcanfd0.
-  add_executable(ilcan_vcan_tests socketcan_vcan_test.cpp bus_devices_vcan_test.cpp)
+  # runner_vcan_test.cpp counts allocations: the binary links the counter, which replaces the
+  # global allocation functions (counting only while armed).
+  add_executable(ilcan_vcan_tests socketcan_vcan_test.cpp bus_devices_vcan_test.cpp
+                 runner_vcan_test.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../common/alloc_counter.cpp)
   target_link_libraries(ilcan_vcan_tests PRIVATE ilcan_test_main ilcan::drivers ilcan::sim
                         ilcan::rt ilcan_warnings)
   target_compile_definitions(ilcan_vcan_tests PRIVATE
@@ -140,6 +143,16 @@ if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
   # completes, the motors started at the first reference, the TCP ran the square.
   ilcan_add_vcan_test(NAME vcan_hand_flow
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hand_flow_vcan.sh $<TARGET_FILE:ilcan>
+            $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 600)
+endif()
+
+if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
+  # Faults of ilcan-rt against `ilcan sim` on vcan0..vcan2 (slow motion in the VM): kill -9, a
+  # foreign NMT stop, an interface down, an injected EMCY; after each every drive's 0x6041 is
+  # read by SDO with an independent client (sdo_read.py): none left in operation enabled.
+  ilcan_add_vcan_test(NAME vcan_rt_faults
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/rt_faults_vcan.sh $<TARGET_FILE:ilcan>
             $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
     BUSES 3 FD_BUSES 0 TIMEOUT 600)
 endif()

@@ -17,7 +17,7 @@
 #   sighup      SIGHUP (an ssh session dropped): a controlled halt; a second signal 0.3 s later
 #               cuts it short with an immediate stop.
 # In the VM the controller runs in slow motion (--simulation --time-scale K, K from
-# ILCAN_VCAN_TIME_SCALE, default 40, as the other vcan tests of ilcan-rt; at 20 a loaded guest
+# ILCAN_VCAN_TIME_SCALE, default 60, as the other vcan tests of ilcan-rt; at 20 a loaded guest
 # tripped the overrun-rate rule before the fault once): one cycle every K ms; the drives'
 # consumer time is K times the configured one (master.consumer_ms × K), so is the kill -9
 # reaction time.
@@ -58,7 +58,7 @@ rt_args=()
 sim_args=()
 pin=()
 if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
-  time_scale=${ILCAN_VCAN_TIME_SCALE:-40}
+  time_scale=${ILCAN_VCAN_TIME_SCALE:-60}
   rt_args+=(--simulation --time-scale "$time_scale" --priority 0 --cpu 0)
   sim_args+=(--step-us 1000 --priority 10 --cpu 0)
   echo 4194304 >/proc/sys/net/core/rmem_max 2>/dev/null || true
@@ -156,7 +156,6 @@ stop_case() {
 
 # --- kill -9 ---------------------------------------------------------------------------------
 start_case kill9
-sleep 1
 kill -9 "$rt_pid"
 end_rt 137 5 "" kill9
 sleep $(awk -v ms="$((consumer_ms * time_scale))" 'BEGIN { print 2 * ms / 1000 + 1 }')
@@ -193,7 +192,6 @@ PY
 
 # --- a foreign NMT stop ----------------------------------------------------------------------
 start_case nmt
-sleep 1
 cansend vcan0 000#0200
 end_rt 1 120 "another master on the bus" nmt
 check_drives nmt any-but-enabled
@@ -201,7 +199,6 @@ stop_case nmt
 
 # --- an interface down -----------------------------------------------------------------------
 start_case linkdown
-sleep 1
 ip link set vcan1 down
 end_rt 1 120 "bus refuses frames on bus can1: interface down" linkdown
 ip link set vcan1 up
@@ -211,7 +208,6 @@ stop_case linkdown
 
 # --- an injected EMCY (a warning: the drive still enabled) -----------------------------------
 start_case emcy
-sleep 1
 cansend vcan0 081#1042080000000000
 end_rt 1 120 "EMCY (drive still enabled) on joint 1" emcy
 grep -q "controlled halt" "$work/emcy/rt.out" || fail "emcy: not a controlled halt"
@@ -220,7 +216,6 @@ stop_case emcy
 
 # --- SIGHUP (a dropped ssh session), then a second signal ---------------------------------------
 start_case sighup
-sleep 1
 kill -HUP "$rt_pid"
 sleep 0.3
 kill -HUP "$rt_pid" 2>/dev/null || true  # the second: an immediate stop
