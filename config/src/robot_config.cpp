@@ -296,7 +296,22 @@ RobotConfig parse_derived(Problems& p, const YAML::Node& root, const std::string
       p.add(map, "bus_map", "expected a mapping {base bus: new bus}");
     } else {
       std::map<std::string, std::string> rename;
-      for (const auto& kv : map) rename[kv.first.Scalar()] = kv.second.Scalar();
+      for (const auto& kv : map) {
+        // Both sides must be bus names: a null, '' or a list would leave joints on no bus.
+        const bool key_ok = kv.first.IsScalar() && !kv.first.Scalar().empty();
+        const bool value_ok = kv.second.IsScalar() && !kv.second.Scalar().empty();
+        if (!key_ok || !value_ok) {
+          p.add(key_ok ? kv.second : kv.first,
+                "bus_map" + (key_ok ? "." + kv.first.Scalar() : std::string()),
+                "expected base bus: new bus, both non-empty names, found " +
+                    std::string(!key_ok           ? "a key that is not a name"
+                                : kv.second.IsNull() ? "no new bus (null)"
+                                : kv.second.IsScalar() ? "an empty name"
+                                                       : "a list or mapping"));
+          continue;
+        }
+        rename[kv.first.Scalar()] = kv.second.Scalar();
+      }
       for (auto& j : cfg.joints)
         if (auto it = rename.find(j.bus); it != rename.end()) j.bus = it->second;
       if (cfg.imu)
@@ -307,6 +322,10 @@ RobotConfig parse_derived(Problems& p, const YAML::Node& root, const std::string
   const YAML::Node at = root["bus_map"].IsDefined() ? root["bus_map"] : root["buses"];
   std::map<std::pair<std::string, int>, std::string> owner;
   auto check = [&](const std::string& who, const std::string& bus, int node) {
+    if (bus.empty()) {
+      p.add(at, "bus_map (" + who + ")", "no bus (an empty bus name)");
+      return;
+    }
     check_bus_ref(p, cfg, at, "bus_map (" + who + ")", bus);
     if (auto [it, fresh] = owner.emplace(std::make_pair(bus, node), who); !fresh)
       p.add(at, "bus_map", who + " and " + it->second + " would share node id " +

@@ -1,6 +1,7 @@
 #include "ilcan/rt/bus_plan.hpp"
 
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 
 namespace ilcan::rt {
@@ -24,13 +25,20 @@ std::vector<BusPlan> cycle_plan(const config::RobotConfig& cfg) {
     plan[b].frames.push_back(pdo(0x080, 0, false));  // SYNC: classic, no counter
   }
   const auto fd = [&](std::size_t b) { return cfg.buses[b].fd_data_bitrate != 0; };
+  const auto bus_of = [&](const std::string& who, const std::string& bus) {
+    const std::size_t b = cfg.bus_index(bus);
+    if (b >= plan.size())  // a configuration the loader let through must not index past plan
+      throw std::invalid_argument(cfg.source + ": " + who + " is on bus '" + bus +
+                                  "', which the configuration does not have");
+    return b;
+  };
   for (const auto& j : cfg.joints) {
-    const std::size_t b = cfg.bus_index(j.bus);
+    const std::size_t b = bus_of("joint " + j.name, j.bus);
     plan[b].frames.push_back(pdo(0x200U + j.node, 4, fd(b)));  // RPDO1
     plan[b].frames.push_back(pdo(0x180U + j.node, 8, fd(b)));  // TPDO1
   }
   if (cfg.imu) {
-    const std::size_t b = cfg.bus_index(cfg.imu->bus);
+    const std::size_t b = bus_of("the IMU", cfg.imu->bus);
     plan[b].frames.push_back(pdo(0x180U + cfg.imu->node, 8, fd(b)));  // accelerometer
     plan[b].frames.push_back(pdo(0x280U + cfg.imu->node, 8, fd(b)));  // gyroscope
   }

@@ -204,6 +204,19 @@ TEST(RobotConfig, VariantTakesItsBaseAndMovesJointsOntoNewBuses) {
   EXPECT_NE(m2.find("unknown bus 'can2'"), std::string::npos) << m2;
 }
 
+// Issue 15, reproducer 1: `bus_map: {can0: }` (null, '' or a list) was accepted and left
+// joints 1-3 on no bus; `ilcan busload` and `ilcan-rt --dry-run` then read past the bus plan.
+TEST(RobotConfig, BusMapEntriesMustNameBuses) {
+  const std::string base = "base: " + std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml\n";
+  for (const char* entry : {"{can0: }", "{can0: ''}", "{can0: [can1]}", "{can0: {x: 1}}",
+                            "{'': can1}", "{[can0]: can1}"}) {
+    SCOPED_TRACE(entry);
+    const std::string m = error_of(base + "bus_map: " + entry + "\n");
+    EXPECT_NE(m.find("robot.yaml:2: bus_map"), std::string::npos) << m;
+    EXPECT_NE(m.find("expected base bus: new bus, both non-empty names"), std::string::npos) << m;
+  }
+}
+
 TEST(RobotConfig, BrokenYamlAndMissingFile) {
   EXPECT_NE(error_of("robot: [unclosed\n").find("robot.yaml:"), std::string::npos);
   EXPECT_NE(error_of("- a\n- b\n").find("expected a mapping"), std::string::npos);

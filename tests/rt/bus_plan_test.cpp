@@ -1,6 +1,7 @@
 // The per-cycle bus plan of a robot configuration and the budget check that refuses overload.
 #include <gtest/gtest.h>
 
+#include <stdexcept>
 #include <string>
 
 #include "ilcan/config/robot_config.hpp"
@@ -52,6 +53,20 @@ TEST(BusPlan, OverloadedBusIsRefusedWithFileLineAndFigures) {
               std::string::npos)
         << m;
   }
+}
+
+// A configuration built in code (not through the loader) with a joint on a bus it does not have
+// is refused with its name; it used to index past the plan (issue 15, reproducer 1).
+TEST(BusPlan, AJointOnNoConfiguredBusIsRefusedNotReadPastThePlan) {
+  auto cfg = config::load_robot_config(kDir + "/config/default.yaml");
+  cfg.joints[2].bus = "";
+  try {
+    (void)rt::cycle_plan(cfg);
+    FAIL() << "expected a refusal";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("joint j3 is on bus ''"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(rt::check_bus_budget(cfg), std::invalid_argument);
 }
 
 }  // namespace
