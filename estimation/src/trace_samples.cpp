@@ -373,14 +373,17 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       const std::int64_t t = entries[syncs[b][k]].t_ns();
       while (j + 1 < m && std::llabs(s.t_ns[j + 1] - t) <= std::llabs(s.t_ns[j] - t)) ++j;
       const std::int64_t skew = std::llabs(s.t_ns[j] - t);
-      if (2 * skew <= period_ns && !hit[j]) {
+      // skew ≤ period/2, written without 2·skew: the stamps may be near the end of int64 ns
+      // (a SYNC stamped 9223372037 s or later saturates), where 2·skew overflowed.
+      const bool near = skew <= period_ns / 2;
+      if (near && !hit[j]) {
         map[k] = static_cast<std::int64_t>(j);
         hit[j] = true;
         r.buses[b].max_sync_skew_ns = std::max(r.buses[b].max_sync_skew_ns, skew);
       } else {
         // A second SYNC for one sample keeps its frames in that sample (flagged); a SYNC far
         // from every clock SYNC has no sample.
-        if (2 * skew <= period_ns) map[k] = static_cast<std::int64_t>(j);
+        if (near) map[k] = static_cast<std::int64_t>(j);
         ++r.buses[b].stray_syncs;
         flag(j, kClockRow, kStraySync);
         push_issue(j, kClockRow, kStraySync, syncs[b][k]);

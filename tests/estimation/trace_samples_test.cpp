@@ -350,6 +350,23 @@ TEST(TraceSamples, SyncsOfTheOtherBusesJoinTheirCycleWithinHalfAPeriod) {
   EXPECT_TRUE(has(m, "sample 6")) << m;
 }
 
+// Issue 15, reproducer 8: a SYNC stamped near the end of int64 nanoseconds (9223372037 s and
+// later saturate) made 2·skew overflow: undefined behaviour, which the sanitizer build
+// (-fsanitize=undefined -fno-sanitize-recover) stops on with the old code; a Release build
+// wrapped it negative and took a SYNC 7.4e18 ns away as within half a period.
+TEST(TraceSamples, ASyncFarFromEveryClockSyncIsStrayEvenNearTheEndOfTime) {
+  Synth syn;
+  syn.bus_skew_ns = 3'700'000'000'000'000'000;  // can2's SYNCs 7.4e18 ns after the clock's
+  try {
+    const TraceSamples s = syn.decode();
+    EXPECT_EQ(s.report.buses[2].stray_syncs, s.report.buses[2].syncs);
+    EXPECT_GT(s.report.buses[2].syncs, 0U);
+  } catch (const std::exception& e) {
+    // A clear refusal is as good as a correct decode; a crash or a wrong map is not.
+    EXPECT_TRUE(has(e.what(), "line") || has(e.what(), "SYNC")) << e.what();
+  }
+}
+
 TEST(TraceSamples, FrameOfAnUnknownNodeIsAnErrorWithItsLine) {
   Synth syn;
   syn.extra.push_back(drivers::LogEntry::frame_entry(co::encode_drive_tpdo1(9, {0x1237, 0, 0}),
