@@ -115,6 +115,31 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
     ilcan_rt_cli_test(heartbeat_bounded "--heartbeat-ms: expected 0 \\(with --simulation\\) or 10..1000 ms, found 5000"
       --heartbeat-ms 5000)
   endif()
+  # Issue 15, reproducers 2-3: an output path equal to an input is refused before anything is
+  # read or written (they replaced T_k, the trace, or truncated the log), stdout errors count.
+  if(TARGET ilcan-rt)
+    add_test(NAME cli.rt.trace_over_tables COMMAND ilcan-rt --config config/default.yaml
+             --tables ${PROJECT_BINARY_DIR}/tables0.csv --trace ${PROJECT_BINARY_DIR}/tables0.csv
+             --dry-run WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(cli.rt.trace_over_tables PROPERTIES LABELS "unit;cli"
+      DEPENDS cli.tables_init PASS_REGULAR_EXPRESSION "--trace .*tables0.csv: is also --tables")
+  endif()
+  ilcan_cli_test(learn_out_over_tables "--out .*tables0.csv: is also --tables .*would be overwritten"
+    learn --trace tests/data/bad.log --tables ${PROJECT_BINARY_DIR}/tables0.csv
+    --out ${PROJECT_BINARY_DIR}/./tables0.csv)
+  set_tests_properties(cli.learn_out_over_tables PROPERTIES DEPENDS cli.tables_init)
+  # On copies in the build tree: a regression must not overwrite the repository's files.
+  file(COPY ${CMAKE_CURRENT_SOURCE_DIR}/data/bad.log DESTINATION ${PROJECT_BINARY_DIR}/cli-io)
+  ilcan_cli_test(learn_report_over_trace "--report .*cli-io/bad.log: is also --trace"
+    learn --trace ${PROJECT_BINARY_DIR}/cli-io/bad.log --tables ${PROJECT_BINARY_DIR}/tables0.csv
+    --out ${PROJECT_BINARY_DIR}/never.csv --report ${PROJECT_BINARY_DIR}/cli-io/../cli-io/bad.log)
+  set_tests_properties(cli.learn_report_over_trace PROPERTIES DEPENDS cli.tables_init)
+  ilcan_cli_test(trace_cat_over_its_input "-o .*cli-io/./bad.log: is also the input"
+    trace cat ${PROJECT_BINARY_DIR}/cli-io/bad.log --skip-bad -o ${PROJECT_BINARY_DIR}/cli-io/./bad.log)
+  add_test(NAME cli.trace_stats_to_full_disk
+    COMMAND sh -c "$<TARGET_FILE:ilcan> trace stats --skip-bad tests/data/bad.log > /dev/full; test $? -eq 1"
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cli.trace_stats_to_full_disk PROPERTIES LABELS "unit;cli")
   # The study, shortened (two settings, three iterations): schema, determinism, learning helps.
   find_program(ILCAN_SYSTEM_PYTHON /usr/bin/python3)
   if(ILCAN_SYSTEM_PYTHON)

@@ -27,5 +27,12 @@ int main(int argc, char** argv) {
     std::cerr << "ilcan: " << e.what() << '\n';
     return 1;
   }
+  // What a command printed must have reached its destination: a full disk or a closed pipe on
+  // stdout is an error, not a silent exit 0 (`ilcan trace stats F > /dev/full`).
+  std::cout.flush();
+  if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout) {
+    std::cerr << "ilcan: writing to standard output failed (disk full or pipe closed?)\n";
+    return 1;
+  }
   return 0;
 }

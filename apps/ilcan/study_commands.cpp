@@ -63,6 +63,16 @@ model::JointTrajectory make(const config::RobotConfig& cfg, const model::RobotMo
 }
 
 //! The learn state next to tables T: T.ilc.yaml.
+// drivers::refuse_output_over_input as the command line's error.
+void no_output_over_input(const std::string& flag, const std::string& out,
+                          std::initializer_list<std::pair<std::string_view, std::string_view>> in) {
+  try {
+    drivers::refuse_output_over_input(flag, out, in);
+  } catch (const std::invalid_argument& e) {
+    throw UserError(e.what());
+  }
+}
+
 std::string state_path(const std::string& tables) { return tables + ".ilc.yaml"; }
 
 std::string json_report(const ilc::LearnReport& rep, const study::RunAnalysis& ra) {
@@ -103,6 +113,7 @@ void add_study_commands(CLI::App& app) {
                    "Trajectory file (YAML, see config/trajectories/); default: the square");
   init->add_option("--out", ia->out, "Tables file to write (atomically)")->required();
   init->callback([ia] {
+    no_output_over_input("--out", ia->out, {{"--config", ia->config}, {"--trajectory", ia->trajectory}});
     const auto cfg = config::load_robot_config(ia->config);
     const auto robot = model::RobotModel::from_config(cfg);
     const auto traj = make(cfg, robot, ia->trajectory);
@@ -137,6 +148,9 @@ void add_study_commands(CLI::App& app) {
   est->add_option("--out", ea->out, "Estimate CSV to write")->required();
   add_time_scale(est, ea->time_scale);
   est->callback([ea] {
+    no_output_over_input("--out", ea->out,
+                         {{"--trace", ea->trace}, {"--tables", ea->tables}, {"--config", ea->config},
+                          {"--tracker", ea->tracker}});
     const auto cfg = config::load_robot_config(ea->config);
     const auto robot = model::RobotModel::from_config(cfg);
     const auto traj = make(cfg, robot, ea->trajectory);
@@ -185,6 +199,13 @@ void add_study_commands(CLI::App& app) {
       ->capture_default_str();
   add_time_scale(learn, la->time_scale);
   learn->callback([la] {
+    // An output over an input would destroy T_k or the trace (the help promises T_k is never
+    // touched): refused before anything is read.
+    no_output_over_input("--out", la->out,
+                         {{"--tables", la->tables}, {"--trace", la->trace}, {"--config", la->config},
+                          {"--report", la->report}});
+    no_output_over_input("--report", la->report,
+                         {{"--tables", la->tables}, {"--trace", la->trace}, {"--config", la->config}});
     const auto cfg = config::load_robot_config(la->config);
     const auto robot = model::RobotModel::from_config(cfg);
     const auto traj = make(cfg, robot, la->trajectory);

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "ilcan/drivers/atomic_file.hpp"
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/error_frame.hpp"
 #include "ilcan/drivers/trace_stats.hpp"
@@ -86,16 +87,22 @@ void print_stats(const TraceOptions& o) {
 }
 
 void cat_log(const TraceOptions& o) {
+  // -o equal to the input would truncate what is being read: refused before anything is read.
+  try {
+    drivers::refuse_output_over_input("-o", o.out, {{"the input", o.file}});
+  } catch (const std::invalid_argument& e) {
+    throw UserError(e.what());
+  }
   const drivers::CandumpLog log = read_log(o);
   const std::string text = drivers::format_candump(log);
   if (o.out.empty()) {
-    std::fwrite(text.data(), 1, text.size(), stdout);
+    if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() ||
+        std::fflush(stdout) != 0)
+      throw UserError("writing the log to standard output failed (disk full or pipe closed?)");
     return;
   }
-  std::FILE* f = std::fopen(o.out.c_str(), "wb");
-  if (f == nullptr) throw UserError(o.out + ": cannot open for writing");
-  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  if (std::fclose(f) != 0 || !ok) throw UserError(o.out + ": write failed");
+  // Atomically: killed mid-write or on a full disk, the old file at -o is still whole.
+  drivers::write_file_atomically(o.out, text);
 }
 
 }  // namespace

@@ -75,4 +75,29 @@ void write_file_atomically(const std::string& path, std::string_view contents) {
   if (rc != 0 && err != EINVAL) fail("fsync of the directory", path, err);
 }
 
+bool same_file(const std::string& a, const std::string& b) {
+  namespace fs = std::filesystem;
+  std::error_code ea, eb, ee;
+  if (fs::exists(a, ea) && fs::exists(b, eb)) {
+    const bool same = fs::equivalent(a, b, ee);
+    if (!ee) return same;
+  }
+  const fs::path pa = fs::weakly_canonical(fs::absolute(a, ea), ea);
+  const fs::path pb = fs::weakly_canonical(fs::absolute(b, eb), eb);
+  return pa.lexically_normal() == pb.lexically_normal();
+}
+
+void refuse_output_over_input(
+    const std::string& out_flag, const std::string& out,
+    std::initializer_list<std::pair<std::string_view, std::string_view>> inputs) {
+  if (out.empty()) return;
+  for (const auto& [flag, path] : inputs) {
+    if (path.empty()) continue;
+    if (same_file(out, std::string(path)))
+      throw std::invalid_argument(out_flag + " " + out + ": is also " + std::string(flag) + " (" +
+                                  std::string(path) +
+                                  "); it would be overwritten — give another output path");
+  }
+}
+
 }  // namespace ilcan::drivers
