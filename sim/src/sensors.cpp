@@ -96,23 +96,44 @@ std::vector<TrackerSample> read_tracker_csv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("tracker CSV '" + path + "': cannot open");
   std::string line;
-  if (!std::getline(in, line) || line.rfind("t_s,x_m,y_m,z_m", 0) != 0)
-    throw std::runtime_error(path + ":1: expected the header 't_s,x_m,y_m,z_m'");
+  const auto strip_cr = [](std::string& l) {
+    if (!l.empty() && l.back() == '\r') l.pop_back();
+  };
+  if (!std::getline(in, line)) throw std::runtime_error(path + ":1: empty; expected the header 't_s,x_m,y_m,z_m'");
+  strip_cr(line);
+  if (line != "t_s,x_m,y_m,z_m")
+    throw std::runtime_error(path + ":1: expected the header 't_s,x_m,y_m,z_m', found '" +
+                             line.substr(0, 80) + "'");
+  // A tracker measures a robot's tool: finite positions within kMaxPosition_m of the base, and
+  // times that are finite and strictly increasing. Anything else is not a measurement.
+  constexpr double kMaxPosition_m = 100.0;
   std::vector<TrackerSample> out;
   int n = 1;
   while (std::getline(in, line)) {
     ++n;
+    strip_cr(line);
     if (line.empty()) continue;
+    const std::string where = path + ":" + std::to_string(n) + ": ";
+    const auto bad = [&](const std::string& what) {
+      return std::runtime_error(where + what + ", found '" + line.substr(0, 120) + "'");
+    };
     double v[4];
     const char* p = line.data();
     const char* end = line.data() + line.size();
     for (int k = 0; k < 4; ++k) {
       const auto r = std::from_chars(p, end, v[k]);
-      if (r.ec != std::errc() || (k < 3 && (r.ptr == end || *r.ptr != ',')))
-        throw std::runtime_error(path + ":" + std::to_string(n) +
-                                 ": expected 4 comma-separated numbers, found '" + line + "'");
+      if (r.ec != std::errc() || (k < 3 && (r.ptr == end || *r.ptr != ',')) ||
+          (k == 3 && r.ptr != end))
+        throw bad("expected exactly 4 comma-separated numbers t_s,x_m,y_m,z_m");
+      if (!std::isfinite(v[k])) throw bad("expected finite numbers (no NaN or inf)");
       p = r.ptr + 1;
     }
+    for (int k = 1; k < 4; ++k)
+      if (std::abs(v[k]) > kMaxPosition_m)
+        throw bad("expected positions within " + std::to_string(kMaxPosition_m).substr(0, 5) +
+                  " m of the base");
+    if (v[0] < 0 || (!out.empty() && !(v[0] > out.back().t_s)))
+      throw bad("expected times >= 0 s, each later than the one before");
     out.push_back({v[0], {v[1], v[2], v[3]}});
   }
   return out;
