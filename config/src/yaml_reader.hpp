@@ -10,6 +10,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ilcan::config::detail {
@@ -37,11 +38,20 @@ class Problems {
 inline int line_of(const YAML::Node& n) { return n.IsDefined() ? n.Mark().line + 1 : 0; }
 
 // A mapping whose keys must all be known; reports unknown ones.
+// A key given twice is an error too: YAML says keys are unique, and yaml-cpp would silently
+// take the first (a second, stricter `limits:` of a joint was ignored).
 inline void check_keys(Problems& p, const YAML::Node& map, const std::string& path,
                        std::initializer_list<const char*> known) {
   if (!map.IsMap()) return;
+  std::vector<std::pair<std::string, int>> seen;
   for (const auto& kv : map) {
     const std::string key = kv.first.Scalar();
+    for (const auto& [k, line] : seen)
+      if (k == key)
+        p.add(kv.first, path + "." + key,
+              "duplicate key (first at line " + std::to_string(line) +
+                  "; YAML keys are unique and the first would win)");
+    seen.emplace_back(key, line_of(kv.first));
     bool ok = false;
     for (const char* k : known) ok = ok || key == k;
     if (!ok) {

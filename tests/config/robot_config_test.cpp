@@ -217,6 +217,24 @@ TEST(RobotConfig, BusMapEntriesMustNameBuses) {
   }
 }
 
+// Issue 15, reproducer 6: a key given twice was accepted and the first won — a second, stricter
+// `limits:` of a joint was ignored, and so were second `robot:`, `node:`, `joints:`.
+TEST(RobotConfig, ADuplicateKeyIsAnErrorWithBothLines) {
+  std::string y = kGood + "robot: other\n";
+  std::string m = error_of(y);
+  EXPECT_NE(m.find("robot.yaml:14: <top>.robot: duplicate key (first at line 1"),
+            std::string::npos) << m;
+  y = kGood;
+  const std::string first = "limits: {torque_Nm: 6";
+  y.insert(y.find(first), "limits: {torque_Nm: 1, velocity_rad_s: 1, following_error_rad: 0.1, "
+                          "position_rad: [-1, 1]}, ");
+  m = error_of(y);
+  EXPECT_NE(m.find("joints[0].limits: duplicate key"), std::string::npos) << m;
+  y = kGood;
+  y.insert(y.find("node: 1"), "node: 5, ");
+  EXPECT_NE(error_of(y).find("joints[0].node: duplicate key"), std::string::npos);
+}
+
 TEST(RobotConfig, BrokenYamlAndMissingFile) {
   EXPECT_NE(error_of("robot: [unclosed\n").find("robot.yaml:"), std::string::npos);
   EXPECT_NE(error_of("- a\n- b\n").find("expected a mapping"), std::string::npos);
