@@ -117,6 +117,7 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
       std::snprintf(buf, sizeof buf, ": silent for %.0f ms", r.value);
       break;
     case StopCause::kEmcy:
+    case StopCause::kEmcyWarning:
       std::snprintf(buf, sizeof buf, ": error code 0x%04X, error register 0x%02X",
                     static_cast<unsigned>(r.value), static_cast<unsigned>(r.limit));
       break;
@@ -198,10 +199,6 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
     case StopCause::kSaturation:
       std::snprintf(buf, sizeof buf, ": %.0f cycles in a row at the limit (allowed %.0f)",
                     r.value, r.limit);
-      break;
-    case StopCause::kEmcyWarning:
-      std::snprintf(buf, sizeof buf, ": error code 0x%04X, error register 0x%02X",
-                    static_cast<unsigned>(r.value), static_cast<unsigned>(r.limit));
       break;
     case StopCause::kImuLost:
       if (r.limit > 0) {
@@ -354,20 +351,21 @@ const StopReason& Supervisor::check_control(std::uint64_t cycle,
       continue;
     }
     const double follow = std::abs(c.reference_rad - c.position_rad);
-    if (!halting_ && L.following_rad > 0 && follow > L.following_rad)
+    if (L.following_rad > 0 && follow > L.following_rad)
       trip({StopCause::kFollowingError, jj, 0, follow, L.following_rad, cycle});
+    const auto check_position = [&] {
+      if (L.position_max_rad <= L.position_min_rad) return;  // no range configured
+      const double q_l = c.position_rad / L.gear;
+      if (q_l > L.position_max_rad)
+        trip({StopCause::kPositionLimit, jj, 0, q_l, L.position_max_rad, cycle});
+      if (q_l < L.position_min_rad)
+        trip({StopCause::kPositionLimit, jj, 0, q_l, L.position_min_rad, cycle});
+    };
     // While a controlled halt runs, the robot decelerates from where the stop found it: its
     // speed, torque and saturation are the stop at work; holding is judged by the following
     // error against the hold reference and the position range (any of them escalates).
     if (halting_) {
-      if (L.following_rad > 0 && follow > L.following_rad)
-        trip({StopCause::kFollowingError, jj, 0, follow, L.following_rad, cycle});
-      if (L.position_max_rad > L.position_min_rad) {
-        const double q_l = c.position_rad / L.gear;
-        if (q_l > L.position_max_rad || q_l < L.position_min_rad)
-          trip({StopCause::kPositionLimit, jj, 0, q_l,
-                q_l > L.position_max_rad ? L.position_max_rad : L.position_min_rad, cycle});
-      }
+      check_position();
       continue;
     }
     const double v_load = std::abs(c.velocity_rad_s / L.gear);
@@ -376,13 +374,7 @@ const StopReason& Supervisor::check_control(std::uint64_t cycle,
     const double tq = std::abs(c.torque_actual_Nm);
     if (L.torque_Nm > 0 && tq > L.torque_Nm * options_.torque_margin)
       trip({StopCause::kTorqueLimit, jj, 0, tq, L.torque_Nm, cycle});
-    if (L.position_max_rad > L.position_min_rad) {
-      const double q_l = c.position_rad / L.gear;
-      if (q_l > L.position_max_rad)
-        trip({StopCause::kPositionLimit, jj, 0, q_l, L.position_max_rad, cycle});
-      if (q_l < L.position_min_rad)
-        trip({StopCause::kPositionLimit, jj, 0, q_l, L.position_min_rad, cycle});
-    }
+    check_position();
     saturated_[j] = c.saturated ? saturated_[j] + 1 : 0;
     if (options_.max_saturated_cycles > 0 && saturated_[j] > options_.max_saturated_cycles)
       trip({StopCause::kSaturation, jj, 0, static_cast<double>(saturated_[j]),
