@@ -96,7 +96,6 @@ void BusExchange::on_frame(const drivers::RxFrame& rx, std::size_t b) noexcept {
       jf.torque = p.torque;
       jf.t_ns = rx.t_ns;
       jf.fresh = true;
-      jf.seen = true;
       return;
     }
     case FrameRole::kDriveTpdo2: {
@@ -243,7 +242,7 @@ drivers::BusStatus BusExchange::transmit() noexcept {
   }
   drivers::CanFrame sync;
   sync.id = co::kSyncId;
-  const bool beat = heartbeat_every_ != 0 && !heartbeat_muted_ && cycle_ % heartbeat_every_ == 0;
+  const bool beat = heartbeat_every_ != 0 && cycle_ % heartbeat_every_ == 0;
   drivers::CanFrame hb;
   hb.id = co::heartbeat_id(master_node_);
   hb.len = 1;

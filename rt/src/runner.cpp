@@ -20,10 +20,6 @@ Runner::Runner(Controller& controller, Clock& clock, const RunnerOptions& option
 
 bool Runner::step() noexcept {
   if (controller_.done()) return false;
-  if (!started_) {
-    started_ = true;
-    summary_.start_ns = timer_.next_deadline_ns();
-  }
   const Tick tick = timer_.wait();
   const bool clock_error = tick.status == SleepStatus::kError;
   if (clock_error) ++summary_.clock_errors;
@@ -52,7 +48,6 @@ bool Runner::step() noexcept {
   }
   if (hook_ != nullptr) hook_(hook_ctx_, info, tick);
   ++summary_.cycles;
-  summary_.end_ns = end;
 
   // Safety bound: the lifecycle ends by itself well before this.
   if (options_.max_cycles > 0 && controller_.cycles() >= options_.max_cycles) {

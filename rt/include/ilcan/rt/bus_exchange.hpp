@@ -41,7 +41,6 @@ struct JointFeedback {
   std::int64_t t_ns = 0;            //!< receive time of the TPDO1 [ns]
   bool fresh = false;               //!< a TPDO1 arrived since the last receive()
   std::uint32_t missing_cycles = 0; //!< consecutive cycles without a TPDO1 [cycles]
-  bool seen = false;                //!< any TPDO1 yet
 };
 
 //! What came from the IMU this cycle.
@@ -115,8 +114,6 @@ class BusExchange {
     master_node_ = node;
     heartbeat_every_ = every_cycles;
   }
-  //! The master heartbeat stops (a hung loop as the drives see it; for tests) or resumes.
-  void mute_master_heartbeat(bool mute) noexcept { heartbeat_muted_ = mute; }
 
   //! Starts watching heartbeats from now (after boot), for devices that must be heard.
   void arm_heartbeats(std::int64_t now_ns) noexcept { heartbeats_.arm(now_ns); }
@@ -166,7 +163,6 @@ class BusExchange {
   std::array<std::array<drivers::CanFrame, kMaxJoints + 2>, kMaxBuses> batch_{};
   std::uint8_t master_node_ = 0;
   std::uint32_t heartbeat_every_ = 0;
-  bool heartbeat_muted_ = false;
   std::uint64_t heartbeats_sent_ = 0;
   std::uint64_t dropped_last_ = 0;
   std::size_t refused_last_ = 0;

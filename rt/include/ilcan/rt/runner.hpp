@@ -44,8 +44,6 @@ struct RunSummary {
   std::uint64_t clock_errors = 0;  //!< failed sleeps
   bool bounded = false;            //!< the safety bound was reached (the lifecycle did not end)
   bool gave_up = false;            //!< the loop ended without the controller reaching kDone
-  std::int64_t start_ns = 0;       //!< clock at the first deadline [ns]
-  std::int64_t end_ns = 0;         //!< clock after the last cycle [ns]
 };
 
 class Runner {
@@ -84,7 +82,6 @@ class Runner {
   std::uint32_t periods_ = 1;       //!< periods the next cycle covers
   std::uint64_t consecutive_ = 0;   //!< overruns in a row (without telemetry)
   std::uint64_t over_bound_ = 0;    //!< cycles past the bound
-  bool started_ = false;
 };
 
 }  // namespace ilcan::rt
