@@ -7,6 +7,8 @@
 // malloc, calloc and realloc of the process is counted from the first cycle to the last.
 #include <gtest/gtest.h>
 
+#include <time.h>
+
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -33,9 +35,23 @@ struct Devices {
   std::vector<std::unique_ptr<drivers::SocketCanBus>> sockets;
   std::vector<std::unique_ptr<sim::DriveEmulator>> drives;
   std::unique_ptr<sim::ImuNode> imu;
+  std::uint64_t syncs_sent = 0;  //!< SYNCs the controller has sent per bus (cycles so far)
   void step(std::int64_t now) noexcept {
     for (auto& d : drives) d->step(now);
     imu->step(now);
+  }
+  //! Steps until every device has taken every SYNC sent so far: the kernel delivers a vcan
+  //! frame through a softirq, which a loaded guest runs late (seen: a drive 4 and then 51 SYNCs
+  //! behind). Bounded (1 s of waiting); a device still behind then shows as missing feedback.
+  void step_until_caught_up(std::int64_t now) noexcept {
+    for (int k = 0; k < 20'000; ++k) {
+      step(now);
+      bool behind = imu->device().stats().syncs < syncs_sent;
+      for (auto& d : drives) behind = behind || d->device().stats().syncs < syncs_sent;
+      if (!behind) return;
+      const timespec pause{0, 50'000};
+      nanosleep(&pause, nullptr);
+    }
   }
 };
 
@@ -88,10 +104,7 @@ TEST(VcanRunner, WholeLoopOnSocketCanAllocatesNothing) {
   const control::Tables tables = control::Tables::zeros(h);
   rt::ControllerOptions o;
   o.final_hold_cycles = 100;
-  // This test is about the socket path allocating nothing, not about timing: in the emulated
-  // guest the kernel's delivery of a vcan frame (softirq) sometimes lags the virtual clock by
-  // several steps (seen: 4 cycles once in 10 570), which the default 3-cycle rule would stop.
-  o.supervisor.feedback_timeout_cycles = 50;
+
   rt::Controller ctl(cfg, tables, master, {}, o);
   const std::string trace_path = std::string(ILCAN_BINARY_DIR) + "/runner_vcan_trace.log";
   rt::TraceRecorder trace(trace_path, ifaces, 1U << 16, 0);
@@ -100,11 +113,17 @@ TEST(VcanRunner, WholeLoopOnSocketCanAllocatesNothing) {
   const std::int64_t t0 = boot_t;
   ctl.activate(t0);
   rt::VirtualClock clock(t0);
+  struct Listen {
+    Devices* dev;
+    const rt::Controller* ctl;
+  } listen{&dev, &ctl};
   clock.set_listener(
       [](void* ctx, std::int64_t, std::int64_t to) noexcept {
-        static_cast<Devices*>(ctx)->step(to);
+        auto& l = *static_cast<Listen*>(ctx);
+        l.dev->syncs_sent = l.ctl->cycles();
+        l.dev->step_until_caught_up(to);
       },
-      &dev);
+      &listen);
   rt::CycleTelemetry telemetry(1'000'000);
   rt::RunnerOptions ro;
   ro.period_ns = 1'000'000;
