@@ -21,6 +21,7 @@ include(GNUInstallDirs)
 include(cmake/Warnings.cmake)
 include(cmake/Sanitizers.cmake)
 
+add_subdirectory(io)
 add_subdirectory(drivers)
 add_subdirectory(config)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/control/CMakeLists.txt)

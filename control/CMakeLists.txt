@@ -8,6 +8,6 @@ target_include_directories(ilcan_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ilcan_control PUBLIC cxx_std_20)
-target_link_libraries(ilcan_control PUBLIC ilcan::config PRIVATE $<BUILD_INTERFACE:ilcan_warnings>)
+target_link_libraries(ilcan_control PUBLIC ilcan::config ilcan::io PRIVATE $<BUILD_INTERFACE:ilcan_warnings>)
 install(TARGETS ilcan_control EXPORT ilcanTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

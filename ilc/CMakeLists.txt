@@ -13,7 +13,7 @@ target_include_directories(ilcan_ilc PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ilcan_ilc PUBLIC cxx_std_20)
 target_link_libraries(ilcan_ilc
-  PUBLIC ilcan::control ilcan::model ilcan::config Eigen3::Eigen
+  PUBLIC ilcan::control ilcan::model ilcan::config ilcan::io Eigen3::Eigen
   PRIVATE $<BUILD_INTERFACE:ilcan_warnings> yaml-cpp)
 install(TARGETS ilcan_ilc EXPORT ilcanTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -13,8 +13,8 @@ ilcan=./build/apps/ilcan
 
 echo; echo "\$ ilcan busload config/default.yaml"
 $ilcan busload config/default.yaml
-echo; echo "\$ ilcan experiment --out $out $*"
-$ilcan experiment --out "$out" --jobs "$jobs" "$@"
+echo; echo "\$ ilcan experiment --out $out --force $*"
+$ilcan experiment --out "$out" --force --jobs "$jobs" "$@"
 echo; echo "\$ /usr/bin/python3 scripts/plot_study.py $out"
 /usr/bin/python3 scripts/plot_study.py "$out"
 echo; echo "table above; results in $out/results.json, plots in $out/fig*.png"

@@ -9,7 +9,7 @@ target_include_directories(ilcan_sim PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ilcan_sim PUBLIC cxx_std_20)
-target_link_libraries(ilcan_sim PUBLIC ilcan::drivers ilcan::config ilcan::model PRIVATE $<BUILD_INTERFACE:ilcan_warnings>)
+target_link_libraries(ilcan_sim PUBLIC ilcan::drivers ilcan::io ilcan::config ilcan::model PRIVATE $<BUILD_INTERFACE:ilcan_warnings>)
 install(TARGETS ilcan_sim EXPORT ilcanTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

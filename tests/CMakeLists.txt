@@ -17,6 +17,7 @@ if(ILCAN_BUILD_TESTS)
                          DISCOVERY_TIMEOUT 60)
   endfunction()
 
+  ilcan_add_test_dir(io ilcan::io)
   ilcan_add_test_dir(drivers ilcan::drivers)
   ilcan_add_test_dir(config ilcan::config)
   ilcan_add_test_dir(rt ilcan::rt)
@@ -146,6 +147,11 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
     add_test(NAME study.short COMMAND ${ILCAN_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/study/check_study.py
              $<TARGET_FILE:ilcan> ${PROJECT_BINARY_DIR}/study-short WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(study.short PROPERTIES LABELS "unit;study" TIMEOUT 600)
+    # Issue 15, items 4-5: experiment --out written whole, learn's tables+state one file, kills.
+    add_test(NAME cli.outputs COMMAND ${ILCAN_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_outputs.py
+             $<TARGET_FILE:ilcan> ${PROJECT_BINARY_DIR}/cli-outputs WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(cli.outputs PROPERTIES LABELS "unit;cli" TIMEOUT 600
+                         SKIP_REGULAR_EXPRESSION "SKIP full disk")
   endif()
 endif()
 

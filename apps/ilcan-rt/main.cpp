@@ -52,7 +52,7 @@
 
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/control/tables.hpp"
-#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/io/atomic_file.hpp"
 #include "ilcan/drivers/bus_load.hpp"
 #include "ilcan/drivers/sdo_runner.hpp"
 #include "ilcan/drivers/socketcan_bus.hpp"
@@ -223,10 +223,10 @@ void check_safety_knobs(const Options& o, const std::vector<std::string>& interf
 Configured configure(const Options& o) {
   Configured c;
   // The trace is written from the first frame on: over an input it would destroy it.
-  drivers::refuse_output_over_input("--trace", o.trace_path,
+  io::refuse_output_over_input("--trace", o.trace_path,
                                     {{"--tables", o.tables_path}, {"--config", o.config_path}});
   c.cfg = config::load_robot_config(o.config_path);
-  drivers::refuse_output_over_input("--trace", o.trace_path, {{"the URDF", c.cfg.urdf}});
+  io::refuse_output_over_input("--trace", o.trace_path, {{"the URDF", c.cfg.urdf}});
   c.tables = control::load_tables(o.tables_path, c.cfg);
   rt::check_bus_budget(c.cfg);
 

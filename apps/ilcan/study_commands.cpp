@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -13,7 +14,7 @@
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/config/trajectory_config.hpp"
 #include "ilcan/control/tables.hpp"
-#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/io/atomic_file.hpp"
 #include "ilcan/estimation/estimate_csv.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
@@ -62,18 +63,37 @@ model::JointTrajectory make(const config::RobotConfig& cfg, const model::RobotMo
                                 static_cast<double>(cfg.control_period_us) * 1e-6);
 }
 
-//! The learn state next to tables T: T.ilc.yaml.
-// drivers::refuse_output_over_input as the command line's error.
+// io::refuse_output_over_input as the command line's error.
 void no_output_over_input(const std::string& flag, const std::string& out,
                           std::initializer_list<std::pair<std::string_view, std::string_view>> in) {
   try {
-    drivers::refuse_output_over_input(flag, out, in);
+    io::refuse_output_over_input(flag, out, in);
   } catch (const std::invalid_argument& e) {
     throw UserError(e.what());
   }
 }
 
-std::string state_path(const std::string& tables) { return tables + ".ilc.yaml"; }
+//! Where tables T written before the tables carried their learn state kept it: T.ilc.yaml.
+std::string legacy_state_path(const std::string& tables) { return tables + ".ilc.yaml"; }
+
+//! The state to learn on from tables T_k: the one T_k carries (written with it by one rename),
+//! else a legacy T_k.ilc.yaml beside it, else a fresh state (iteration-0 tables).
+ilc::LearnState learn_state_for(const control::Tables& tables, const std::string& path,
+                                ilc::Setting setting) {
+  try {
+    if (auto s = ilc::learn_state_of(tables)) return *s;
+    const std::string legacy = legacy_state_path(path);
+    if (std::filesystem::exists(legacy)) {
+      std::printf("note: %s carries no learn state; read the older state file %s (T_k+1 "
+                  "carries its state inside)\n",
+                  path.c_str(), legacy.c_str());
+      return ilc::read_learn_state(legacy);
+    }
+  } catch (const ilc::LearnStateError& e) {
+    throw UserError(e.what());
+  }
+  return ilc::initial_learn_state(setting);
+}
 
 std::string json_report(const ilc::LearnReport& rep, const study::RunAnalysis& ra) {
   std::ostringstream s;
@@ -173,8 +193,9 @@ void add_study_commands(CLI::App& app) {
       "learn",
       "One iteration of the hybrid two-stage ILC: decode and estimate the trace of run k on "
       "tables T_k, update the reference and the torque (eq. 29-31), and write T_k+1 atomically "
-      "(T_k is never touched; a refused step writes nothing). The learning state (gains, best "
-      "error) is kept next to the tables as <tables>.ilc.yaml.");
+      "(T_k is never touched; a refused step writes nothing). T_k+1 carries the learning state "
+      "(gains, best error) in its header, so tables and state are one file, written by one "
+      "rename.");
   struct LearnArgs {
     std::string config = "config/default.yaml", trace, tables, setting = "RefILC(L)+TrqILC(L)",
                 out, report, trajectory, bus;
@@ -214,10 +235,7 @@ void add_study_commands(CLI::App& app) {
       throw UserError(la->tables + ": tables of trajectory '" + tables.header.trajectory +
                       "', the run is of '" + traj.name + "' (use --trajectory)");
     const ilc::Setting setting = ilc::parse_setting(la->setting);
-    const std::string sp = state_path(la->tables);
-    const ilc::LearnState state = std::filesystem::exists(sp)
-                                      ? ilc::read_learn_state(sp)
-                                      : ilc::initial_learn_state(setting);
+    const ilc::LearnState state = learn_state_for(tables, la->tables, setting);
     study::AnalysisOptions ao;
     ao.bus_interfaces = split(la->bus);
     ao.time_scale = la->time_scale;
@@ -232,9 +250,8 @@ void add_study_commands(CLI::App& app) {
       throw UserError(std::string("learning refused, ") + la->tables +
                       " stays the last good tables: " + e.what());
     }
-    control::write_tables(la->out, r.tables);
-    ilc::write_learn_state(state_path(la->out), r.state);
-    if (!la->report.empty()) drivers::write_file_atomically(la->report, json_report(r.report, ra));
+    control::write_tables(la->out, r.tables);  // with r.state in its header: one rename
+    if (!la->report.empty()) io::write_file_atomically(la->report, json_report(r.report, ra));
     std::printf("run %u (%s): load error rms [mrad]", r.report.iteration,
                 std::string(ilc::to_string(setting)).c_str());
     for (const auto& j : r.report.joints) std::printf(" %.3f", 1e3 * j.rms_load_rad);
@@ -257,6 +274,7 @@ void add_study_commands(CLI::App& app) {
     std::uint32_t time_scale = 1;
     std::uint64_t seed = 1;
     double mismatch = 1.0, run_timeout_s = 300;
+    bool force = false;
     std::vector<double> q_cutoff_scale;  // empty: the default
   };
   auto xa = std::make_shared<ExArgs>();
@@ -268,7 +286,13 @@ void add_study_commands(CLI::App& app) {
   ex->add_option("--seed", xa->seed, "Selects the true robot and the noise")->capture_default_str();
   ex->add_option("--mismatch", xa->mismatch, "True-vs-nominal mismatch scale (0 = nominal)")
       ->capture_default_str();
-  ex->add_option("--out", xa->out, "Output directory")->capture_default_str();
+  ex->add_option("--out", xa->out,
+                 "Output directory: written as a new directory beside it and renamed into "
+                 "place when the study is complete (a failed or killed study leaves the old one)")
+      ->capture_default_str();
+  ex->add_flag("--force", xa->force,
+               "Replace an --out that exists and is not empty (swapped for the new results "
+               "when they are complete, then removed)");
   ex->add_option("--bus", xa->bus,
                  "sim: the in-process lockstep (bit-for-bit repeatable); or the interfaces of "
                  "the configured buses, in order (vcan0,vcan1,vcan2): every run with real "
@@ -310,13 +334,22 @@ void add_study_commands(CLI::App& app) {
       throw UserError("experiment --time-scale: only with --bus <interfaces> (the lockstep has "
                       "no wall clock)");
     const auto cfg = config::load_robot_config(xa->config);
+    std::optional<io::StagedDirectory> out;
+    try {
+      out.emplace(xa->out, xa->force);
+    } catch (const std::invalid_argument& e) {
+      throw UserError(std::string("experiment --out ") + e.what() +
+                      (xa->force ? ""
+                                 : "; give a new directory, or --force to replace it (the old "
+                                   "one is removed only once the new results are complete)"));
+    }
     study::ExperimentOptions o;
     if (xa->settings != "all")
       for (const auto& n : split(xa->settings)) o.settings.push_back(ilc::parse_setting(n));
     o.iterations = xa->iterations;
     o.seed = xa->seed;
     o.mismatch = xa->mismatch;
-    o.out_dir = xa->out;
+    o.out_dir = out->path();
     o.jobs = xa->jobs;
     if (xa->q_cutoff_scale.size() == 1)
       o.q_cutoff_scale.fill(xa->q_cutoff_scale[0]);
@@ -350,6 +383,7 @@ void add_study_commands(CLI::App& app) {
         throw UserError(std::string("experiment --bus ") + xa->bus + ": " + e.what());
       }
     }
+    out->commit();
     std::printf("\n%s", study::results_table(r).c_str());
     std::printf("results: %s/results.json (plots: /usr/bin/python3 scripts/plot_study.py %s)\n",
                 xa->out.c_str(), xa->out.c_str());

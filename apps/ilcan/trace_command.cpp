@@ -4,7 +4,7 @@
 #include <string>
 
 #include "commands.hpp"
-#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/io/atomic_file.hpp"
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/error_frame.hpp"
 #include "ilcan/drivers/trace_stats.hpp"
@@ -89,7 +89,7 @@ void print_stats(const TraceOptions& o) {
 void cat_log(const TraceOptions& o) {
   // -o equal to the input would truncate what is being read: refused before anything is read.
   try {
-    drivers::refuse_output_over_input("-o", o.out, {{"the input", o.file}});
+    io::refuse_output_over_input("-o", o.out, {{"the input", o.file}});
   } catch (const std::invalid_argument& e) {
     throw UserError(e.what());
   }
@@ -102,7 +102,7 @@ void cat_log(const TraceOptions& o) {
     return;
   }
   // Atomically: killed mid-write or on a full disk, the old file at -o is still whole.
-  drivers::write_file_atomically(o.out, text);
+  io::write_file_atomically(o.out, text);
 }
 
 }  // namespace

@@ -39,7 +39,7 @@
 #include <thread>
 
 #include "ilcan/control/tables.hpp"
-#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/io/atomic_file.hpp"
 #include "ilcan/estimation/estimate_csv.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
@@ -320,6 +320,8 @@ study::SettingSummary run_setting(const config::RobotConfig& cfg, const model::R
                                                          (it / "tracker.csv").string(), ao);
         study::record_and_learn(cfg, robot, traj, setting, lo, ra, k, o.iterations, it, tables,
                                 state, rs);
+      } catch (const std::system_error&) {
+        throw;  // an output that could not be written (disk full) fails the study, not the run
       } catch (const std::exception& e) {
         rs.ok = rs.tcp_rms_mm > 0;
         rs.failure = std::string("learn step refused: ") + e.what();
@@ -373,7 +375,7 @@ study::ExperimentResult run_vcan_experiment(const config::RobotConfig& cfg,
     r.motor_tcp_rms_mm = r.settings[0].runs[0].motor_tcp_rms_mm;
   }
   r.wall_s = seconds_since(t0);
-  drivers::write_file_atomically((fs::path(o.study.out_dir) / "results.json").string(),
+  io::write_file_atomically((fs::path(o.study.out_dir) / "results.json").string(),
                                  study::results_json(r));
   return r;
 }

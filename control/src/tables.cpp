@@ -15,7 +15,10 @@
 #include <fstream>
 #include <sstream>
 #include <string_view>
+#include <system_error>
 #include <utility>
+
+#include "ilcan/io/atomic_file.hpp"
 
 namespace ilcan::control {
 namespace {
@@ -151,6 +154,10 @@ bool check_header(const TablesHeader& h, const std::string& source, Problems& p)
   }
   if (!(std::isfinite(h.sample_period_s) && h.sample_period_s > 0))
     p.add(w + "sample_period_s: expected a finite period > 0 s, found " + num(h.sample_period_s));
+  if (!h.learn_state.empty() && !good_name(h.learn_state)) {
+    p.add(w + "learn_state: expected one line without control characters or surrounding "
+              "spaces");
+  }
   bool sizes_ok = true;
   if (h.joints < 1 || h.joints > kTablesMaxJoints) {
     p.add(w + "joints: expected 1.." + std::to_string(kTablesMaxJoints) + ", found " +
@@ -281,9 +288,13 @@ Tables parse_tables(std::string_view text, const std::string& source) {
   }
 
   // Header.
-  enum Key { kVersion, kRobot, kTrajectory, kPeriod, kJoints, kIteration, kSamples, kKeys };
-  constexpr const char* kKeyNames[kKeys] = {
-      "format_version", "robot", "trajectory", "sample_period_s", "joints", "iteration", "samples"};
+  enum Key {
+    kVersion, kRobot, kTrajectory, kPeriod, kJoints, kIteration, kSamples, kLearnState, kKeys
+  };
+  constexpr int kRequiredKeys = kLearnState;  // the keys before it must be there
+  constexpr const char* kKeyNames[kKeys] = {"format_version",  "robot",  "trajectory",
+                                            "sample_period_s", "joints", "iteration",
+                                            "samples",         "learn_state"};
   int key_line[kKeys] = {};
   bool key_ok[kKeys] = {};
   std::size_t k = 1;
@@ -303,7 +314,7 @@ Tables parse_tables(std::string_view text, const std::string& source) {
     if (id < 0) {
       p.add(at(k) + "unknown header key " + quote(key) +
             " (expected format_version, robot, trajectory, sample_period_s, joints, iteration, "
-            "samples)");
+            "samples, learn_state)");
       continue;
     }
     if (key_line[id] != 0) {
@@ -351,14 +362,20 @@ Tables parse_tables(std::string_view text, const std::string& source) {
                 quote(value));
         }
         break;
+      case kLearnState:
+        h.learn_state = std::string(value);
+        key_ok[id] = !value.empty();
+        if (value.empty()) p.add(w + "expected the learn state, found nothing");
+        break;
       default:
         break;
     }
   }
+  t.origin.learn_state_line = key_line[kLearnState];
   t.origin.robot_line = key_line[kRobot];
   t.origin.period_line = key_line[kPeriod];
   t.origin.joints_line = key_line[kJoints];
-  for (int i = 0; i < kKeys; ++i) {
+  for (int i = 0; i < kRequiredKeys; ++i) {
     if (key_line[i] == 0)
       p.add(at(std::min(k, lines.size() - 1)) + "missing header key '" + kKeyNames[i] + "'");
   }
@@ -546,75 +563,6 @@ Tables load_tables(const std::string& path, const config::RobotConfig& cfg) {
 
 namespace {
 
-[[noreturn]] void sys_fail(const std::string& what, const std::string& path, int err) {
-  std::string m = "write_tables: ";
-  m += what;
-  m += " '";
-  m += path;
-  m += "' failed: ";
-  m += errno_text(err);
-  throw TablesError({std::move(m)});
-}
-
-//! The temporary file: buffered write(2), removed on destruction unless released.
-class TempFile {
- public:
-  TempFile(const std::string& dir, const std::string& base, const std::string& target) {
-    static std::atomic<unsigned> counter{0};
-    for (int attempt = 0; attempt < 100; ++attempt) {
-      path_ = dir + "/." + base + ".tmp." + std::to_string(::getpid()) + "." +
-              std::to_string(counter.fetch_add(1));
-      fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-      if (fd_ >= 0 || errno != EEXIST) break;
-    }
-    if (fd_ < 0) sys_fail("creating the temporary file", path_, errno);
-    struct stat st {};
-    if (::stat(target.c_str(), &st) == 0 && S_ISREG(st.st_mode) &&
-        ::fchmod(fd_, st.st_mode & 07777) != 0) {
-      const int err = errno;
-      ::close(fd_);  // a throwing constructor runs no destructor: clean up here
-      ::unlink(path_.c_str());
-      sys_fail("fchmod of", path_, err);
-    }
-  }
-  TempFile(const TempFile&) = delete;
-  TempFile& operator=(const TempFile&) = delete;
-  ~TempFile() {
-    if (fd_ >= 0) ::close(fd_);
-    if (!released_) ::unlink(path_.c_str());
-  }
-
-  std::string& buffer() noexcept { return buf_; }
-  [[nodiscard]] const std::string& path() const noexcept { return path_; }
-
-  void flush() {
-    std::size_t off = 0;
-    while (off < buf_.size()) {
-      const ssize_t w = ::write(fd_, buf_.data() + off, buf_.size() - off);
-      if (w < 0) {
-        if (errno == EINTR) continue;
-        sys_fail("writing", path_, errno);
-      }
-      off += static_cast<std::size_t>(w);
-    }
-    buf_.clear();
-  }
-  void sync_and_close() {
-    flush();
-    if (::fsync(fd_) != 0) sys_fail("fsync of", path_, errno);
-    const int fd = fd_;
-    fd_ = -1;
-    if (::close(fd) != 0) sys_fail("closing", path_, errno);
-  }
-  void release() noexcept { released_ = true; }
-
- private:
-  std::string path_;
-  int fd_ = -1;
-  bool released_ = false;
-  std::string buf_;
-};
-
 void put(std::string& s, double v) {
   char buf[64];
   const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general);
@@ -631,15 +579,17 @@ void write_tables(const std::string& path, const Tables& t, const TablesWriteHoo
     check_values(t, p);
     p.raise_if_any();
   }
-  const std::filesystem::path target(path);
-  const std::string base = target.filename().string();
-  if (base.empty() || base == "." || base == "..")
-    throw TablesError({"write_tables: expected a file path, found '" + path + "'"});
-  const std::string dir =
-      target.has_parent_path() ? target.parent_path().string() : std::string(".");
-
-  TempFile tmp(dir, base, path);
-  std::string& b = tmp.buffer();
+  {
+    const std::string base = std::filesystem::path(path).filename().string();
+    if (base.empty() || base == "." || base == "..")
+      throw TablesError({"write_tables: expected a file path, found '" + path + "'"});
+  }
+  io::AtomicFile file(path);
+  std::string b;
+  const auto flush = [&] {
+    file.write(b);
+    b.clear();
+  };
   const TablesHeader& h = t.header;
   b += kMagic;
   b += "\n# format_version: " + std::to_string(kTablesFormatVersion);
@@ -649,6 +599,7 @@ void write_tables(const std::string& path, const Tables& t, const TablesWriteHoo
   b += "\n# joints: " + std::to_string(h.joints);
   b += "\n# iteration: " + std::to_string(h.iteration);
   b += "\n# samples: " + std::to_string(h.samples);
+  if (!h.learn_state.empty()) b += "\n# learn_state: " + h.learn_state;
   b += '\n';
   b += tables_column_line(h.joints);
   b += '\n';
@@ -664,23 +615,14 @@ void write_tables(const std::string& path, const Tables& t, const TablesWriteHoo
     }
     b += '\n';
     if (hook) {
-      tmp.flush();
-      hook(tmp.path(), j + 1);
+      flush();
+      hook(file.temp_path(), j + 1);
     } else if (b.size() >= kChunk) {
-      tmp.flush();
+      flush();
     }
   }
-  tmp.sync_and_close();
-  if (::rename(tmp.path().c_str(), path.c_str()) != 0)
-    sys_fail("renaming the temporary file over", path, errno);
-  tmp.release();
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd < 0) sys_fail("opening the directory (to fsync the rename) of", path, errno);
-  const int rc = ::fsync(dfd);
-  const int err = errno;
-  ::close(dfd);
-  // EINVAL: the file system cannot sync a directory; the rename is then as durable as it gets.
-  if (rc != 0 && err != EINVAL) sys_fail("fsync of the directory of", path, err);
+  flush();
+  file.commit();
 }
 
 }  // namespace ilcan::control

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -102,6 +103,10 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
     m << "learn_step: tables are of iteration " << tables_k.header.iteration
       << ", the learn state expects run " << state.iteration;
     throw std::invalid_argument(m.str());
+  }
+  if (state.iteration == std::numeric_limits<std::uint32_t>::max()) {
+    throw std::invalid_argument("learn_step: run " + std::to_string(state.iteration) +
+                                " is the last iteration a tables file can count (2^32 - 1)");
   }
   const Eigen::Index n = traj.q().cols();
   if (tables_k.header.samples != static_cast<std::size_t>(n)) {
@@ -208,6 +213,8 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
   out.state.iteration = k + 1;
   out.tables = make_tables(cfg, joints, traj, out.r_q, out.tau_nl, k + 1,
                            options.clamp_feedforward ? &out.clamped_samples : nullptr);
+  // T_k+1 carries the state it continues from: one file, one rename (tables.hpp).
+  out.tables.header.learn_state = format_learn_state_line(out.state);
   if (options.clamp_feedforward) out.tau_nl = series_from_column(out.tables.tau_nl_Nm, out.tables.header.samples);
   out.report.convergence = check_convergence(
       cfg, joints, q, load, load_inertia_range(robot, traj, options.inertia_stride));

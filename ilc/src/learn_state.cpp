@@ -1,20 +1,17 @@
 // LearnState as YAML, written atomically.
 #include "ilcan/ilc/learn_state.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <atomic>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
 #include <yaml-cpp/yaml.h>
+
+#include "ilcan/io/atomic_file.hpp"
 
 namespace ilcan::ilc {
 namespace {
@@ -24,11 +21,6 @@ std::string num(double v) {
   char buf[64];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, r.ptr);
-}
-
-[[noreturn]] void sys_fail(const char* call, const std::string& path) {
-  throw LearnStateError(std::string("write_learn_state: ") + call + "(" + path +
-                        ") failed: " + std::strerror(errno));
 }
 
 template <typename T>
@@ -43,12 +35,18 @@ T get(const YAML::Node& n, const char* key, const std::string& where) {
   }
 }
 
+// Known keys only, each once: yaml-cpp would take the first of a key given twice.
 void only_keys(const YAML::Node& n, const std::set<std::string>& keys, const std::string& where) {
+  std::map<std::string, int> seen;
   for (const auto& kv : n) {
     const std::string k = kv.first.as<std::string>();
-    if (!keys.count(k)) {
-      throw LearnStateError(where + ":" + std::to_string(kv.first.Mark().line + 1) +
-                            ": unknown key '" + k + "'");
+    const int line = kv.first.Mark().line + 1;
+    if (!keys.count(k))
+      throw LearnStateError(where + ":" + std::to_string(line) + ": unknown key '" + k + "'");
+    if (const auto [it, fresh] = seen.emplace(k, line); !fresh) {
+      throw LearnStateError(where + ":" + std::to_string(line) + ": key '" + k +
+                            "' given twice (first on line " + std::to_string(it->second) +
+                            "; YAML keys are unique)");
     }
   }
 }
@@ -74,6 +72,35 @@ std::string format_learn_state(const LearnState& s) {
       << ", best_rms: " << num(j.best_rms) << ", best_iteration: " << j.best_iteration << "}\n";
   }
   return o.str();
+}
+
+std::string format_learn_state_line(const LearnState& s) {
+  std::ostringstream o;
+  o << "{format_version: " << kLearnStateFormatVersion << ", setting: \"" << to_string(s.setting)
+    << "\", iteration: " << s.iteration << ", joints: [";
+  for (std::size_t i = 0; i < s.joints.size(); ++i) {
+    const JointLearnState& j = s.joints[i];
+    o << (i ? ", " : "") << "{gamma_u: " << num(j.gamma_u) << ", gamma_r: " << num(j.gamma_r)
+      << ", ep_norm2: " << num(j.ep_norm2) << ", e0_inf: " << num(j.e0_inf)
+      << ", best_rms: " << num(j.best_rms) << ", best_iteration: " << j.best_iteration << "}";
+  }
+  o << "]}";
+  return o.str();
+}
+
+std::optional<LearnState> learn_state_of(const control::Tables& t) {
+  if (t.header.learn_state.empty()) return std::nullopt;
+  const std::string source =
+      (t.origin.source.empty() ? std::string("tables") : t.origin.source) +
+      (t.origin.learn_state_line > 0 ? ":" + std::to_string(t.origin.learn_state_line) : "") +
+      ": learn_state";
+  LearnState s = parse_learn_state(t.header.learn_state, source);
+  if (s.iteration != t.header.iteration) {
+    throw LearnStateError(source + ": iteration " + std::to_string(s.iteration) +
+                          ", expected the tables' iteration " +
+                          std::to_string(t.header.iteration));
+  }
+  return s;
 }
 
 LearnState parse_learn_state(const std::string& text, const std::string& source) {
@@ -136,53 +163,7 @@ LearnState read_learn_state(const std::string& path) {
 }
 
 void write_learn_state(const std::string& path, const LearnState& state) {
-  static std::atomic<unsigned> counter{0};
-  const std::filesystem::path p(path);
-  const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : ".";
-  const std::string temp = (dir / ("." + p.filename().string() + ".tmp." +
-                                   std::to_string(::getpid()) + "." +
-                                   std::to_string(counter++)))
-                               .string();
-  const std::string text = format_learn_state(state);
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0) sys_fail("open", temp);
-  std::size_t done = 0;
-  while (done < text.size()) {
-    const ssize_t w = ::write(fd, text.data() + done, text.size() - done);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      ::unlink(temp.c_str());
-      errno = err;
-      sys_fail("write", temp);
-    }
-    done += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    ::unlink(temp.c_str());
-    errno = err;
-    sys_fail("fsync", temp);
-  }
-  if (::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(temp.c_str());
-    errno = err;
-    sys_fail("close", temp);
-  }
-  if (::rename(temp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(temp.c_str());
-    errno = err;
-    sys_fail("rename", path);
-  }
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd < 0) sys_fail("open", dir.string());
-  const int rc = ::fsync(dfd);
-  ::close(dfd);
-  if (rc != 0) sys_fail("fsync", dir.string());
+  io::write_file_atomically(path, format_learn_state(state));
 }
 
 }  // namespace ilcan::ilc

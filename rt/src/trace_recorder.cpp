@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <system_error>
 #include <chrono>
 #include <cstring>
 #include <stdexcept>
@@ -22,16 +23,6 @@ std::size_t widest(const std::vector<std::string>& names) {
   std::size_t w = 0;
   for (const auto& n : names) w = std::max(w, n.size());
   return w;
-}
-
-//! strerror without the shared buffer (strerror_r, GNU or XSI flavour).
-[[maybe_unused]] const char* errno_pick(int rc, const char* buf) {
-  return rc == 0 ? buf : "unknown error";
-}
-[[maybe_unused]] const char* errno_pick(const char* msg, const char*) { return msg; }
-std::string errno_text(int err) {
-  char buf[128] = {};
-  return errno_pick(::strerror_r(err, buf, sizeof buf), buf);
 }
 
 }  // namespace
@@ -55,7 +46,8 @@ TraceRecorder::TraceRecorder(const std::string& path, std::vector<std::string> i
   }
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd_ < 0) {
-    throw std::runtime_error("trace: cannot open '" + path + "' for writing: " + errno_text(errno));
+    throw std::system_error(errno, std::generic_category(),
+                            "trace: cannot open '" + path + "' for writing");
   }
 }
 
@@ -98,7 +90,7 @@ void TraceRecorder::flush_out() {
     const ssize_t n = ::write(fd_, out_.get() + done, out_len_ - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      throw std::runtime_error("trace: cannot write '" + path_ + "': " + errno_text(errno));
+      throw std::system_error(errno, std::generic_category(), "trace: cannot write '" + path_ + "'");
     }
     done += static_cast<std::size_t>(n);
   }
@@ -126,23 +118,52 @@ void TraceRecorder::start(int poll_ms) {
         drain();
         std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms));
       }
+    } catch (const std::system_error& e) {
+      thread_errno_ = e.code().value();
+      thread_error_ = e.what();
     } catch (const std::exception& e) {
       thread_error_ = e.what();
     }
   });
 }
 
+void TraceRecorder::drop_unwritten() noexcept {
+  std::uint64_t lost = out_frames_;
+  out_frames_ = 0;
+  out_len_ = 0;
+  for (;;) {
+    const std::size_t n = ring_.pop_into(std::span<drivers::RxFrame>(batch_));
+    if (n == 0) break;
+    lost += n;
+  }
+  dropped_.fetch_add(lost, std::memory_order_relaxed);
+}
+
 void TraceRecorder::close() {
   if (closed_) return;
   if (running_.exchange(false) && thread_.joinable()) thread_.join();
   closed_ = true;
-  if (!thread_error_.empty()) throw std::runtime_error("trace " + path_ + ": " + thread_error_);
-  drain();
-  const int fd = fd_;
-  fd_ = -1;
-  if (::close(fd) != 0 && errno != EINTR) {
-    throw std::runtime_error("trace: cannot write '" + path_ + "': " + errno_text(errno));
+  const auto close_fd = [this] {
+    const int fd = fd_;
+    fd_ = -1;
+    return ::close(fd) == 0 || errno == EINTR ? 0 : errno;
+  };
+  if (!thread_error_.empty()) {
+    drop_unwritten();
+    (void)close_fd();
+    if (thread_errno_ != 0)
+      throw std::system_error(thread_errno_, std::generic_category(), "trace: cannot write '" + path_ + "'");
+    throw std::runtime_error("trace " + path_ + ": " + thread_error_);
   }
+  try {
+    drain();
+  } catch (const std::system_error&) {
+    drop_unwritten();
+    (void)close_fd();
+    throw;
+  }
+  if (const int err = close_fd(); err != 0)
+    throw std::system_error(err, std::generic_category(), "trace: cannot write '" + path_ + "'");
 }
 
 }  // namespace ilcan::rt

@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/io/atomic_file.hpp"
 #include "ilcan/sim/plant.hpp"
 
 namespace ilcan::sim {
@@ -89,7 +89,7 @@ void write_tracker_csv(const std::string& path, const std::vector<TrackerSample>
     }
     b += '\n';
   }
-  drivers::write_file_atomically(path, b);
+  io::write_file_atomically(path, b);
 }
 
 std::vector<TrackerSample> read_tracker_csv(const std::string& path) {

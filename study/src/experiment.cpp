@@ -9,9 +9,10 @@
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <system_error>
 #include <thread>
 
-#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/io/atomic_file.hpp"
 #include "ilcan/estimation/estimate_csv.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
@@ -155,7 +156,7 @@ void write_joints_csv(const std::string& path, const model::JointTrajectory& tra
     for (int i = 0; i < model::kJoints; ++i) put(ra.estimate.q_l(i, c));
     b += "\n";
   }
-  drivers::write_file_atomically(path, b);
+  io::write_file_atomically(path, b);
 }
 
 //! One setting's sequence of runs.
@@ -201,6 +202,8 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
         joint_truth(traj, ra, lr.truth, rs);
         write_joints_csv((it / "joints.csv").string(), traj, ra, lr.truth);
         record_and_learn(cfg, robot, traj, setting, lo, ra, k, o.iterations, it, tables, state, rs);
+      } catch (const std::system_error&) {
+        throw;  // an output that could not be written (disk full) fails the study, not the run
       } catch (const std::exception& e) {
         rs.ok = rs.tcp_rms_mm > 0;
         rs.failure = std::string("learn step refused: ") + e.what();
@@ -272,7 +275,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg, const Experiment
     r.motor_tcp_rms_mm = r.settings[0].runs[0].motor_tcp_rms_mm;
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  drivers::write_file_atomically((fs::path(o.out_dir) / "results.json").string(), results_json(r));
+  io::write_file_atomically((fs::path(o.out_dir) / "results.json").string(), results_json(r));
   return r;
 }
 

@@ -6,7 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "ilcan/drivers/atomic_file.hpp"
+#include "ilcan/io/atomic_file.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/model/elastic_joint.hpp"
 #include "ilcan/model/kinematics.hpp"
@@ -169,7 +169,7 @@ void write_run_csv(const std::string& path, const model::JointTrajectory& traj,
     }
     b += '\n';
   }
-  drivers::write_file_atomically(path, b);
+  io::write_file_atomically(path, b);
 }
 
 }  // namespace ilcan::study

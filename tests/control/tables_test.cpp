@@ -23,6 +23,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <system_error>
+#include <cerrno>
 #include <thread>
 #include <vector>
 
@@ -434,9 +436,11 @@ TEST(Tables, UnreadableFileOrMissingDirectoryIsAClearError) {
   try {
     control::write_tables("/nonexistent/dir/tables.csv", random_tables(1, 2));
     FAIL();
-  } catch (const TablesError& e) {
+  } catch (const std::system_error& e) {  // a failed write, not refused tables (TablesError)
+    EXPECT_EQ(e.code().value(), ENOENT);
     EXPECT_PROBLEM(std::string(e.what()),
-                   "write_tables: creating the temporary file '/nonexistent/dir/.tables.csv.tmp.");
+                   "writing '/nonexistent/dir/tables.csv': creating a temporary file in "
+                   "'/nonexistent/dir' failed");
     EXPECT_PROBLEM(std::string(e.what()), "No such file or directory");
   }
 }
@@ -455,9 +459,14 @@ TEST(TablesAtomicWrite, TemporaryIsNextToTheTargetWhichStaysUnchangedUntilRename
     ++calls;
     EXPECT_EQ(rows, calls);
     temp = temp_path;
-    EXPECT_EQ(std::filesystem::path(temp_path).parent_path(), std::filesystem::path(dir.path()));
-    EXPECT_EQ(std::filesystem::path(temp_path).filename().string().rfind(".tables.csv.tmp.", 0),
-              0U);
+    // Unnamed (O_TMPFILE, opened by /proc/self/fd/N) or named beside the target.
+    if (temp_path.rfind("/proc/self/fd/", 0) != 0) {
+      EXPECT_EQ(std::filesystem::path(temp_path).parent_path(), std::filesystem::path(dir.path()));
+      EXPECT_EQ(std::filesystem::path(temp_path).filename().string().rfind(".tables.csv.tmp.", 0),
+                0U);
+    } else {
+      EXPECT_EQ(dir.entries(), std::vector<std::string>{"tables.csv"}) << "a named temporary";
+    }
     EXPECT_TRUE(std::filesystem::exists(temp_path));
     EXPECT_EQ(slurp(path), old_text) << "target changed before the rename, row " << rows;
     // What is in the temporary so far is exactly what was handed over: the header and `rows`
@@ -522,11 +531,9 @@ TEST(TablesAtomicWrite, ProcessKilledMidWriteLeavesTheOldFileIntact) {
   EXPECT_EQ(WTERMSIG(status), SIGKILL);
   EXPECT_EQ(slurp(path), old_text);
   expect_same(control::load_tables(path, default_config()), old_tables);
-  // The killed writer left its half-written temporary next to the target, nothing else.
-  const auto names = dir.entries();
-  ASSERT_EQ(names.size(), 2U);
-  EXPECT_EQ(names[0].rfind(".tables.csv.tmp.", 0), 0U);
-  EXPECT_EQ(names[1], "tables.csv");
+  // The killed writer's temporary had no name (O_TMPFILE): nothing is left beside the target
+  // (issue 15, item 4: the named temporary of the old writer stayed after such a kill).
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"tables.csv"});
 }
 
 // Killed at a random moment (possibly during fsync or rename): the target is always one whole
@@ -574,8 +581,10 @@ TEST(TablesAtomicWrite, RandomlyTimedKillsLeaveEitherTheOldOrTheNewFile) {
     (text == text_a ? saw_old : saw_new) += 1;
   }
   EXPECT_EQ(saw_old + saw_new, 12);
+  // Temporaries left: only a kill between linkat and rename (microseconds) can leave one.
+  const std::size_t left = dir.entries().size() - 1;
   std::cout << "one write took " << write_us << " us; killed writers left the old file " << saw_old
-            << " and the new file " << saw_new << " times\n";
+            << " and the new file " << saw_new << " times, and " << left << " temporaries\n";
 }
 
 }  // namespace

@@ -17,12 +17,14 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <type_traits>
 #include <utility>
@@ -152,6 +154,32 @@ TEST(TraceRecorder, CloseReportsAWriteError) {
         << e.what();
   }
   EXPECT_EQ(rec.written(), 0U);
+  EXPECT_EQ(rec.dropped(), 1U);  // the frame that never reached the file is counted
+}
+
+// Issue 15, item 11: a trace on a full disk was reported as "N frames written, 0 dropped". The
+// writer thread meets the error; every frame recorded after it, and those it held, are counted
+// as dropped, and close() throws the errno (ENOSPC) for the report.
+TEST(TraceRecorder, AWriteErrorOfTheThreadCountsEveryLostFrame) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full here";
+  rt::TraceRecorder rec("/dev/full", {"can0"}, 64);
+  rec.start(1);
+  std::uint64_t refused = 0;
+  for (std::uint64_t k = 0; k < 500; ++k) {
+    refused += rec.record(frame_k(k, static_cast<std::int64_t>(k) * 1'000'000)) ? 0U : 1U;
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+  try {
+    rec.close();
+    FAIL() << "expected a write error on /dev/full";
+  } catch (const std::system_error& e) {
+    EXPECT_EQ(e.code().value(), ENOSPC) << e.what();
+    EXPECT_NE(std::string(e.what()).find("cannot write '/dev/full'"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(rec.written(), 0U);
+  EXPECT_EQ(rec.recorded() + refused, 500U);
+  EXPECT_EQ(rec.dropped(), 500U) << "recorded " << rec.recorded() << ", refused " << refused;
 }
 
 //! What the child shares with the parent (MAP_SHARED, so it outlives the child's kill).

@@ -19,7 +19,7 @@ ITER = 3
 
 def run(ilcan, out):
     cmd = [ilcan, "experiment", "--settings", ",".join(SETTINGS), "--iterations", str(ITER),
-           "--seed", "5", "--out", out, "--jobs", "2"]
+           "--seed", "5", "--out", out, "--force", "--jobs", "2"]
     p = subprocess.run(cmd, capture_output=True, text=True)
     if p.returncode != 0:
         sys.exit(f"check_study: {' '.join(cmd)} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")

@@ -13,12 +13,13 @@
 //   # joints: 6
 //   # iteration: 0
 //   # samples: 10001
+//   # learn_state: {format_version: 1, setting: "RefILC(L)+TrqILC(L)", iteration: 1, …}
 //   t_s,qref_rad_1,…,qref_rad_6,tauff_Nm_1,…,tauff_Nm_6,rq_rad_1,…,rq_rad_6,taunl_Nm_1,…,taunl_Nm_6
 //   0,0.5,…
 //   0.001,0.5001,…
 //
 // - Line 1 is exactly `# ilcan tables`. Then header lines `# key: value`, each of the seven keys
-//   above exactly once, in any order; an unknown key is an error. Lines starting with `##` are
+//   above exactly once and `learn_state` at most once, in any order; an unknown key is an error. Lines starting with `##` are
 //   free comments and are ignored anywhere before the column line.
 //     format_version   1
 //     robot            robot name; must equal the configuration's `robot`
@@ -27,6 +28,11 @@
 //     joints           joint count n (1…64); must equal the configuration's joint count
 //     iteration        ILC iteration k (0 = initial run)
 //     samples          sample count M (≥ 1); must equal the number of data lines
+//     learn_state      optional: the learning's state after the step that wrote these tables,
+//                      one line of text that ilc/learn_state.hpp writes and reads (flow YAML);
+//                      kept here, not in a file beside, so that tables and state are written
+//                      by one rename: no crash can leave new tables beside an old state. The
+//                      controller ignores it.
 // - The column line names the 1 + 4n columns exactly as above (joint numbers are 1-based, in
 //   configuration order):
 //     t_s         sample time t_j [s] = j·T (checked to 1e-6·T), starting at 0
@@ -70,6 +76,7 @@ struct TablesHeader {
   std::size_t joints = 0;                     //!< joint count n
   std::uint32_t iteration = 0;                //!< ILC iteration k
   std::size_t samples = 0;                    //!< sample count M
+  std::string learn_state;  //!< optional one-line learn state ("" = none; see above)
 };
 
 //! Where a tables object came from, so later checks can name file:line.
@@ -78,6 +85,7 @@ struct TablesOrigin {
   int robot_line = 0;       //!< line of the `robot` key (1-based; 0 = unknown)
   int period_line = 0;      //!< line of the `sample_period_s` key
   int joints_line = 0;      //!< line of the `joints` key
+  int learn_state_line = 0;  //!< line of the `learn_state` key (0 = none)
   int first_data_line = 0;  //!< line of sample 0; sample j is on first_data_line + j
 };
 
@@ -136,17 +144,18 @@ void check_tables(const Tables& tables, const config::RobotConfig& cfg);
 [[nodiscard]] Tables load_tables(const std::string& path, const config::RobotConfig& cfg);
 
 //! Test seam of the writer: called after each data row has been handed to the kernel (write(2)
-//! on the temporary file), with the temporary's path and the rows written so far. It may
-//! throw (the writer then removes the temporary and rethrows) or kill the process.
+//! on the temporary file), with a path that opens the temporary (io::AtomicFile::temp_path:
+//! "/proc/self/fd/N" while it is unnamed) and the rows written so far. It may throw (the writer
+//! then removes the temporary and rethrows) or kill the process.
 using TablesWriteHook = std::function<void(const std::string& temp_path, std::size_t rows)>;
 
-//! Writes tables atomically: into a new temporary file next to `path` (same directory, named
-//! `.<name>.tmp.<pid>.<n>`), fsync, rename over `path`, fsync the directory. An interrupted or
-//! failed write leaves an existing `path` untouched (a killed process may leave the temporary
-//! behind; a failure the writer sees removes it). The new file keeps the permissions of the
-//! file it replaces (else 0666 & ~umask). A symlink at `path` is replaced, not followed.
-//! @throws TablesError when the tables are inconsistent (nothing is written then) or a system
-//! call fails (with the call, the path and strerror).
+//! Writes tables atomically with io::AtomicFile: an unnamed temporary next to `path`, fsync,
+//! named and renamed over `path`, fsync of the directory. An interrupted or failed write leaves
+//! an existing `path` untouched, and a killed writer leaves no temporary behind (where the file
+//! system has O_TMPFILE). The new file keeps the permissions of the file it replaces (else
+//! 0666 & ~umask). A symlink at `path` is replaced, not followed.
+//! @throws TablesError when the tables are inconsistent (nothing is written then);
+//! std::system_error when a system call fails (the path, the step and strerror).
 void write_tables(const std::string& path, const Tables& tables, const TablesWriteHook& hook = {});
 
 //! The column line of a file for n joints (without line end).

@@ -14,9 +14,11 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
+#include "ilcan/control/tables.hpp"
 #include "ilcan/ilc/learning.hpp"
 #include "ilcan/model/types.hpp"
 
@@ -50,8 +52,9 @@ class LearnStateError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-//! Writes atomically: temporary next to `path`, fsync, rename, fsync of the directory.
-//! @throws LearnStateError naming the system call, the path and strerror.
+//! Writes atomically (io::write_file_atomically). `ilcan learn` does not need it: the tables
+//! carry their state (learn_state_of); the study keeps a copy per run for reading.
+//! @throws std::system_error naming the path, the step and strerror.
 void write_learn_state(const std::string& path, const LearnState& state);
 //! Reads a state file. @throws LearnStateError for an unreadable file, bad YAML, a missing or
 //! unknown key, a wrong joint count or a value out of range.
@@ -59,5 +62,14 @@ void write_learn_state(const std::string& path, const LearnState& state);
 //! The YAML text of a state, and its parse (`source` names it in messages).
 [[nodiscard]] std::string format_learn_state(const LearnState& state);
 [[nodiscard]] LearnState parse_learn_state(const std::string& text, const std::string& source);
+
+//! The state as one line of flow YAML, for the tables header's `learn_state` key: the tables
+//! and the state they continue from are then one file, written by one rename.
+[[nodiscard]] std::string format_learn_state_line(const LearnState& state);
+//! The state a tables file carries (its `learn_state` header key), or nullopt when it has none
+//! (iteration-0 tables, or tables written before the key existed). Messages name file:line.
+//! @throws LearnStateError for a state that does not parse or does not match the tables'
+//! iteration.
+[[nodiscard]] std::optional<LearnState> learn_state_of(const control::Tables& tables);
 
 }  // namespace ilcan::ilc

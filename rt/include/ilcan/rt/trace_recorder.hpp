@@ -57,13 +57,16 @@ class TraceRecorder {
   void drain();
   //! Starts the writer thread (a drain pass every poll_ms).
   void start(int poll_ms = 5);
-  //! Stops the thread (if started), drains the rest and closes the file.
-  //! @throws std::runtime_error on a write error (also one the thread saw).
+  //! Stops the thread (if started), drains the rest and closes the file. After a write error
+  //! (also one the thread saw) every frame that did not reach the file is counted in dropped(),
+  //! so recorded() == written() + (frames dropped after recording).
+  //! @throws std::system_error (the errno, e.g. ENOSPC) on a write error.
   void close();
 
   [[nodiscard]] std::uint64_t recorded() const noexcept {
     return recorded_.load(std::memory_order_relaxed);
   }
+  //! Frames that will never reach the file: refused by a full ring, or lost to a write error.
   [[nodiscard]] std::uint64_t dropped() const noexcept {
     return dropped_.load(std::memory_order_relaxed);
   }
@@ -76,6 +79,7 @@ class TraceRecorder {
  private:
   void format_batch(std::size_t n);
   void flush_out();
+  void drop_unwritten() noexcept;
 
   std::string path_;
   std::vector<std::string> names_;
@@ -93,6 +97,7 @@ class TraceRecorder {
   std::atomic<bool> running_{false};
   std::thread thread_;
   std::string thread_error_;
+  int thread_errno_ = 0;  //!< errno of the thread's write error (0: none, or not a system error)
   bool closed_ = false;
 };
 
