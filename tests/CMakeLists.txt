@@ -85,7 +85,7 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   if(TARGET ilcan::sim)
     ilcan_cli_test(sim_help_start_from "--start-from.*first motor-side reference" sim --help)
     ilcan_cli_test(sim_start_from_missing
-      "--start-from: tests/data/no-such-tables.csv: cannot open the tables file for reading"
+      "--start-from: tests/data/no-such-tables.csv: cannot open the tables file: No such file or directory"
       sim --config config/default.yaml --start-from tests/data/no-such-tables.csv)
     ilcan_cli_test(sim_start_from_mismatch
       "--start-from tests/data/tables-other-robot.csv: the tables do not match the robot configuration config/default.yaml:\ntests/data/tables-other-robot.csv:3: robot: expected 'fanuc-m16ib20' \\(robot of default.yaml\\), found 'other-robot'\ntests/data/tables-other-robot.csv:5: sample_period_s: expected 0.001 s"

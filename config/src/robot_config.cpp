@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "yaml_reader.hpp"
+#include "ilcan/io/read_file.hpp"
 
 namespace ilcan::config {
 
@@ -274,10 +275,19 @@ RobotConfig parse_derived(Problems& p, const YAML::Node& root, const std::string
     p.add(root["base"], "base", "more than 8 nested bases (is there a cycle?)");
     throw ConfigError(p.list());
   }
+  // A base that cannot be read is a problem of this file's `base:` line (it names the path).
+  const std::string base_file = base_path.lexically_normal().string();
+  std::string base_text;
+  try {
+    base_text = io::read_file(base_file, io::kMaxTextFile, "base configuration");
+  } catch (const io::ReadError& e) {
+    p.add(root["base"], "base", e.what());
+    throw ConfigError(p.list());
+  }
   ++depth;
   RobotConfig cfg;
   try {
-    cfg = load_robot_config(base_path.lexically_normal().string());
+    cfg = parse_robot_config(base_text, base_file);
   } catch (...) {
     --depth;
     throw;
@@ -465,11 +475,11 @@ RobotConfig parse_robot_config(std::string_view yaml, const std::string& source)
 }
 
 RobotConfig load_robot_config(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError({path + ": cannot open the robot configuration file"});
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_robot_config(ss.str(), path);
+  try {
+    return parse_robot_config(io::read_file(path, io::kMaxTextFile, "robot configuration"), path);
+  } catch (const io::ReadError& e) {
+    throw ConfigError({e.what()});
+  }
 }
 
 }  // namespace ilcan::config

@@ -8,6 +8,7 @@
 
 #include "ilcan/config/robot_config.hpp"
 #include "yaml_reader.hpp"
+#include "ilcan/io/read_file.hpp"
 
 namespace ilcan::config {
 
@@ -248,11 +249,11 @@ TrajectorySpec parse_trajectory(std::string_view yaml, const std::string& source
 }
 
 TrajectorySpec load_trajectory(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError({path + ": cannot open the trajectory file"});
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_trajectory(ss.str(), path);
+  try {
+    return parse_trajectory(io::read_file(path, io::kMaxTextFile, "trajectory file"), path);
+  } catch (const io::ReadError& e) {
+    throw ConfigError({e.what()});
+  }
 }
 
 }  // namespace ilcan::config

@@ -1,37 +1,20 @@
 // The tables file: reader, checks against a robot configuration, atomic writer (tables.hpp).
 #include "ilcan/control/tables.hpp"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <string_view>
 #include <system_error>
 #include <utility>
 
 #include "ilcan/io/atomic_file.hpp"
+#include "ilcan/io/read_file.hpp"
 
 namespace ilcan::control {
 namespace {
-
-//! strerror without the shared buffer (strerror_r, GNU or XSI flavour).
-[[maybe_unused]] const char* errno_pick(int rc, const char* buf) {
-  return rc == 0 ? buf : "unknown error";
-}
-[[maybe_unused]] const char* errno_pick(const char* msg, const char*) { return msg; }
-std::string errno_text(int err) {
-  char buf[128] = {};
-  return errno_pick(::strerror_r(err, buf, sizeof buf), buf);
-}
 
 constexpr std::string_view kMagic = "# ilcan tables";
 constexpr std::uint64_t kMaxSamples = 100'000'000;  // 28 h at 1 kHz: a sanity bound only
@@ -485,14 +468,13 @@ Tables parse_tables(std::string_view text, const std::string& source) {
 }
 
 Tables read_tables(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw TablesError({path + ": cannot open the tables file for reading: " + errno_text(errno)});
+  std::string text;
+  try {
+    text = io::read_file(path, io::kMaxDataFile, "tables file");
+  } catch (const io::ReadError& e) {
+    throw TablesError({e.what()});
   }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw TablesError({path + ": read error"});
-  return parse_tables(ss.str(), path);
+  return parse_tables(text, path);
 }
 
 void check_tables(const Tables& t, const config::RobotConfig& cfg) {

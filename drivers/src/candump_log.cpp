@@ -358,9 +358,13 @@ class Parser {
   const char* block(const char* p, const char* end, bool last) {
     if (skipping_) {  // the rest of a long skipped line
       const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
-      if (nl == nullptr) return end;
+      if (nl == nullptr) {
+        skipped_bytes(static_cast<std::size_t>(end - p));
+        return end;
+      }
       p = static_cast<const char*>(nl) + 1;
       skipping_ = false;
+      skipped_ = 0;
     }
     while (static_cast<std::size_t>(end - p) >= kLookahead) p = line(p, end);
     if (!last || p == end) return p;
@@ -394,6 +398,10 @@ class Parser {
       next = frame_line(p, failure);
     } else if (*p == 'D' && static_cast<std::size_t>(end - p) >= 9 && starts_with(p, "DROPCOUNT")) {
       next = drop_line(p, failure);
+    } else if (binary(*p)) [[unlikely]] {
+      // A NUL or other control byte where a line starts: a sparse or binary file, not a log
+      // whose stray lines could be ignored (a 2 GB sparse file read as "0 frames", exit 0).
+      fail(failure, p, "a candump line '(time) iface frame', not binary data");
     } else {
       ++log_.ignored_lines;
       return skip_line(p, end);
@@ -404,11 +412,28 @@ class Parser {
     return skip_line(p, end);
   }
 
-  const char* skip_line(const char* p, const char* end) noexcept {
+  const char* skip_line(const char* p, const char* end) {
     const void* nl = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
     if (nl != nullptr) return static_cast<const char*>(nl) + 1;
     skipping_ = true;  // continues in the next block
+    skipped_bytes(static_cast<std::size_t>(end - p));
     return end;
+  }
+
+  static bool binary(char c) noexcept {
+    const auto u = static_cast<unsigned char>(c);
+    return (u < 0x20 && c != '\n' && c != '\r' && c != '\t') || u == 0x7F;
+  }
+
+  // A line skipped for longer than kMaxSkippedLine has no end in sight (/dev/zero, a binary
+  // file): an error even with skip_bad, which would otherwise read it to its end, if any.
+  void skipped_bytes(std::size_t n) {
+    skipped_ += n;
+    if (skipped_ > kMaxSkippedLine) [[unlikely]] {
+      throw CandumpError(std::string(file_), line_no_,
+                         "a line longer than " + std::to_string(kMaxSkippedLine >> 20) +
+                             " MiB without a line end: not a candump log");
+    }
   }
 
   static void stamp(LogEntry& e, const LogEntry& from) noexcept {
@@ -613,6 +638,8 @@ class Parser {
   ReadOptions opts_;
   std::size_t line_no_ = 0;
   bool skipping_ = false;  // inside a skipped line that crosses blocks
+  std::size_t skipped_ = 0;  // bytes of that line so far
+  static constexpr std::size_t kMaxSkippedLine = std::size_t{16} << 20;
   static constexpr std::size_t kShortNames = 32;
   std::size_t last_iface_ = kNoPending;            // index of the last interface name
   std::vector<std::array<char, 16>> short_names_;  // the first names, while <= 16 bytes

@@ -12,6 +12,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "ilcan/io/atomic_file.hpp"
+#include "ilcan/io/read_file.hpp"
 
 namespace ilcan::ilc {
 namespace {
@@ -155,11 +156,11 @@ LearnState parse_learn_state(const std::string& text, const std::string& source)
 }
 
 LearnState read_learn_state(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw LearnStateError("read_learn_state: cannot open " + path);
-  std::stringstream buf;
-  buf << in.rdbuf();
-  return parse_learn_state(buf.str(), path);
+  try {
+    return parse_learn_state(io::read_file(path, io::kMaxTextFile, "learn state file"), path);
+  } catch (const io::ReadError& e) {
+    throw LearnStateError(e.what());
+  }
 }
 
 void write_learn_state(const std::string& path, const LearnState& state) {

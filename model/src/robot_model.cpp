@@ -1,6 +1,7 @@
 // URDF → KDL chain (urdfdom, not kdl_parser), joint limits, inertials, and the workspace.
 #include "ilcan/model/robot_model.hpp"
 
+#include <console_bridge/console.h>
 #include <urdf_model/model.h>
 #include <urdf_parser/urdf_parser.h>
 
@@ -9,9 +10,11 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 
+#include "ilcan/io/read_file.hpp"
 #include "workspace.hpp"
 
 namespace ilcan::model {
@@ -49,19 +52,21 @@ BodyInertial body_inertial(const urdf::Link& link, const std::string& source) {
   b.name = link.name;
   if (!link.inertial) return b;  // massless (e.g. tool0)
   const urdf::Inertial& in = *link.inertial;
-  if (!std::isfinite(in.mass) || in.mass < 0) {
-    fail(source, "link '" + link.name + "': expected a finite mass >= 0 kg, found " +
-                     std::to_string(in.mass));
+  // An <inertial> that is there describes a body: a mass > 0 and an inertia of a body. A zero
+  // one is a mistake, not a way to say "massless" (that is: no <inertial>).
+  if (!std::isfinite(in.mass) || in.mass <= 0) {
+    fail(source, "link '" + link.name + "': expected a finite mass > 0 kg in its <inertial> "
+                     "(a massless link has no <inertial>), found " + std::to_string(in.mass));
   }
   Matrix3d I_I;  // about C, axes of the URDF inertial frame I
   I_I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
   const Eigen::SelfAdjointEigenSolver<Matrix3d> eig(I_I, Eigen::EigenvaluesOnly);
   const Vector3d& l = eig.eigenvalues();
   const double tol = 1e-12 * std::max(1.0, l.cwiseAbs().maxCoeff());
-  // Principal moments must be >= 0 and obey the triangle inequality of a physical body.
-  if (!I_I.allFinite() || l.minCoeff() < -tol || l(0) + l(1) < l(2) - tol) {
+  // Principal moments must be > 0 and obey the triangle inequality of a physical body.
+  if (!I_I.allFinite() || l.minCoeff() <= tol || l(0) + l(1) < l(2) - tol) {
     std::ostringstream os;
-    os << "link '" << link.name << "': expected a physical inertia (principal moments >= 0, "
+    os << "link '" << link.name << "': expected a physical inertia (principal moments > 0, "
        << "each <= the sum of the others), found principal moments " << l.transpose();
     fail(source, os.str());
   }
@@ -70,6 +75,40 @@ BodyInertial body_inertial(const urdf::Link& link, const std::string& source) {
   b.p_LC = to_eigen(in.origin.position);
   b.I_C_L = R_LI * I_I * R_LI.transpose();
   return b;
+}
+
+// urdfdom reports through console_bridge and goes on: a `<mass value="nan"/>` is a warning
+// and the link loses its inertial (the feedforward was then 0.8 Nm off, exit 0). Every warning
+// or error it gives while parsing is an error here, with its text.
+class UrdfdomMessages : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) messages += (messages.empty() ? "" : "; ") + text;
+  }
+  std::string messages;
+};
+
+urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::string& source) {
+  static std::mutex mu;  // console_bridge's handler is one global
+  const std::lock_guard<std::mutex> lock(mu);
+  UrdfdomMessages out;
+  console_bridge::OutputHandler* const previous = console_bridge::getOutputHandler();
+  console_bridge::useOutputHandler(&out);
+  urdf::ModelInterfaceSharedPtr urdf;
+  try {
+    urdf = urdf::parseURDF(xml);
+  } catch (...) {
+    console_bridge::useOutputHandler(previous);
+    throw;
+  }
+  console_bridge::useOutputHandler(previous);
+  if (!urdf) {
+    fail(source, "not a valid URDF document" +
+                     (out.messages.empty() ? std::string() : " (urdfdom: " + out.messages + ")"));
+  }
+  if (!out.messages.empty())
+    fail(source, "urdfdom dropped or doubted part of the document: " + out.messages);
+  return urdf;
 }
 
 KDL::RigidBodyInertia to_kdl(const BodyInertial& b) {
@@ -95,11 +134,8 @@ Isometry3d ImuMounting::pose() const {
 
 RobotModel RobotModel::from_urdf_file(const std::string& path, const ImuMounting& imu,
                                       const ChainEnds& ends) {
-  std::ifstream in(path);
-  if (!in) fail(path, "cannot open the URDF file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return from_urdf_string(text.str(), path, imu, ends);
+  // io::ReadError (a std::runtime_error, as fail's) names the path and why.
+  return from_urdf_string(io::read_file(path, io::kMaxTextFile, "URDF file"), path, imu, ends);
 }
 
 RobotModel RobotModel::from_config(const config::RobotConfig& cfg) {
@@ -117,8 +153,7 @@ RobotModel RobotModel::from_config(const config::RobotConfig& cfg) {
 
 RobotModel RobotModel::from_urdf_string(const std::string& xml, const std::string& source,
                                         const ImuMounting& imu, const ChainEnds& ends) {
-  const urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDF(xml);
-  if (!urdf) fail(source, "not a valid URDF document (urdfdom refused it; see its message above)");
+  const urdf::ModelInterfaceSharedPtr urdf = parse_urdf(xml, source);
   if (!urdf->getLink(ends.base_link)) fail(source, "no link '" + ends.base_link + "'");
   urdf::LinkConstSharedPtr link = urdf->getLink(ends.tip_link);
   if (!link) fail(source, "no link '" + ends.tip_link + "'");

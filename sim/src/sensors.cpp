@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "ilcan/io/atomic_file.hpp"
+#include "ilcan/io/read_file.hpp"
 #include "ilcan/sim/plant.hpp"
 
 namespace ilcan::sim {
@@ -93,8 +94,7 @@ void write_tracker_csv(const std::string& path, const std::vector<TrackerSample>
 }
 
 std::vector<TrackerSample> read_tracker_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("tracker CSV '" + path + "': cannot open");
+  std::istringstream in(io::read_file(path, io::kMaxDataFile, "tracker CSV"));
   std::string line;
   const auto strip_cr = [](std::string& l) {
     if (!l.empty() && l.back() == '\r') l.pop_back();

@@ -173,6 +173,38 @@ TEST(RobotConfig, MissingUrdfAndBadNestedValuesAreErrors) {
   EXPECT_NE(error_of(y).find("imu.mounting.rpy: expected a list of 3 numbers"), std::string::npos);
 }
 
+// Issue 15, items 9 and 11: `--config /dev/zero` and `base: /dev/full` read until memory ran
+// out; a missing base did not name the file and line that refer to it.
+TEST(RobotConfig, EndlessOrMissingFilesAreClearErrors) {
+  const auto error_of_file = [](const std::string& path) {
+    try {
+      (void)load_robot_config(path);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    ADD_FAILURE() << "expected a ConfigError for " << path;
+    return std::string();
+  };
+  EXPECT_NE(error_of_file("/dev/zero").find("/dev/zero: more than 16 MiB, the limit of a robot "
+                                            "configuration"),
+            std::string::npos)
+      << error_of_file("/dev/zero");
+  EXPECT_NE(error_of_file("/nonexistent.yaml")
+                .find("/nonexistent.yaml: cannot open the robot configuration: No such file"),
+            std::string::npos);
+  const std::string variant = ::testing::TempDir() + "ilcan_variant.yaml";
+  std::ofstream(variant) << "# a variant\nbase: /dev/full\n";
+  EXPECT_NE(error_of_file(variant).find(variant + ":2: base: /dev/full: more than 16 MiB"),
+            std::string::npos)
+      << error_of_file(variant);
+  std::ofstream(variant) << "base: missing-base.yaml\n";
+  EXPECT_NE(error_of_file(variant).find(variant + ":1: base: " + ::testing::TempDir() +
+                                        "missing-base.yaml: cannot open the base configuration: "
+                                        "No such file or directory"),
+            std::string::npos)
+      << error_of_file(variant);
+}
+
 TEST(RobotConfig, VariantTakesItsBaseAndMovesJointsOntoNewBuses) {
   const std::string dir = std::string(ILCAN_SOURCE_DIR) + "/config/";
   const auto fd = load_robot_config(dir + "fd.yaml");

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <new>
 #include <random>
@@ -722,6 +723,46 @@ TEST(CandumpFile, ErrorsNameTheFile) {
     EXPECT_NE(std::string(e.what()).find("No such file"), std::string::npos) << e.what();
   }
   EXPECT_EQ(read_candump_file("/dev/null").entries.size(), 0U);
+}
+
+// Issue 15, item 9: a 2 GB sparse file was read as a log of 0 frames (exit 0), and /dev/zero
+// with --skip-bad was read forever. Binary data where a line starts is a bad line, and a line
+// without an end after 16 MiB stops the read even with skip_bad.
+TEST(CandumpFile, BinaryDataAndEndlessLinesAreErrors) {
+  const std::string path = temp_path("sparse");
+  write_file(path, "");
+  std::filesystem::resize_file(path, std::uintmax_t{2} << 30);  // 2 GiB of holes: NUL bytes
+  try {
+    (void)read_candump_file(path);
+    FAIL() << "a sparse file read as a log";
+  } catch (const CandumpError& e) {
+    EXPECT_EQ(e.line(), 1U);
+    EXPECT_NE(std::string(e.what()).find("not binary data but found '\\x00\\x00"),
+              std::string::npos)
+        << e.what();
+  }
+  std::remove(path.c_str());
+  ReadOptions skip;
+  skip.skip_bad = true;
+  for (const char* dev : {"/dev/zero", path.c_str()}) {
+    if (dev == path) write_file(path, "(1600000000.000001) can0 123#01\n" + std::string(17 << 20, 'x'));
+    try {
+      (void)read_candump_file(dev, skip);
+      FAIL() << dev << ": read to its end";
+    } catch (const CandumpError& e) {
+      EXPECT_NE(std::string(e.what()).find("a line longer than 16 MiB without a line end: not a "
+                                           "candump log"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  std::remove(path.c_str());
+  // A stray binary byte inside a log is one bad line that --skip-bad can skip.
+  const CandumpLog log = parse_candump(
+      "(1600000000.000001) can0 123#01\n\x01garbage\n(1600000000.000002) can0 124#02\n", "x.log",
+      skip);
+  EXPECT_EQ(log.entries.size(), 2U);
+  EXPECT_EQ(log.bad_lines, 1U);
 }
 
 TEST(CandumpFile, ReadsAPipe) {

@@ -164,8 +164,44 @@ TEST(RobotModel, RefusesWhatIsNotAUsableChain) {
     (void)RobotModel::from_urdf_file("/nonexistent/robot.urdf");
     ADD_FAILURE();
   } catch (const std::runtime_error& e) {
-    EXPECT_STREQ(e.what(), "/nonexistent/robot.urdf: cannot open the URDF file");
+    EXPECT_STREQ(e.what(),
+                 "/nonexistent/robot.urdf: cannot open the URDF file: No such file or directory");
   }
+}
+
+// Issue 15, item 7: urdfdom warns about `<mass value="nan"/>` and drops the link's inertial;
+// that went on with a massless link (feedforward 0.8 Nm off) and exit 0. Every urdfdom warning
+// is an error now, and an <inertial> that is all zeros is not a body.
+TEST(RobotModel, AnInertialUrdfdomDropsOrAZeroOneIsAnError) {
+  const std::string good = testing::urdf_of(testing::synthetic_arm());
+  const ChainEnds ends{"base", "tool"};
+  EXPECT_NO_THROW((void)RobotModel::from_urdf_string(good, "robot.urdf", {}, ends));
+  const auto mass_at = good.find("<mass value=\"");
+  ASSERT_NE(mass_at, std::string::npos);
+  const auto mass_end = good.find('"', mass_at + 13);
+  const auto with_mass = [&](const std::string& v) {
+    std::string x = good;
+    x.replace(mass_at + 13, mass_end - (mass_at + 13), v);
+    return x;
+  };
+  for (const char* v : {"nan", "inf", "12kg"}) {
+    const std::string e = error_of(with_mass(v), ends);
+    EXPECT_NE(e.find("robot.urdf: "), std::string::npos) << v << ": " << e;
+    EXPECT_NE(e.find("urdfdom"), std::string::npos) << v << ": " << e;
+  }
+  EXPECT_NE(error_of(with_mass("0"), ends).find("link 'a1': expected a finite mass > 0 kg"),
+            std::string::npos)
+      << error_of(with_mass("0"), ends);
+  EXPECT_NE(error_of(with_mass("-3"), ends).find("expected a finite mass > 0 kg"), std::string::npos);
+  // A mass with a zero inertia: a point is no link of a robot.
+  std::string zero_inertia = good;
+  const auto in_at = zero_inertia.find("<inertia ");
+  zero_inertia.replace(in_at, zero_inertia.find("/>", in_at) - in_at,
+                       "<inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0\" iyz=\"0\" izz=\"0\"");
+  EXPECT_NE(error_of(zero_inertia, ends).find("link 'a1': expected a physical inertia (principal "
+                                              "moments > 0"),
+            std::string::npos)
+      << error_of(zero_inertia, ends);
 }
 
 }  // namespace

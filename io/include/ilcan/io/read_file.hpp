@@ -1,0 +1,32 @@
+// Reading an input file whole, with a size limit: `--config /dev/zero` or a multi-GB file given
+// by mistake is a clear error after at most `max_bytes`, not a read until memory runs out.
+#pragma once
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace ilcan::io {
+
+inline constexpr std::size_t kMiB = std::size_t{1} << 20;
+//! Limit of a hand-written text input: configuration, trajectory, URDF, learn state.
+inline constexpr std::size_t kMaxTextFile = 16 * kMiB;
+//! Limit of a data input read whole: tables (≈ 9 min of learned 6-joint tables at 1 kHz, ≈ 500
+//! bytes a sample), tracker CSV (≈ 1.5 h at 1 kHz).
+inline constexpr std::size_t kMaxDataFile = 256 * kMiB;
+
+//! A file that cannot be read, or is larger than its limit. what(): "<path>: <why>", e.g.
+//! "robot.yaml: cannot open the robot configuration: No such file or directory" or
+//! "/dev/zero: more than 16 MiB, the limit of a robot configuration (is it the right file?)".
+class ReadError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+//! The whole of `path` (a regular file, pipe or device), at most `max_bytes`; `what` names the
+//! kind of file in messages ("robot configuration"). @throws ReadError.
+[[nodiscard]] std::string read_file(const std::string& path, std::size_t max_bytes,
+                                    std::string_view what);
+
+}  // namespace ilcan::io
