@@ -1,5 +1,7 @@
 // ilcan — the offline tool: traces, bus budgets (and, as they land: sim, learn, experiment).
 #include <cstdio>
+#include <cstring>
+#include <cerrno>
 #include <exception>
 #include <iostream>
 
@@ -30,8 +32,12 @@ int main(int argc, char** argv) {
   // What a command printed must have reached its destination: a full disk or a closed pipe on
   // stdout is an error, not a silent exit 0 (`ilcan trace stats F > /dev/full`).
   std::cout.flush();
-  if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout) {
-    std::cerr << "ilcan: writing to standard output failed (disk full or pipe closed?)\n";
+  errno = 0;
+  const bool flushed = std::fflush(stdout) == 0;
+  const int err = errno;
+  if (!flushed || std::ferror(stdout) || !std::cout) {
+    std::cerr << "ilcan: writing to standard output failed: "
+              << (err != 0 ? std::strerror(err) : "disk full or pipe closed?") << '\n';
     return 1;
   }
   return 0;

@@ -1,6 +1,8 @@
 // ilcan trace stats|cat FILE — look into a candump trace.
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
+#include <cerrno>
 #include <string>
 
 #include "commands.hpp"
@@ -96,9 +98,12 @@ void cat_log(const TraceOptions& o) {
   const drivers::CandumpLog log = read_log(o);
   const std::string text = drivers::format_candump(log);
   if (o.out.empty()) {
+    errno = 0;
     if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() ||
-        std::fflush(stdout) != 0)
-      throw UserError("writing the log to standard output failed (disk full or pipe closed?)");
+        std::fflush(stdout) != 0) {
+      throw UserError(std::string("writing the log to standard output failed: ") +
+                      (errno != 0 ? std::strerror(errno) : "disk full or pipe closed?"));
+    }
     return;
   }
   // Atomically: killed mid-write or on a full disk, the old file at -o is still whole.

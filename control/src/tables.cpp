@@ -18,6 +18,9 @@ namespace {
 
 constexpr std::string_view kMagic = "# ilcan tables";
 constexpr std::uint64_t kMaxSamples = 100'000'000;  // 28 h at 1 kHz: a sanity bound only
+// |τ_nl| beyond twice the torque limit: τ_ff = F2·q̄ + τ_nl could stay within the limit only
+// if F2·q̄ cancelled more than a whole limit's worth of it. A sanity bound, not physics.
+constexpr double kMaxTorqueUpdate = 2.0;
 
 std::string join_lines(const std::vector<std::string>& v) {
   std::string s;
@@ -529,6 +532,21 @@ void check_tables(const Tables& t, const config::RobotConfig& cfg) {
         p.add(where(src, line_of(j)) + "sample " + std::to_string(j) + ", joint '" + jc.name +
               "' (tauff_Nm_" + id + "): expected a feedforward torque within +-" + num(tmax) +
               " Nm (torque_Nm of the joint), found " + num(tau));
+      }
+      // The learned columns are not played, but the next learn step starts from them: a value
+      // no table could need is a damaged file (1e300 passed ilcan-rt and would pass to T_k+2).
+      const double rq = t.r_q_rad[j * n + i];
+      const double taunl = t.tau_nl_Nm[j * n + i];
+      if (std::isfinite(rq) && std::fabs(rq) > hi - lo) {
+        p.add(where(src, line_of(j)) + "sample " + std::to_string(j) + ", joint '" + jc.name +
+              "' (rq_rad_" + id + "): expected a reference update within +-" + lim(hi - lo) +
+              " rad (the joint's motor-side position range), found " + num(rq));
+      }
+      if (std::isfinite(taunl) && std::fabs(taunl) > kMaxTorqueUpdate * tmax) {
+        p.add(where(src, line_of(j)) + "sample " + std::to_string(j) + ", joint '" + jc.name +
+              "' (taunl_Nm_" + id + "): expected a torque update within +-" +
+              num(kMaxTorqueUpdate * tmax) + " Nm (twice torque_Nm of the joint), found " +
+              num(taunl));
       }
     }
   }

@@ -371,6 +371,27 @@ TEST(Tables, FeedforwardMustStayWithinTheTorqueLimit) {
   }
 }
 
+// Issue 15, item 11: 1e300 in the learned columns passed ilcan-rt (they are not played, but
+// the next learn step starts from them).
+TEST(Tables, LearnedColumnsMustStayWithinSanityBounds) {
+  Tables t = random_tables(6, 10);
+  EXPECT_NO_THROW(control::check_tables(t, default_config()));
+  t.tau_nl_Nm[t.at(3, 5)] = 3.0;  // j6 torque limit 1.5 Nm: twice it is inclusive
+  EXPECT_NO_THROW(control::check_tables(t, default_config()));
+  t.tau_nl_Nm[t.at(3, 5)] = 1e300;
+  t.r_q_rad[t.at(4, 0)] = -1e300;
+  try {
+    control::check_tables(t, default_config());
+    FAIL();
+  } catch (const TablesError& e) {
+    EXPECT_PROBLEM(std::string(e.what()),
+                   "tables: sample 3, joint 'j6' (taunl_Nm_6): expected a torque update within "
+                   "+-3 Nm (twice torque_Nm of the joint), found 1e+300");
+    EXPECT_PROBLEM(std::string(e.what()), "tables: sample 4, joint 'j1' (rq_rad_1): expected a "
+                                          "reference update within +-");
+  }
+}
+
 TEST(Tables, LoadNamesTheFileAndLineOfALimitViolation) {
   TempDir dir;
   Tables t = random_tables(8, 20);

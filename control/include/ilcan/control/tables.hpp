@@ -47,7 +47,9 @@
 //   the same double, so a round trip is exact. No blank line inside the data; blank lines at
 //   the end of the file are ignored.
 // Against a robot configuration, every qref must lie within the joint's load-side position
-// limits times its gear ratio (motor side) and every |tauff| within its torque limit.
+// limits times its gear ratio (motor side) and every |tauff| within its torque limit; every
+// |rq| within the width of that motor-side range and every |taunl| within twice the torque
+// limit (sanity bounds: the next learn step starts from them).
 #pragma once
 
 #include <cstddef>
