@@ -133,6 +133,11 @@ void add_study_commands(CLI::App& app) {
   struct EstArgs {
     std::string config = "config/default.yaml", trace, tables, trajectory, out, tracker, bus;
     std::uint32_t time_scale = 1;
+    int em_iterations = estimation::EmOptions{}.max_iterations;
+    double em_tol = estimation::EmOptions{}.tolerance_per_sample;
+    std::string coulomb_sign = "smoothed";
+    std::string gyro = "default";
+    bool paper = false;
   };
   auto ea = std::make_shared<EstArgs>();
   est->add_option("--config", ea->config, "Robot configuration (YAML)")->capture_default_str();
@@ -147,6 +152,26 @@ void add_study_commands(CLI::App& app) {
                   "Interface names of the configured buses in the trace, in order (vcan0,vcan1,...)");
   est->add_option("--out", ea->out, "Estimate CSV to write")->required();
   add_time_scale(est, ea->time_scale);
+  est->add_option("--em-iterations", ea->em_iterations,
+                  "EM iterations at most per joint (eq. 43); 0 runs the KKF at its start values")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000));
+  est->add_option("--em-tol", ea->em_tol,
+                  "EM stops when an iteration gains less log-likelihood than this per sample")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  est->add_option("--coulomb-sign", ea->coulomb_sign,
+                  "sgn of eq. (35)'s Coulomb term: smoothed (the feedforward's) or exact (the "
+                  "paper's)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"smoothed", "exact"}));
+  est->add_option("--gyro", ea->gyro,
+                  "the gyroscope in the estimator: on, off, or default")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_flag("--paper", ea->paper,
+                "the paper's eq. (35)-(43) literally: exact sgn, desired motor acceleration, "
+                "accelerometer only, no fits, white-noise KKF with EM on x1, P1, Q, R");
   est->callback([ea] {
     no_output_over_input("--out", ea->out,
                          {{"--trace", ea->trace}, {"--tables", ea->tables}, {"--config", ea->config},
@@ -158,6 +183,12 @@ void add_study_commands(CLI::App& app) {
     study::AnalysisOptions ao;
     ao.bus_interfaces = split(ea->bus);
     ao.time_scale = ea->time_scale;
+    estimation::EstimatorOptions& eo = ao.estimator;
+    if (ea->paper) eo = estimation::paper_estimator_options();
+    eo.em.max_iterations = ea->em_iterations;
+    eo.em.tolerance_per_sample = ea->em_tol;
+    if (ea->coulomb_sign == "exact") eo.rough.coulomb_sign = estimation::CoulombSign::kExact;
+    if (ea->gyro != "default") eo.idk.use_gyroscope = ea->gyro == "on";
     const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
     estimation::write_estimate_csv(ea->out, ra.estimate);
     std::cout << estimation::summary(ra.estimate);

@@ -26,12 +26,13 @@ void append(std::string& line, double v) {
 void write_estimate_csv(const std::string& path, const EstimatorResult& r) {
   const Eigen::Index n = r.q_l.cols();
   if (r.qd_l.cols() != n || r.qdd_l.cols() != n || r.p_WE.cols() != n ||
-      r.p_WE_rough.cols() != n) {
+      r.p_WE_rough.cols() != n || r.q_l_rough.cols() != n) {
     throw std::invalid_argument("write_estimate_csv: " + path + ": q_l has " + std::to_string(n) +
                                 " samples but qd_l " + std::to_string(r.qd_l.cols()) +
                                 ", qdd_l " + std::to_string(r.qdd_l.cols()) + ", p_WE " +
                                 std::to_string(r.p_WE.cols()) + ", p_WE_rough " +
-                                std::to_string(r.p_WE_rough.cols()) + "; expected equal");
+                                std::to_string(r.p_WE_rough.cols()) + ", q_l_rough " +
+                                std::to_string(r.q_l_rough.cols()) + "; expected equal");
   }
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "w");
@@ -43,7 +44,9 @@ void write_estimate_csv(const std::string& path, const EstimatorResult& r) {
   for (const char* name : {"q_l_", "qd_l_", "qdd_l_"}) {
     for (int i = 1; i <= model::kJoints; ++i) line += "," + std::string(name) + std::to_string(i);
   }
-  line += ",p_WE_x,p_WE_y,p_WE_z,p_WE_rough_x,p_WE_rough_y,p_WE_rough_z\n";
+  line += ",p_WE_x,p_WE_y,p_WE_z,p_WE_rough_x,p_WE_rough_y,p_WE_rough_z";
+  for (int i = 1; i <= model::kJoints; ++i) line += ",q_l_rough_" + std::to_string(i);
+  line += '\n';
   bool ok = std::fputs(line.c_str(), f) >= 0;
   for (Eigen::Index j = 0; ok && j < n; ++j) {
     line.clear();
@@ -59,6 +62,10 @@ void write_estimate_csv(const std::string& path, const EstimatorResult& r) {
         line += ',';
         append(line, (*p)(a, j));
       }
+    }
+    for (int i = 0; i < model::kJoints; ++i) {
+      line += ',';
+      append(line, r.q_l_rough(i, j));
     }
     line += '\n';
     ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();

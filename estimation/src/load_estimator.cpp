@@ -168,6 +168,20 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
 
 }  // namespace
 
+EstimatorOptions paper_estimator_options() {
+  EstimatorOptions o;
+  o.rough.motor_acceleration = MotorAcceleration::kDesired;
+  o.rough.coulomb_sign = CoulombSign::kExact;
+  o.idk.literal_increment = true;
+  o.idk.use_gyroscope = false;
+  o.remove_input_bias = false;
+  o.fit_compliance = false;
+  o.fit_accel_bias = false;
+  o.fit_gyro_bias = false;
+  o.select_idk_per_joint = false;
+  return o;
+}
+
 void validate_input(const EstimatorInput& in) {
   if (!(in.period_s > 0) || !std::isfinite(in.period_s)) {
     throw std::invalid_argument("estimate_load_states: period " + std::to_string(in.period_s) +

@@ -84,10 +84,11 @@ Eigen::VectorXd rough_load_position(const model::ElasticJoint& joint, double per
   // v_k = N τ_e(k): the load-side joint torque implied by the motor-side balance of (3a).
   Eigen::VectorXd v(n);
   for (Eigen::Index k = 0; k < n; ++k) {
+    const double sign = options.coulomb_sign == CoulombSign::kSmoothed
+                            ? joint.motor_coulomb_sign(qd_m(k))
+                            : sgn_deadband(qd_m(k), options.coulomb_velocity_threshold_rad_s);
     const double tau_e = tau_m(k) - joint.motor_inertia * qdd_md(k) -
-                         joint.motor_damping * qd_m(k) -
-                         joint.motor_coulomb *
-                             sgn_deadband(qd_m(k), options.coulomb_velocity_threshold_rad_s);
+                         joint.motor_damping * qd_m(k) - joint.motor_coulomb * sign;
     v(k) = N * tau_e;
   }
   // z = (D s + K)⁻¹ v, exact for piecewise-linear v.

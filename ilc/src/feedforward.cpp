@@ -37,16 +37,6 @@ model::Polynomial b_poly(const ElasticJoint& j) {
   return {j.load_inertia, j.joint_damping + j.load_damping, j.stiffness};
 }
 
-//! Load-side speed over which the Coulomb terms of eq. (9)-(12) change sign [rad/s]. An exact
-//! sgn(q̇) flips from sample to sample where a joint barely moves (IK round-off in q̇ ≈ 1e-10):
-//! 386 flips in the square's 1294 samples on joint 1, each a step of 2·N·F_lc/K_J in the motor
-//! reference (0.07 rad) that the PID's derivative turned into 6 Nm torque spikes (the
-//! "200-300 Hz chatter"). tanh(q̇/v_s) is the friction shape of the simulated plant too.
-constexpr double kCoulombSpeed_rad_s = 1.0e-2;
-
-//! Smoothed sign of a load-side speed [rad/s]; a motor-side speed passes v_s = N·kCoulombSpeed.
-double smooth_sgn(double v, double v_s) { return std::tanh(v / v_s); }
-
 void check_period(const config::RobotConfig& cfg, double period_s) {
   const double configured = static_cast<double>(cfg.control_period_us) * 1e-6;
   if (!(std::abs(period_s - configured) <= 1e-9)) {
@@ -195,13 +185,12 @@ InitialUpdates initial_updates(const config::RobotConfig& cfg, const model::Robo
     const model::JointVector rigid = model::inverse_dynamics(robot, ws, q, qd, qdd);
     for (int i = 0; i < kJoints; ++i) {
       const ElasticJoint& j = joints[static_cast<std::size_t>(i)];
-      const double tau_ld = rigid(i) + j.load_damping * qd(i) + j.load_coulomb * smooth_sgn(qd(i), kCoulombSpeed_rad_s);
+      const double tau_ld = rigid(i) + j.load_damping * qd(i) + j.load_coulomb * j.load_coulomb_sign(qd(i));
       u.tau_ld(i, c) = tau_ld;                                                      // (11)
       u.r_q(i, c) = j.gear_ratio / j.stiffness *
                     (tau_ld - j.load_inertia * qdd(i) - j.load_damping * qd(i));    // (9)
       const double tau_md = j.motor_inertia * ff.qdd_md(i, c) + j.motor_damping * ff.qd_md(i, c) +
-                            j.motor_coulomb *
-                                smooth_sgn(ff.qd_md(i, c), j.gear_ratio * kCoulombSpeed_rad_s);  // (12)
+                            j.motor_coulomb * j.motor_coulomb_sign(ff.qd_md(i, c));  // (12)
       u.tau_ff(i, c) = tau_md + tau_ld / j.gear_ratio;                              // (13)
     }
   }

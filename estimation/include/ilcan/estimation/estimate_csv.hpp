@@ -2,7 +2,8 @@
 //
 // One header line, then one line per sample:
 //   t_s, q_l_1..6 [rad], qd_l_1..6 [rad/s], qdd_l_1..6 [rad/s²],
-//   p_WE_x, p_WE_y, p_WE_z [m], p_WE_rough_x, p_WE_rough_y, p_WE_rough_z [m]
+//   p_WE_x, p_WE_y, p_WE_z [m], p_WE_rough_x, p_WE_rough_y, p_WE_rough_z [m],
+//   q_l_rough_1..6 [rad] (eq. 35, the motor-only estimate)
 // Numbers are written in the shortest form that reads back to the same double.
 #pragma once
 

@@ -116,6 +116,12 @@ struct EstimatorOptions {
   bool select_idk_per_joint = false;
 };
 
+//! The paper's eq. (35)–(43) literally: exact sgn and desired motor acceleration in eq. (35),
+//! accelerometer-only IDK with the literal increment, no input, compliance or bias fits, no
+//! IMU calibration or latency compensation, the white-noise KKF of eq. (42) with EM on x̂_1,
+//! P_1, Q and R.
+[[nodiscard]] EstimatorOptions paper_estimator_options();
+
 //! EM fit of one joint's KKF.
 struct JointFit {
   int em_iterations = 0;                //!< M-steps done [-]

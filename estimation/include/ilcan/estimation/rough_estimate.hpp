@@ -29,6 +29,13 @@
 // second difference (q_m(k+1) − 2 q_m(k) + q_m(k−1))/Δt² is the mean of the accelerations of
 // the intervals k−1 and k, so τ_m(k−1) and τ_m(k) are averaged to match it.
 // RoughEstimateOptions::motor_acceleration = kDesired gives the paper's eq. (35) literally.
+// Friction (DEVIATION from the literal sgn, RoughEstimateOptions::coulomb_sign): the Coulomb
+// term uses the nominal model's smoothed sign ElasticJoint::motor_coulomb_sign (tanh over
+// N·0.01 rad/s, model/elastic_joint.hpp), the very function the feedforward of eq. (12) uses;
+// the plant's friction has that shape too. With the exact sgn the rough estimate of a joint that
+// moves slowly jumps by 2 N F̂_mc/K̂_J at every sign change of the noisy q̇_m: joint 6's rough
+// error was 4.75 mrad rms where |q̇_m| < 0.5 rad/s against 0.30 mrad elsewhere (issue 19).
+// CoulombSign::kExact is the paper's sgn.
 // q̇_m and q̂̇_l^o are backward Euler differences (x_k − x_{k−1})/Δt, the first sample taking
 // the value of the second.
 #pragma once
@@ -49,11 +56,18 @@ enum class MotorAcceleration {
   kDesired,   //!< the paper: q̈_md as given, τ_m(k) as given
 };
 
+//! Which sgn(q̇_m) the Coulomb term of eq. (35) uses (see the file comment, "Friction").
+enum class CoulombSign {
+  kSmoothed,  //!< ElasticJoint::motor_coulomb_sign, the one the feedforward (eq. 12) uses
+  kExact,     //!< the paper's sgn, 0 within coulomb_velocity_threshold_rad_s
+};
+
 //! Options of eq. (35).
 struct RoughEstimateOptions {
   MotorAcceleration motor_acceleration = MotorAcceleration::kMeasured;
-  //! sgn(q̇_m) is taken as 0 while |q̇_m| is below this (the Euler-differenced encoder signal
-  //! chatters at rest) [rad/s], motor side.
+  CoulombSign coulomb_sign = CoulombSign::kSmoothed;
+  //! With CoulombSign::kExact: sgn(q̇_m) is taken as 0 while |q̇_m| is below this (the
+  //! Euler-differenced encoder signal chatters at rest) [rad/s], motor side.
   double coulomb_velocity_threshold_rad_s = 0.0;
 };
 

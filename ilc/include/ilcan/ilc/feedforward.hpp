@@ -33,7 +33,7 @@
 // Reading of eq. (10): the paper's "τ_ln,0 = τ_ff,0 − τ̂_ln,0" is taken as the learned update
 // τ_nl,0 being the total nominal torque (13) minus what F2 already delivers for q̄_md,0
 // (eq. 8's τ_ln = F2 q̄_md). Then the played feedforward F2 q̄_md,0 + τ_nl,0 is exactly the
-// total nominal torque τ_ff,0 of eq. (13), whatever F2 does with r_q,0. sgn is smoothed: tanh(q̇/0.01 rad/s) (load side; motor side N·0.01), see feedforward.cpp.
+// total nominal torque τ_ff,0 of eq. (13), whatever F2 does with r_q,0. sgn is smoothed: ElasticJoint::load_coulomb_sign / motor_coulomb_sign (model/elastic_joint.hpp), shared with eq. (35).
 #pragma once
 
 #include <array>

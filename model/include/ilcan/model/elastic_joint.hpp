@@ -19,12 +19,26 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/model/transfer_function.hpp"
 #include "ilcan/model/types.hpp"
 
 namespace ilcan::model {
+
+//! Load-side speed v_s over which the Coulomb friction changes sign in the nominal model
+//! [rad/s] (motor side: N·v_s). The one smoothed sign of the nominal model: the feedforward of
+//! eq. (9)-(12) and the rough estimate of eq. (35) both use it (an exact sgn in eq. 35 against
+//! a smoothed one in the feedforward and the plant put joint 6's rough error at 4.75 mrad where
+//! |q̇_m| < 0.5 rad/s, issue 19). An exact sgn(q̇) also flips from sample to sample where a joint
+//! barely moves (IK round-off in q̇ ≈ 1e-10: 386 flips in the square's 1294 samples on joint 1),
+//! each a step the PID's derivative turned into a 6 Nm torque spike. The simulated plant's
+//! friction has the same shape and speed (sim/plant.hpp, friction_velocity_rad_s).
+inline constexpr double kCoulombSpeed_rad_s = 1.0e-2;
+
+//! The smoothed sign tanh(v/v_s) of the nominal friction model [-].
+[[nodiscard]] inline double smooth_sign(double v, double v_s) noexcept { return std::tanh(v / v_s); }
 
 //! Nominal parameters of one elastic joint (eq. 1/3).
 struct ElasticJoint {
@@ -51,6 +65,14 @@ struct ElasticJoint {
   [[nodiscard]] double rigid_inertia_motor_side() const noexcept;
   //! Viscous damping of the rigid body, seen from the motor: D_m + D_l/N² [Nm s/rad].
   [[nodiscard]] double rigid_damping_motor_side() const noexcept;
+  //! sgn of the load-side Coulomb term F_lc sgn(q̇_l), smoothed: tanh(q̇_l/v_s) [-].
+  [[nodiscard]] double load_coulomb_sign(double qd_l) const noexcept {
+    return smooth_sign(qd_l, kCoulombSpeed_rad_s);
+  }
+  //! sgn of the motor-side Coulomb term F_mc sgn(q̇_m), smoothed: tanh(q̇_m/(N v_s)) [-].
+  [[nodiscard]] double motor_coulomb_sign(double qd_m) const noexcept {
+    return smooth_sign(qd_m, gear_ratio * kCoulombSpeed_rad_s);
+  }
 };
 
 //! The joints of a configuration, in order. @throws std::invalid_argument when it does not
