@@ -2,6 +2,7 @@
 // line (study/, ilc/, estimation/ do the work; this file only parses, prints and writes).
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -189,6 +190,10 @@ void add_study_commands(CLI::App& app) {
     eo.em.tolerance_per_sample = ea->em_tol;
     if (ea->coulomb_sign == "exact") eo.rough.coulomb_sign = estimation::CoulombSign::kExact;
     if (ea->gyro != "default") eo.idk.use_gyroscope = ea->gyro == "on";
+    if (const char* e = std::getenv("ILCAN_DEV_QFORM")) if (*e == '1') eo.em.q_form = estimation::EmOptions::QForm::kScaledShape;
+    if (const char* e = std::getenv("ILCAN_DEV_FIXR")) if (*e == '1') eo.em.estimate_R = false;
+    if (const char* e = std::getenv("ILCAN_DEV_WHITE")) if (*e == '1') eo.kkf_model = estimation::KkfModel::kWhite;
+    if (const char* e = std::getenv("ILCAN_DEV_TAU")) eo.error_time_s = std::atof(e);
     const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
     estimation::write_estimate_csv(ea->out, ra.estimate);
     std::cout << estimation::summary(ra.estimate);

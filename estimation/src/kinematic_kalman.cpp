@@ -2,6 +2,7 @@
 #include "ilcan/estimation/kinematic_kalman.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -142,6 +143,24 @@ KalmanParams em_m_step(const KalmanModel& model, const SmootherOutput& s, const 
   return p;
 }
 
+KalmanParams em_m_step(const KalmanModel& model, const SmootherOutput& s, const double* y,
+                       const double* u, std::size_t T, const KalmanParams& current,
+                       const EmOptions& options) {
+  KalmanParams p = em_m_step(model, s, y, u, T, options.min_variance);
+  if (options.q_form == EmOptions::QForm::kScaledShape) {
+    const Matrix2d G = options.q_shape;
+    const double sigma2 = 0.5 * (G.inverse() * p.Q).trace();
+    p.Q = std::max(sigma2, options.min_variance) * G;
+  }
+  if (!options.estimate_Q) p.Q = current.Q;
+  if (!options.estimate_R) p.R = current.R;
+  if (!options.estimate_x1) {
+    p.x1 = current.x1;
+    p.P1 = current.P1;
+  }
+  return p;
+}
+
 EmFit fit_em(const KalmanModel& model, const KalmanParams& initial, const double* y,
              const double* u, std::size_t T, const EmOptions& options) {
   if (options.max_iterations < 0) {
@@ -155,7 +174,7 @@ EmFit fit_em(const KalmanModel& model, const KalmanParams& initial, const double
   kalman_smooth(model, fit.params, y, u, T, fit.smoother);
   fit.log_likelihood.push_back(fit.smoother.log_likelihood);
   while (fit.iterations < options.max_iterations) {
-    const KalmanParams next = em_m_step(model, fit.smoother, y, u, T, options.min_variance);
+    const KalmanParams next = em_m_step(model, fit.smoother, y, u, T, fit.params, options);
     fit.params = next;
     kalman_smooth(model, fit.params, y, u, T, fit.smoother);
     ++fit.iterations;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -179,6 +180,7 @@ EstimatorOptions paper_estimator_options() {
   o.fit_accel_bias = false;
   o.fit_gyro_bias = false;
   o.select_idk_per_joint = false;
+  o.kkf_model = KkfModel::kWhite;
   return o;
 }
 
@@ -258,6 +260,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   const Matrix2d BBt = kkf.B * kkf.B.transpose();
   start.Q = s.acceleration_std_rad_s2 * s.acceleration_std_rad_s2 *
             (BBt + 1e-3 * Eigen::Vector2d(BBt.diagonal()).asDiagonal().toDenseMatrix());
+  const Matrix2d q_shape = start.Q / (s.acceleration_std_rad_s2 * s.acceleration_std_rad_s2);
   start.P1 = Eigen::Vector2d(s.position_std_rad * s.position_std_rad,
                              s.velocity_std_rad_s * s.velocity_std_rad_s)
                  .asDiagonal();
@@ -284,6 +287,9 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   r.gyro_bias_S = fit_main.gyro_bias_S;
   r.qdd_l.resize(model::kJoints, n);
   r.qd_l_idk.resize(model::kJoints, n);
+  std::size_t rest_samples = 0;  // leading samples with no desired motion
+  while (rest_samples < T && input.qdd_md.col(static_cast<Eigen::Index>(rest_samples)).isZero(0.0))
+    ++rest_samples;
   for (int i = 0; i < model::kJoints; ++i) {
     const auto ui = static_cast<std::size_t>(i);
     const bool take_other = select && fit_other.residual_rms[ui] < fit_main.residual_rms[ui];
@@ -311,28 +317,81 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     r.q_l_measurement.row(i) = y.transpose();
     KalmanParams p0 = start;
     p0.x1 << y(0), idk_i.qd_l(i, 0) + qd0_correction;
-    const EmFit fit = fit_em(kkf, p0, y.data(), u.data(), T, options.em);
+    EmOptions em_known = options.em;
+    if (options.kkf_model == KkfModel::kKnownSources) {
+      // Q: the input's noise while the robot rests (u should be 0 there), as acceleration
+      // noise σ_u² G; R: the rms residual of the input/compliance fit (how far y and the double
+      // integral of u disagree once the fitted terms are out).
+      if (rest_samples >= 20) {
+        const double su2 = u.segment(5, static_cast<Eigen::Index>(rest_samples) - 10).squaredNorm() /
+                           static_cast<double>(rest_samples - 10);
+        if (su2 > 0) p0.Q = su2 * q_shape;
+      }
+      if (any_fit && in_fit.residual_rms[ui] > 0) p0.R = in_fit.residual_rms[ui] * in_fit.residual_rms[ui];
+      em_known.estimate_Q = std::getenv("ILCAN_DEV_EQ") != nullptr;
+      if (em_known.estimate_Q) em_known.q_form = EmOptions::QForm::kScaledShape;
+      em_known.estimate_R = std::getenv("ILCAN_DEV_ER") != nullptr;
+    }
     JointFit& jf = r.fit[static_cast<std::size_t>(i)];
-    jf.em_iterations = fit.iterations;
-    jf.converged = fit.converged;
-    jf.log_likelihood = fit.log_likelihood.back();
-    jf.log_likelihood_history = fit.log_likelihood;
-    jf.Q = fit.params.Q;
-    jf.R = fit.params.R;
-    jf.x1 = fit.params.x1;
-    jf.P1 = fit.params.P1;
+    if (options.kkf_model == KkfModel::kColouredError) {
+      const ColouredModel cm = coloured_model(dt, options.error_time_s);
+      const double phi = cm.A(2, 2);
+      ColouredParams c0;
+      c0.x1 << y(0), idk_i.qd_l(i, 0) + qd0_correction, 0.0;
+      c0.P1 = Eigen::Vector3d(s.position_std_rad * s.position_std_rad,
+                              s.velocity_std_rad_s * s.velocity_std_rad_s,
+                              s.measurement_std_rad * s.measurement_std_rad)
+                  .asDiagonal();
+      c0.sigma_a2 = s.acceleration_std_rad_s2 * s.acceleration_std_rad_s2;
+      c0.sigma_e2 = s.measurement_std_rad * s.measurement_std_rad * (1.0 - phi * phi);
+      c0.R = 1e-2 * s.measurement_std_rad * s.measurement_std_rad;
+      ColouredEmOptions ce;
+      ce.max_iterations = options.em.max_iterations;
+      ce.tolerance_per_sample = options.em.tolerance_per_sample;
+      ce.min_variance = options.em.min_variance;
+      const ColouredFit fit = fit_coloured_em(cm, c0, y.data(), u.data(), T, ce);
+      jf.em_iterations = fit.iterations;
+      jf.converged = fit.converged;
+      jf.log_likelihood = fit.log_likelihood.back();
+      jf.log_likelihood_history = fit.log_likelihood;
+      jf.Q = fit.params.sigma_a2 * cm.G;
+      jf.R = fit.params.R;
+      jf.x1 = fit.params.x1.head<2>();
+      jf.P1 = fit.params.P1.topLeftCorner<2, 2>();
+      jf.acceleration_noise_std = std::sqrt(fit.params.sigma_a2);
+      jf.coloured_error_std_rad = std::sqrt(fit.params.sigma_e2 / (1.0 - phi * phi));
+      jf.error_time_s = options.error_time_s;
+      for (std::size_t t = 0; t < T; ++t) {
+        const auto j = static_cast<Eigen::Index>(t);
+        r.q_l(i, j) = fit.smoother.x_smooth[t](0);
+        r.qd_l(i, j) = fit.smoother.x_smooth[t](1);
+        r.q_l_std(i, j) = std::sqrt(std::max(fit.smoother.P_smooth[t](0, 0), 0.0));
+      }
+    } else {
+      EmOptions em = em_known;
+      if (em.q_form == EmOptions::QForm::kScaledShape) em.q_shape = q_shape;
+      const EmFit fit = fit_em(kkf, p0, y.data(), u.data(), T, em);
+      jf.em_iterations = fit.iterations;
+      jf.converged = fit.converged;
+      jf.log_likelihood = fit.log_likelihood.back();
+      jf.log_likelihood_history = fit.log_likelihood;
+      jf.Q = fit.params.Q;
+      jf.R = fit.params.R;
+      jf.x1 = fit.params.x1;
+      jf.P1 = fit.params.P1;
+      for (std::size_t t = 0; t < T; ++t) {
+        const auto j = static_cast<Eigen::Index>(t);
+        r.q_l(i, j) = fit.smoother.x_smooth[t](0);
+        r.qd_l(i, j) = fit.smoother.x_smooth[t](1);
+        r.q_l_std(i, j) = std::sqrt(std::max(fit.smoother.P_smooth[t](0, 0), 0.0));
+      }
+    }
     jf.input_bias = bias;
     jf.compliance_correction = in_fit.theta[ui];
     jf.compliance_rejected = in_fit.theta_rejected[ui];
     jf.fit_residual_rad = in_fit.residual_rms[ui];
     jf.gyro_idk = take_other ? !idk_options.use_gyroscope : idk_options.use_gyroscope;
     jf.gyro_idk = jf.gyro_idk && have_gyro;
-    for (std::size_t t = 0; t < T; ++t) {
-      const auto j = static_cast<Eigen::Index>(t);
-      r.q_l(i, j) = fit.smoother.x_smooth[t](0);
-      r.qd_l(i, j) = fit.smoother.x_smooth[t](1);
-      r.q_l_std(i, j) = std::sqrt(std::max(fit.smoother.P_smooth[t](0, 0), 0.0));
-    }
   }
   r.kkf_s = seconds_since(t0);
 

@@ -74,15 +74,29 @@ void kalman_smooth(const KalmanModel& model, const KalmanParams& params, const d
                                      const double* y, const double* u, std::size_t T,
                                      double min_variance);
 
+struct EmOptions;
+//! The M-step as `options` restricts it (EmOptions::q_form, estimate_Q/R/x1), from `current`.
+[[nodiscard]] KalmanParams em_m_step(const KalmanModel& model, const SmootherOutput& s,
+                                     const double* y, const double* u, std::size_t T,
+                                     const KalmanParams& current, const EmOptions& options);
+
 //! Stopping rule and start of EM.
 struct EmOptions {
-  int max_iterations = 60;  //!< M-steps at most [-]
+  int max_iterations = 500;  //!< M-steps at most [-] (EM normally stops on the tolerance)
   //! Stop when the log-likelihood gain of an iteration falls below this many nats per sample
   //! (a gain below it changes no estimate visibly) [-].
   double tolerance_per_sample = 1e-6;
   //! Floor for the eigenvalues of P_1, Q and for R, only applied when an M-step would go below
   //! it (numerical safety; in [rad²]-like units of the entries) [-].
   double min_variance = 1e-30;
+  //! Form of Q the M-step fits. kFull: any 2×2 (eq. 43 as printed); kScaledShape: σ² G with
+  //! G = q_shape fixed and only σ² fitted, σ² = tr(G⁻¹ Q̂)/2 with Q̂ eq. (43)'s full update (the
+  //! maximum of the expected likelihood over σ²) — an acceleration-noise model of the input.
+  enum class QForm { kFull, kScaledShape } q_form = QForm::kFull;
+  Matrix2d q_shape{Matrix2d::Identity()};  //!< G of kScaledShape (positive definite)
+  bool estimate_Q = true;   //!< false: Q stays at its start value
+  bool estimate_R = true;   //!< false: R stays at its start value
+  bool estimate_x1 = true;  //!< false: x̂_1, P_1 stay at their start values
 };
 
 //! Result of EM on one joint.

@@ -61,6 +61,7 @@
 
 #include <Eigen/Core>
 
+#include "ilcan/estimation/coloured_kalman.hpp"
 #include "ilcan/estimation/inverse_differential_kinematics.hpp"
 #include "ilcan/estimation/kinematic_kalman.hpp"
 #include "ilcan/estimation/rough_estimate.hpp"
@@ -91,10 +92,23 @@ struct KkfStart {
   double velocity_std_rad_s = 1e-1;        //!< √P₁(1,1) at start [rad/s]
 };
 
+//! The KKF's measurement model.
+enum class KkfModel {
+  kWhite,          //!< eq. (42) as printed: y = q_l + white v (kinematic_kalman.hpp)
+  kColouredError,  //!< y = q_l + e + v, e first-order Gauss–Markov (coloured_kalman.hpp)
+  //! eq. (42) with Q and R from the run's known error sources (file comment, "Measurement
+  //! model"), EM on x̂_1, P_1 (and on what EmOptions leaves on)
+  kKnownSources,
+};
+
 struct EstimatorOptions {
   RoughEstimateOptions rough;  //!< eq. (35)
   IdkOptions idk;              //!< eq. (38)–(39)
-  EmOptions em;                //!< eq. (43); em.max_iterations = 0 runs the KKF at `start`
+  //! eq. (43); em.max_iterations = 0 runs the KKF at `start`. Its cap and tolerance also stop
+  //! the coloured model's EM.
+  EmOptions em;
+  KkfModel kkf_model = KkfModel::kKnownSources;  //!< measurement model of the KKF
+  double error_time_s = 0.2;  //!< τ_e of the coloured error (coloured_kalman.hpp) [s]
   KkfStart start;              //!< EM's starting parameters
   //! Remove a constant bias from each joint's KKF input u = q̂̈_l before EM (file comment,
   //! "Input bias"); false is the paper's eq. (42) with u = q̂̈_l of eq. (39) as it is.
@@ -137,6 +151,12 @@ struct JointFit {
   bool compliance_rejected = false;  //!< the fit's θ was beyond compliance_limit: held at 0
   double fit_residual_rad = 0;  //!< rms residual of the input/compliance fit [rad]
   bool gyro_idk = false;        //!< the gyro-aided IDK was used for this joint
+  //! KkfModel::kColouredError: the fitted input-acceleration noise σ_a [rad/s²], the coloured
+  //! error's stationary standard deviation σ_e/√(1 − φ²) [rad] and its correlation time [s]
+  //! (0 with the white model).
+  double acceleration_noise_std = 0;
+  double coloured_error_std_rad = 0;
+  double error_time_s = 0;
 };
 
 struct EstimatorResult {
