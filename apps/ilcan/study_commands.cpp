@@ -137,7 +137,7 @@ void add_study_commands(CLI::App& app) {
     int em_iterations = estimation::EmOptions{}.max_iterations;
     double em_tol = estimation::EmOptions{}.tolerance_per_sample;
     std::string coulomb_sign = "smoothed";
-    std::string gyro = "default";
+    std::string gyro = "default", imu_latency = "default", imu_rest_bias = "default";
     bool paper = false;
   };
   auto ea = std::make_shared<EstArgs>();
@@ -170,6 +170,14 @@ void add_study_commands(CLI::App& app) {
                   "the gyroscope in the estimator: on, off, or default")
       ->capture_default_str()
       ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_option("--imu-latency", ea->imu_latency,
+                  "compensate the IMU latency estimated by alignment (it is always estimated and printed): on, off, default (off)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_option("--imu-rest-bias", ea->imu_rest_bias,
+                  "remove the IMU biases measured on the rest phases: on, off, default")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
   est->add_flag("--paper", ea->paper,
                 "the paper's eq. (35)-(43) literally: exact sgn, desired motor acceleration, "
                 "accelerometer only, no fits, white-noise KKF with EM on x1, P1, Q, R");
@@ -190,10 +198,8 @@ void add_study_commands(CLI::App& app) {
     eo.em.tolerance_per_sample = ea->em_tol;
     if (ea->coulomb_sign == "exact") eo.rough.coulomb_sign = estimation::CoulombSign::kExact;
     if (ea->gyro != "default") eo.idk.use_gyroscope = ea->gyro == "on";
-    if (const char* e = std::getenv("ILCAN_DEV_QFORM")) if (*e == '1') eo.em.q_form = estimation::EmOptions::QForm::kScaledShape;
-    if (const char* e = std::getenv("ILCAN_DEV_FIXR")) if (*e == '1') eo.em.estimate_R = false;
-    if (const char* e = std::getenv("ILCAN_DEV_WHITE")) if (*e == '1') eo.kkf_model = estimation::KkfModel::kWhite;
-    if (const char* e = std::getenv("ILCAN_DEV_TAU")) eo.error_time_s = std::atof(e);
+    if (ea->imu_latency != "default") eo.compensate_imu_latency = ea->imu_latency == "on";
+    if (ea->imu_rest_bias != "default") eo.calibrate_imu = ea->imu_rest_bias == "on";
     const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
     estimation::write_estimate_csv(ea->out, ra.estimate);
     std::cout << estimation::summary(ra.estimate);

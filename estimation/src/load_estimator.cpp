@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -181,6 +180,8 @@ EstimatorOptions paper_estimator_options() {
   o.fit_gyro_bias = false;
   o.select_idk_per_joint = false;
   o.kkf_model = KkfModel::kWhite;
+  o.calibrate_imu = false;
+  o.estimate_imu_latency = false;
   return o;
 }
 
@@ -227,11 +228,30 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   // Eq. (37)–(41).
   t0 = Clock::now();
   model::ModelWorkspace ws(model);
+  // IMU latency and biases (imu_calibration.hpp), from the trace itself.
+  model::PointSeries f_S = input.f_S;
+  model::PointSeries w_S = input.w_S;
+  if (options.calibrate_imu || options.estimate_imu_latency) {
+    ImuCalibrationOptions co = options.imu_calibration;
+    co.biases_at_rest = options.calibrate_imu;
+    co.latency = options.estimate_imu_latency;
+    co.compensate = options.compensate_imu_latency;
+    r.imu = calibrate_imu(model, ws, dt, rough.q_l, rough.qd_l, input.qdd_md, input.f_S,
+                          input.w_S, co);
+    r.imu.compensated = r.imu.latency_estimated && options.compensate_imu_latency;
+    const double L = options.compensate_imu_latency ? r.imu.latency_s / dt : 0.0;
+    if (L != 0) {
+      f_S = shifted(f_S, L);
+      if (w_S.cols() == n) w_S = shifted(w_S, L);
+    }
+    f_S.colwise() -= r.imu.accel_bias_S;
+    if (w_S.cols() == n) w_S.colwise() -= r.imu.gyro_bias_S;
+  }
   IdkOptions idk_options = options.idk;
   idk_options.bias_sensitivity =
       idk_options.bias_sensitivity || options.fit_accel_bias || options.fit_gyro_bias;
   const IdkResult idk =
-      inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S, input.w_S,
+      inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, f_S, w_S,
                                       idk_options);
   // Per-joint choice between the two IDK forms (load_estimator.hpp, "IDK form per joint").
   const bool have_gyro = input.w_S.cols() == n && n > 0;
@@ -240,8 +260,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   if (select) {
     IdkOptions o = idk_options;
     o.use_gyroscope = !o.use_gyroscope;
-    idk_other = inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S,
-                                                input.w_S, o);
+    idk_other = inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, f_S, w_S, o);
   }
   r.idk_s = seconds_since(t0);
 
@@ -328,9 +347,10 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
         if (su2 > 0) p0.Q = su2 * q_shape;
       }
       if (any_fit && in_fit.residual_rms[ui] > 0) p0.R = in_fit.residual_rms[ui] * in_fit.residual_rms[ui];
-      em_known.estimate_Q = std::getenv("ILCAN_DEV_EQ") != nullptr;
-      if (em_known.estimate_Q) em_known.q_form = EmOptions::QForm::kScaledShape;
-      em_known.estimate_R = std::getenv("ILCAN_DEV_ER") != nullptr;
+      // Measured over seeds 1–8 (mean KKF-EM/motor-only, EM to 1e-9/sample): EM on x̂_1, P_1
+      // only 0.594; also on σ_a² (Q = σ_a² G) 0.639; also on R 0.608.
+      em_known.estimate_Q = false;
+      em_known.estimate_R = false;
     }
     JointFit& jf = r.fit[static_cast<std::size_t>(i)];
     if (options.kkf_model == KkfModel::kColouredError) {
@@ -431,6 +451,14 @@ std::string summary(const EstimatorResult& r) {
     rms = std::sqrt(d.squaredNorm() / static_cast<double>(d.size()));
     worst = d.maxCoeff();
   }
+  std::snprintf(line, sizeof line,
+                "  IMU: latency %.3f ms (%s), rest-phase biases gyro (%.5f, %.5f, %.5f) rad/s, "
+                "accelerometer (%.4f, %.4f, %.4f) m/s^2 from %zu samples\n",
+                1e3 * r.imu.latency_s, !r.imu.latency_estimated ? "not estimated" : r.imu.compensated ? "estimated, compensated" : "estimated, not compensated",
+                r.imu.gyro_bias_S(0), r.imu.gyro_bias_S(1), r.imu.gyro_bias_S(2),
+                r.imu.accel_bias_S(0), r.imu.accel_bias_S(1), r.imu.accel_bias_S(2),
+                r.imu.rest_samples);
+  o << line;
   std::snprintf(line, sizeof line,
                 "  inverse differential kinematics: max cond(A A^T) %.3g, %zu damped samples\n"
                 "  TCP fused - rough: rms %.3f mm, max %.3f mm\n"

@@ -62,6 +62,7 @@
 #include <Eigen/Core>
 
 #include "ilcan/estimation/coloured_kalman.hpp"
+#include "ilcan/estimation/imu_calibration.hpp"
 #include "ilcan/estimation/inverse_differential_kinematics.hpp"
 #include "ilcan/estimation/kinematic_kalman.hpp"
 #include "ilcan/estimation/rough_estimate.hpp"
@@ -109,6 +110,18 @@ struct EstimatorOptions {
   EmOptions em;
   KkfModel kkf_model = KkfModel::kKnownSources;  //!< measurement model of the KKF
   double error_time_s = 0.2;  //!< τ_e of the coloured error (coloured_kalman.hpp) [s]
+  //! Remove the gyroscope and accelerometer biases found on the rest phases
+  //! (imu_calibration.hpp) before eq. (41). Off: over seeds 1–8 the mean KKF-EM/motor-only
+  //! ratio went 0.59 → 0.90 with it (the rest accelerometer bias takes up the rough estimate's
+  //! orientation error at rest, which the joint least-squares bias fit handles better).
+  bool calibrate_imu = false;
+  //! Estimate the IMU-to-encoder latency (imu_calibration.hpp; reported in EstimatorResult::imu).
+  bool estimate_imu_latency = true;
+  //! Read the IMU that much later (compensation). Off: on the synchronous simulated IMU the
+  //! estimate is −0.07…+0.83 ms over seeds 1–8 (true 0), and shifting by it costs more than it
+  //! gains; with a real late IMU turn it on (ilcan estimate --imu-latency on).
+  bool compensate_imu_latency = false;
+  ImuCalibrationOptions imu_calibration;  //!< search range, rest length
   KkfStart start;              //!< EM's starting parameters
   //! Remove a constant bias from each joint's KKF input u = q̂̈_l before EM (file comment,
   //! "Input bias"); false is the paper's eq. (42) with u = q̂̈_l of eq. (39) as it is.
@@ -176,6 +189,7 @@ struct EstimatorResult {
   std::array<JointFit, model::kJoints> fit;  //!< per-joint EM fit
   Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< fitted accelerometer bias b_S [m/s²]
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< fitted gyroscope bias b_ω [rad/s]
+  ImuCalibration imu;  //!< latency and rest-phase biases removed before eq. (41)
   Eigen::VectorXd condition_number;  //!< cond(A_j A_jᵀ) per sample [-]
   double max_condition_number = 1;   //!< its maximum [-]
   std::size_t damped_samples = 0;    //!< samples where eq. (39) was damped [-]
