@@ -205,6 +205,120 @@ TEST(LoadEstimator, ExactModelRoughEstimateIsAlreadyClose) {
   EXPECT_LT(err, 0.2 * mis) << "rough " << err << " rad, motor-only " << mis << " rad";
 }
 
+// Issue 19: more EM iterations must not make the estimate worse. With the default measurement
+// model (KkfModel::kKnownSources: Q from the input's noise at rest, R from the fit residual, EM
+// on x̂_1, P_1) EM converges well before 500 iterations, and the TCP error after a cap of 60 and
+// after 500 at a 1000× tighter tolerance agree within 2 %. Under eq. (42) as printed
+// (KkfModel::kWhite) EM run on drives R → 0 and the smoother follows the rough estimate: on this
+// scenario the two caps differ by more (the second check, so the test can fail).
+double tcp_error_with(const Scenario& s, const EstimatorOptions& o) {
+  const model::RobotModel& m = mt::m16ib20();
+  model::ModelWorkspace ws(m);
+  const EstimatorResult r = estimate_load_states(m, misidentified(s.truth), s.input, o);
+  model::PointSeries p_true(3, s.q_l.cols());
+  for (Eigen::Index j = 0; j < s.q_l.cols(); ++j)
+    p_true.col(j) = model::pose_WE(m, ws, s.q_l.col(j)).translation();
+  for (const JointFit& f : r.fit) {
+    for (std::size_t k = 1; k < f.log_likelihood_history.size(); ++k)
+      EXPECT_GE(f.log_likelihood_history[k], f.log_likelihood_history[k - 1] - 1e-6);
+  }
+  return rms_tcp_error(r.p_WE, p_true, 100);
+}
+
+TEST(LoadEstimator, EmCapsOf60And500AgreeWithin2Percent) {
+  const Scenario s = make_scenario(3.0, 41);
+  EstimatorOptions o60;
+  o60.em.max_iterations = 60;
+  EstimatorOptions o500;
+  o500.em.max_iterations = 500;
+  o500.em.tolerance_per_sample = 1e-9;
+  const double e60 = tcp_error_with(s, o60);
+  const double e500 = tcp_error_with(s, o500);
+  std::printf("known-sources KKF: TCP rms %.4f mm (cap 60), %.4f mm (cap 500, tol 1e-9)\n",
+              1e3 * e60, 1e3 * e500);
+  EXPECT_LT(std::abs(e500 - e60), 0.02 * e60);
+  // At the default tolerance EM stops on it, not on the cap.
+  {
+    const model::RobotModel& m = mt::m16ib20();
+    const EstimatorResult r = estimate_load_states(m, misidentified(s.truth), s.input);
+    for (const JointFit& f : r.fit) {
+      EXPECT_TRUE(f.converged);
+      EXPECT_LT(f.em_iterations, EstimatorOptions{}.em.max_iterations);
+    }
+  }
+  o60.kkf_model = o500.kkf_model = KkfModel::kWhite;
+  const double w60 = tcp_error_with(s, o60);
+  const double w500 = tcp_error_with(s, o500);
+  std::printf("white KKF (eq. 42): TCP rms %.4f mm (cap 60), %.4f mm (cap 500)\n", 1e3 * w60,
+              1e3 * w500);
+  EXPECT_GT(std::abs(w500 - w60), 0.02 * w60) << "the white model no longer moves with EM: the "
+                                                   "first check has lost its contrast";
+}
+
+// Issue 19: the IMU latency, estimated by aligning the measured specific force with the one
+// the rough estimate predicts (imu_calibration.hpp): an IMU delayed by 3 samples reads 3 ms
+// (±0.5 ms); compensated, the fused TCP error is close to the one of the synchronous IMU.
+TEST(LoadEstimator, ImuLatencyIsEstimatedAndCompensated) {
+  const model::RobotModel& m = mt::m16ib20();
+  Scenario s = make_scenario(3.0, 43, 0.0);
+  const EstimatorResult sync = estimate_load_states(m, s.truth, s.input);
+  EXPECT_NEAR(sync.imu.latency_s, 0.0, 0.5e-3);
+  const Eigen::Index n = s.input.f_S.cols();
+  model::PointSeries late_f = s.input.f_S, late_w = s.input.w_S;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    late_f.col(j) = s.input.f_S.col(std::max<Eigen::Index>(0, j - 3));
+    late_w.col(j) = s.input.w_S.col(std::max<Eigen::Index>(0, j - 3));
+  }
+  s.input.f_S = late_f;
+  s.input.w_S = late_w;
+  EstimatorOptions on;
+  on.compensate_imu_latency = true;
+  const EstimatorResult late = estimate_load_states(m, s.truth, s.input);
+  const EstimatorResult comp = estimate_load_states(m, s.truth, s.input, on);
+  std::printf("IMU latency: synchronous %.3f ms, 3 samples late %.3f ms\n", 1e3 * sync.imu.latency_s,
+              1e3 * late.imu.latency_s);
+  EXPECT_NEAR(late.imu.latency_s, 3e-3, 0.5e-3);
+  EXPECT_FALSE(late.imu.compensated);
+  EXPECT_TRUE(comp.imu.compensated);
+  model::ModelWorkspace ws(m);
+  model::PointSeries p_true(3, n);
+  for (Eigen::Index j = 0; j < n; ++j) p_true.col(j) = model::pose_WE(m, ws, s.q_l.col(j)).translation();
+  const double e_sync = rms_tcp_error(sync.p_WE, p_true, 100);
+  const double e_late = rms_tcp_error(late.p_WE, p_true, 100);
+  const double e_comp = rms_tcp_error(comp.p_WE, p_true, 100);
+  std::printf("TCP rms: synchronous %.4f mm, late %.4f mm, compensated %.4f mm\n", 1e3 * e_sync,
+              1e3 * e_late, 1e3 * e_comp);
+  EXPECT_LT(e_comp, e_late);
+}
+
+// The rest phases (the blocks of zero desired acceleration at both ends) give the gyroscope's
+// bias directly.
+TEST(LoadEstimator, GyroBiasFromTheRestPhases) {
+  const model::RobotModel& m = mt::m16ib20();
+  model::ModelWorkspace ws(m);
+  const Eigen::Index n = 600;
+  JointSeries q = JointSeries::Zero(kJoints, n), qdd = JointSeries::Zero(kJoints, n);
+  for (Eigen::Index j = 0; j < n; ++j) q.col(j) << 0, 0.3, 0.2, 0, -1.3, 0;
+  qdd.middleCols(200, 200).setConstant(1.0);  // motion in the middle: rest 200 + 200 samples
+  const RestPhases r = rest_phases(qdd);
+  EXPECT_EQ(r.leading, 200U);
+  EXPECT_EQ(r.trailing, 200U);
+  model::PointSeries f(3, n), w(3, n);
+  const Eigen::Vector3d bias(0.01, -0.02, 0.003);
+  std::mt19937_64 g(7);
+  std::normal_distribution<double> noise(0, 0.0087);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    f.col(j) = model::specific_force_S(m, ws, q.col(j), JointVector::Zero(), JointVector::Zero());
+    w.col(j) = bias + Eigen::Vector3d(noise(g), noise(g), noise(g));
+  }
+  ImuCalibrationOptions o;
+  o.latency = false;
+  const ImuCalibration c = calibrate_imu(m, ws, 1e-3, q, JointSeries::Zero(kJoints, n), qdd, f, w, o);
+  EXPECT_EQ(c.rest_samples, 178U + 100U);  // leading block less the look-ahead, trailing half
+  EXPECT_LT((c.gyro_bias_S - bias).norm(), 3e-3);
+  EXPECT_LT(c.accel_bias_S.norm(), 1e-9);  // the ideal accelerometer reads −R_WSᵀ g at rest
+}
+
 EstimatorInput small_input(Eigen::Index n) {
   EstimatorInput in;
   in.period_s = 1e-3;
@@ -272,7 +386,7 @@ TEST(LoadEstimator, CsvFileAndSummary) {
   std::string header;
   std::getline(f, header);
   EXPECT_EQ(header.rfind("t_s,q_l_1,", 0), 0u);
-  EXPECT_NE(header.find("qdd_l_6,p_WE_x,p_WE_y,p_WE_z,p_WE_rough_x,p_WE_rough_y,p_WE_rough_z"),
+  EXPECT_NE(header.find("qdd_l_6,p_WE_x,p_WE_y,p_WE_z,p_WE_rough_x,p_WE_rough_y,p_WE_rough_z,q_l_rough_1"),
             std::string::npos);
   std::string line;
   Eigen::Index rows = 0;
@@ -281,10 +395,11 @@ TEST(LoadEstimator, CsvFileAndSummary) {
     std::string cell;
     std::vector<double> v;
     while (std::getline(ss, cell, ',')) v.push_back(std::stod(cell));
-    ASSERT_EQ(v.size(), 25u) << "line " << rows + 2;
+    ASSERT_EQ(v.size(), 31u) << "line " << rows + 2;
     EXPECT_EQ(v[1], r.q_l(0, rows));                  // shortest round-trip form
     EXPECT_EQ(v[13 + 5], r.qdd_l(5, rows));
     EXPECT_EQ(v[24], r.p_WE_rough(2, rows));
+    EXPECT_EQ(v[30], r.q_l_rough(5, rows));
     ++rows;
   }
   EXPECT_EQ(rows, r.samples());

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -34,17 +35,21 @@ struct JointRun {
 };
 
 // Eq. (3) with a constant load torque d_l = −d0 (gravity-like), τ_m = PD on a motor reference.
-JointRun simulate_joint(const model::ElasticJoint& p, double dt, int samples, double d0) {
+JointRun simulate_joint(const model::ElasticJoint& p, double dt, int samples, double d0,
+                        bool smooth_friction = false, double amplitude = 0.4) {
   const double N = p.gear_ratio;
   const auto reference = [&](double t) {
-    return N * (0.4 * std::sin(2 * std::numbers::pi * 0.7 * t) +
-                0.02 * std::sin(2 * std::numbers::pi * 6.0 * t));
+    return N * (amplitude * std::sin(2 * std::numbers::pi * 0.7 * t) +
+                amplitude / 20 * std::sin(2 * std::numbers::pi * 6.0 * t));
   };
   const double kp = 2.0;
   const double kd = 0.05;
   using State = Eigen::Vector4d;  // q_m, q̇_m, q_l, q̇_l
   const auto torque = [&](const State& x, double t) { return kp * (reference(t) - x(0)) - kd * x(1); };
-  const auto sgn = [](double v) { return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0); };
+  const auto sgn = [&](double v) {
+    if (smooth_friction) return p.motor_coulomb_sign(v);  // the simulated plant's shape
+    return v > 0 ? 1.0 : (v < 0 ? -1.0 : 0.0);
+  };
   const auto f = [&](const State& x, double t, double* qdd_m) {
     const double joint = p.stiffness * (x(0) / N - x(2)) + p.joint_damping * (x(1) / N - x(3));
     const double a_m = (torque(x, t) - p.motor_damping * x(1) - p.motor_coulomb * sgn(x(1)) -
@@ -90,7 +95,10 @@ TEST(RoughEstimate, TracksTheLoadOfAnExactlyModelledElasticJoint) {
   const double dt = 1e-3;
   const JointRun run = simulate_joint(p, dt, 5000, 40.0);
   const Eigen::VectorXd qd_m = euler_velocity(run.q_m, dt);
-  const Eigen::VectorXd q_hat = rough_load_position(p, dt, run.q_m, qd_m, run.tau_m, run.qdd_m);
+  RoughEstimateOptions exact;  // this plant has the exact sgn
+  exact.coulomb_sign = CoulombSign::kExact;
+  const Eigen::VectorXd q_hat =
+      rough_load_position(p, dt, run.q_m, qd_m, run.tau_m, run.qdd_m, exact);
   const Eigen::VectorXd deflection = run.q_m / p.gear_ratio - run.q_l;
   const Eigen::VectorXd error = q_hat - run.q_l;
   const double dev = (deflection.array() - deflection.mean()).abs().maxCoeff();
@@ -102,6 +110,34 @@ TEST(RoughEstimate, TracksTheLoadOfAnExactlyModelledElasticJoint) {
   EXPECT_LT(worst, 0.02 * deflection.cwiseAbs().maxCoeff()) << "worst " << worst;
   // The motor angle alone (rigid-joint assumption) is off by the deflection: > 25× worse.
   EXPECT_GT(deflection.tail(4990).cwiseAbs().maxCoeff(), 25 * worst);
+}
+
+// Issue 19: eq. (35)'s Coulomb term uses the nominal model's smoothed sign, the function the
+// feedforward of eq. (12) uses (ElasticJoint::motor_coulomb_sign). On a joint whose friction
+// has that shape (the simulated plant's) and that moves slowly — a small motion, its motor
+// speed crossing the smoothing band often — the default estimate stays within a small fraction
+// of the deflection; the paper's exact sgn jumps by 2 N F_mc/K_J at every noisy sign change.
+TEST(RoughEstimate, CoulombSignIsTheFeedforwardsSmoothedOne) {
+  model::ElasticJoint p = test_joint();
+  p.motor_coulomb = 0.3;  // 2 N F_mc / K_J = 3 mrad
+  const double dt = 1e-3;
+  const JointRun run = simulate_joint(p, dt, 4000, 40.0, true, 0.0005);
+  const Eigen::VectorXd qd_m = euler_velocity(run.q_m, dt);
+  RoughEstimateOptions exact;
+  exact.coulomb_sign = CoulombSign::kExact;
+  const Eigen::VectorXd smooth = rough_load_position(p, dt, run.q_m, qd_m, run.tau_m, run.qdd_m);
+  const Eigen::VectorXd sharp =
+      rough_load_position(p, dt, run.q_m, qd_m, run.tau_m, run.qdd_m, exact);
+  const auto rms = [&](const Eigen::VectorXd& q) {
+    const Eigen::VectorXd e = (q - run.q_l).tail(3990);
+    return std::sqrt(e.squaredNorm() / static_cast<double>(e.size()));
+  };
+  // The shared function: the feedforward's sign at the motor side's band N·v_s.
+  EXPECT_DOUBLE_EQ(p.motor_coulomb_sign(p.gear_ratio * model::kCoulombSpeed_rad_s), std::tanh(1.0));
+  std::printf("low-speed joint: rough rms smoothed sgn %.3g mrad, exact sgn %.3g mrad\n",
+              1e3 * rms(smooth), 1e3 * rms(sharp));
+  EXPECT_LT(rms(smooth), 0.1e-3);
+  EXPECT_GT(rms(sharp), 5 * rms(smooth));
 }
 
 TEST(RoughEstimate, WrongGearPlacementWouldNotTrack) {
