@@ -16,6 +16,7 @@
 #include "ilcan/control/tables.hpp"
 #include "ilcan/drivers/atomic_file.hpp"
 #include "ilcan/estimation/estimate_csv.hpp"
+#include "ilcan/estimation/estimator_report.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learn_state.hpp"
@@ -132,7 +133,7 @@ void add_study_commands(CLI::App& app) {
       "(eq. 35) fused with the end-effector accelerometer (eq. 37-41) by a kinematic Kalman "
       "filter tuned by EM (eq. 42-43). Writes a CSV and prints a summary.");
   struct EstArgs {
-    std::string config = "config/default.yaml", trace, tables, trajectory, out, tracker, bus;
+    std::string config = "config/default.yaml", trace, tables, trajectory, out, tracker, bus, report;
     std::uint32_t time_scale = 1;
     int em_iterations = estimation::EmOptions{}.max_iterations;
     double em_tol = estimation::EmOptions{}.tolerance_per_sample;
@@ -152,6 +153,9 @@ void add_study_commands(CLI::App& app) {
   est->add_option("--bus", ea->bus,
                   "Interface names of the configured buses in the trace, in order (vcan0,vcan1,...)");
   est->add_option("--out", ea->out, "Estimate CSV to write")->required();
+  est->add_option("--report", ea->report,
+                  "JSON file of the estimator's diagnostics to write (per joint: EM iterations, "
+                  "log-likelihood, Q, R, x1, P1, theta, biases; the IMU latency and biases)");
   add_time_scale(est, ea->time_scale);
   est->add_option("--em-iterations", ea->em_iterations,
                   "EM iterations at most per joint (eq. 43); 0 runs the KKF at its start values")
@@ -185,6 +189,10 @@ void add_study_commands(CLI::App& app) {
     no_output_over_input("--out", ea->out,
                          {{"--trace", ea->trace}, {"--tables", ea->tables}, {"--config", ea->config},
                           {"--tracker", ea->tracker}});
+    if (!ea->report.empty())
+      no_output_over_input("--report", ea->report,
+                           {{"--trace", ea->trace}, {"--tables", ea->tables},
+                            {"--config", ea->config}, {"--tracker", ea->tracker}, {"--out", ea->out}});
     const auto cfg = config::load_robot_config(ea->config);
     const auto robot = model::RobotModel::from_config(cfg);
     const auto traj = make(cfg, robot, ea->trajectory);
@@ -202,6 +210,16 @@ void add_study_commands(CLI::App& app) {
     if (ea->imu_rest_bias != "default") eo.calibrate_imu = ea->imu_rest_bias == "on";
     const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
     estimation::write_estimate_csv(ea->out, ra.estimate);
+    if (!ea->report.empty()) {
+      std::string json = "{\"estimator\": " + estimation::estimator_report_json(ra.estimate, eo);
+      if (ra.errors.have_tracker) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, ", \"kkf_em_tcp_rms_mm\": %.9g, \"motor_tcp_rms_mm\": %.9g",
+                      ra.errors.kkf_tcp_rms_mm, ra.errors.motor_tcp_rms_mm);
+        json += buf;
+      }
+      drivers::write_file_atomically(ea->report, json + "}\n");
+    }
     std::cout << estimation::summary(ra.estimate);
     if (ra.errors.have_tracker)
       std::printf("TCP against the tracker: KKF-EM %.3f mm rms, motor encoders only %.3f mm rms\n",

@@ -108,7 +108,7 @@ ImuCalibration calibrate_imu(const model::RobotModel& model, model::ModelWorkspa
     std::vector<Eigen::Index> idx;
     const auto lead_end = static_cast<Eigen::Index>(r.leading) - o.max_lag_samples - 2;
     for (Eigen::Index j = 0; j < lead_end && r.leading < static_cast<std::size_t>(n); ++j) idx.push_back(j);
-    for (Eigen::Index j = n - static_cast<Eigen::Index>(r.trailing / 2); j < n && r.trailing > 0; ++j)
+    for (Eigen::Index j = n - static_cast<Eigen::Index>(r.trailing / 2); o.use_trailing_rest && j < n && r.trailing > 0; ++j)
       idx.push_back(j);
     if (idx.size() >= o.min_rest_samples) {
       Eigen::Vector3d gb = Eigen::Vector3d::Zero(), ab = Eigen::Vector3d::Zero();

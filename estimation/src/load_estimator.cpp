@@ -233,19 +233,22 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   model::PointSeries w_S = input.w_S;
   if (options.calibrate_imu || options.estimate_imu_latency) {
     ImuCalibrationOptions co = options.imu_calibration;
-    co.biases_at_rest = options.calibrate_imu;
+    co.biases_at_rest = true;  // measured always (reported); removed only when calibrate_imu
     co.latency = options.estimate_imu_latency;
     co.compensate = options.compensate_imu_latency;
     r.imu = calibrate_imu(model, ws, dt, rough.q_l, rough.qd_l, input.qdd_md, input.f_S,
                           input.w_S, co);
     r.imu.compensated = r.imu.latency_estimated && options.compensate_imu_latency;
+    r.imu.biases_removed = options.calibrate_imu && r.imu.rest_samples > 0;
     const double L = options.compensate_imu_latency ? r.imu.latency_s / dt : 0.0;
     if (L != 0) {
       f_S = shifted(f_S, L);
       if (w_S.cols() == n) w_S = shifted(w_S, L);
     }
-    f_S.colwise() -= r.imu.accel_bias_S;
-    if (w_S.cols() == n) w_S.colwise() -= r.imu.gyro_bias_S;
+    if (options.calibrate_imu) {
+      f_S.colwise() -= r.imu.accel_bias_S;
+      if (w_S.cols() == n) w_S.colwise() -= r.imu.gyro_bias_S;
+    }
   }
   IdkOptions idk_options = options.idk;
   idk_options.bias_sensitivity =
@@ -452,9 +455,10 @@ std::string summary(const EstimatorResult& r) {
     worst = d.maxCoeff();
   }
   std::snprintf(line, sizeof line,
-                "  IMU: latency %.3f ms (%s), rest-phase biases gyro (%.5f, %.5f, %.5f) rad/s, "
+                "  IMU: latency %.3f ms (%s), rest-phase biases (%s) gyro (%.5f, %.5f, %.5f) rad/s, "
                 "accelerometer (%.4f, %.4f, %.4f) m/s^2 from %zu samples\n",
                 1e3 * r.imu.latency_s, !r.imu.latency_estimated ? "not estimated" : r.imu.compensated ? "estimated, compensated" : "estimated, not compensated",
+                r.imu.biases_removed ? "removed" : "measured, not removed",
                 r.imu.gyro_bias_S(0), r.imu.gyro_bias_S(1), r.imu.gyro_bias_S(2),
                 r.imu.accel_bias_S(0), r.imu.accel_bias_S(1), r.imu.accel_bias_S(2),
                 r.imu.rest_samples);

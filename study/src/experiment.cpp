@@ -13,6 +13,7 @@
 
 #include "ilcan/drivers/atomic_file.hpp"
 #include "ilcan/estimation/estimate_csv.hpp"
+#include "ilcan/estimation/estimator_report.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learn_state.hpp"
@@ -78,6 +79,7 @@ void record_and_learn(const config::RobotConfig& cfg, const model::RobotModel& r
   rs.imu_rms_mps2 = ra.errors.imu_rms_mps2;
   rs.kkf_tcp_rms_mm = ra.errors.kkf_tcp_rms_mm;
   rs.motor_tcp_rms_mm = ra.errors.motor_tcp_rms_mm;
+  rs.estimator_json = estimation::estimator_report_json(ra.estimate, estimation::EstimatorOptions{});
   if (k >= iterations) return;
   ilc::LearnResult lr = ilc::learn_step(cfg, robot, traj, tables, state, setting, ra.measured, lo);
   double gu = 0, gr = 0;
@@ -270,6 +272,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg, const Experiment
   if (!r.settings.empty() && !r.settings[0].runs.empty()) {
     r.kkf_em_tcp_rms_mm = r.settings[0].runs[0].kkf_tcp_rms_mm;
     r.motor_tcp_rms_mm = r.settings[0].runs[0].motor_tcp_rms_mm;
+    r.estimator_json = r.settings[0].runs[0].estimator_json;
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   drivers::write_file_atomically((fs::path(o.out_dir) / "results.json").string(), results_json(r));
@@ -311,7 +314,9 @@ std::string results_json(const ExperimentResult& r) {
     s << "\n    ]}";
   }
   s << "\n  ],\n  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
-    << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm) << "}\n}\n";
+    << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm);
+  if (!r.estimator_json.empty()) s << ",\n    \"estimator\": " << r.estimator_json;
+  s << "}\n}\n";
   return s.str();
 }
 

@@ -314,7 +314,7 @@ TEST(LoadEstimator, GyroBiasFromTheRestPhases) {
   ImuCalibrationOptions o;
   o.latency = false;
   const ImuCalibration c = calibrate_imu(m, ws, 1e-3, q, JointSeries::Zero(kJoints, n), qdd, f, w, o);
-  EXPECT_EQ(c.rest_samples, 178U + 100U);  // leading block less the look-ahead, trailing half
+  EXPECT_EQ(c.rest_samples, 178U);  // the leading block less the look-ahead (trailing: off)
   EXPECT_LT((c.gyro_bias_S - bias).norm(), 3e-3);
   EXPECT_LT(c.accel_bias_S.norm(), 1e-9);  // the ideal accelerometer reads −R_WSᵀ g at rest
 }

@@ -37,6 +37,9 @@ struct ImuCalibrationOptions {
   int max_lag_samples = 20;     //!< latest IMU considered [samples]
   int max_lead_samples = 5;     //!< earliest IMU considered [samples]
   std::size_t min_rest_samples = 20;  //!< fewer rest samples: no bias estimate
+  //! Also the trailing block. Off: on the study runs the gyro mean there was up to 0.09 rad/s
+  //! (the robot still settling), 25× the gyro bias.
+  bool use_trailing_rest = false;
   //! h: both specific forces are low-passed (a centred 2h+1 moving average, twice) before the
   //! alignment, so the elastic modes the rough estimate gets wrong do not pull the lag [samples].
   long low_pass_half_width = 40;
@@ -47,6 +50,7 @@ struct ImuCalibration {
   double latency_s = 0;                    //!< L [s] (compensated when estimated)
   bool latency_estimated = false;          //!< the latency search ran
   bool compensated = false;                //!< the IMU was read latency_s later
+  bool biases_removed = false;             //!< the rest biases were subtracted
   double latency_cost_ratio = 1;           //!< cost at L / cost at 0 [-] (≤ 1)
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< b_ω [rad/s]
   Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< b_S [m/s²]

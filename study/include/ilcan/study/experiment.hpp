@@ -60,6 +60,8 @@ struct RunSummary {
   double gamma_u = 0;       //!< mean over joints of the gains used to learn from this run
   double gamma_r = 0;
   double wall_s = 0;        //!< run + analysis + learn [s]
+  //! The estimator's diagnostics of this run (estimation/estimator_report.hpp; "" if none).
+  std::string estimator_json;
 };
 
 struct SettingSummary {
@@ -74,6 +76,7 @@ struct ExperimentResult {
   std::vector<SettingSummary> settings;
   double kkf_em_tcp_rms_mm = 0;  //!< estimation quality at iteration 0 (first setting)
   double motor_tcp_rms_mm = 0;
+  std::string estimator_json;  //!< the estimator's diagnostics at iteration 0 (first setting)
   double wall_s = 0;
 };
 
