@@ -140,6 +140,9 @@ void add_study_commands(CLI::App& app) {
     std::string coulomb_sign = "smoothed";
     std::string gyro = "default", imu_latency = "default", imu_rest_bias = "default";
     bool paper = false;
+    std::string motor_fit = "default";
+    bool idk_per_joint = false;
+    double idk_observability = -1;
   };
   auto ea = std::make_shared<EstArgs>();
   est->add_option("--config", ea->config, "Robot configuration (YAML)")->capture_default_str();
@@ -182,6 +185,17 @@ void add_study_commands(CLI::App& app) {
                   "remove the IMU biases measured on the rest phases: on, off, default")
       ->capture_default_str()
       ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_option("--fit-motor", ea->motor_fit,
+                  "also fit the motor-inertia and Coulomb parts of eq. (35)'s deflection: on, off, "
+                  "default")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_flag("--idk-per-joint", ea->idk_per_joint,
+                "run both IDK forms and take per joint the one whose fit leaves the smaller "
+                "residual (needs the gyroscope in the trace)");
+  est->add_option("--idk-observability", ea->idk_observability,
+                  "per joint: the accelerometer-only IDK where the accelerometer observes the "
+                  "joint at least this much (0..1), the gyro-aided one elsewhere; 0: off");
   est->add_flag("--paper", ea->paper,
                 "the paper's eq. (35)-(43) literally: exact sgn, desired motor acceleration, "
                 "accelerometer only, no fits, white-noise KKF with EM on x1, P1, Q, R");
@@ -207,6 +221,9 @@ void add_study_commands(CLI::App& app) {
     if (ea->coulomb_sign == "exact") eo.rough.coulomb_sign = estimation::CoulombSign::kExact;
     if (ea->gyro != "default") eo.idk.use_gyroscope = ea->gyro == "on";
     if (ea->imu_latency != "default") eo.compensate_imu_latency = ea->imu_latency == "on";
+    if (ea->idk_per_joint) eo.select_idk_per_joint = true;
+    if (ea->idk_observability >= 0) eo.idk_observability_threshold = ea->idk_observability;
+    if (ea->motor_fit != "default") eo.fit_motor_parameters = ea->motor_fit == "on";
     if (ea->imu_rest_bias != "default") eo.calibrate_imu = ea->imu_rest_bias == "on";
     const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
     estimation::write_estimate_csv(ea->out, ra.estimate);

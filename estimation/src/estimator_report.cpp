@@ -3,6 +3,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace ilcan::estimation {
@@ -71,7 +72,7 @@ std::string estimator_report_json(const EstimatorResult& r, const EstimatorOptio
   key(s, "imu");
   s += '{';
   key(s, "latency_ms");
-  num(s, r.imu.latency_estimated ? 1e3 * r.imu.latency_s : NAN);
+  num(s, r.imu.latency_estimated ? 1e3 * r.imu.latency_s : std::numeric_limits<double>::quiet_NaN());
   s += ", ";
   key(s, "latency_compensated");
   s += r.imu.compensated ? "true" : "false";

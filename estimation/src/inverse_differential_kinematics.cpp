@@ -101,10 +101,20 @@ IdkResult inverse_differential_kinematics(const model::RobotModel& model,
     if (G.determinant() > 1e-12) qd_prev += Jw.transpose() * G.llt().solve(res);
   }
   model::JointVector qd_rough_prev = qd_l_rough.col(0);  // q̂̇_l^o(j−1)
+  r.accel_observability.setZero();
   for (Eigen::Index j = 0; j < n; ++j) {
     const model::JointVector q = q_l_rough.col(j);
     const model::JointVector qd = qd_l_rough.col(j);
     const model::ImuKinematics k = model::imu_kinematics(model, ws, q, qd);
+    {
+      // diag of the projector Āᵀ(Ā Āᵀ)⁻¹Ā onto the accelerometer's row space, per joint.
+      const model::TranslationalJacobian A = k.Jbar_WS();
+      const model::Matrix3d G = A * A.transpose();
+      if (G.determinant() > 1e-12) {
+        const Eigen::Matrix<double, 3, model::kJoints> X = G.llt().solve(A);
+        r.accel_observability += (A.transpose() * X).diagonal();
+      }
+    }
     const model::Vector3d pdd = acceleration_W_from_imu(k.R_WS(), f_S.col(j));
     const model::Vector3d b = pdd - k.Jbar_dot_qdot_WS();
     const model::JointVector& base = options.literal_increment ? qd_rough_prev : qd_prev;
@@ -154,6 +164,7 @@ IdkResult inverse_differential_kinematics(const model::RobotModel& model,
     qd_rough_prev = qd;
   }
   r.max_condition_number = r.condition_number.maxCoeff();
+  r.accel_observability /= static_cast<double>(n);
   return r;
 }
 

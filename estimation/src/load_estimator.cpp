@@ -64,16 +64,19 @@ struct InputFit {
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< γ [rad/s]
   std::array<double, model::kJoints> residual_rms{};  //!< per joint rms of the fit residual [rad]
   std::array<bool, model::kJoints> theta_rejected{};  //!< |θ_i| came out beyond the limit
+  std::array<double, model::kJoints> phi_M{};  //!< motor-inertia term φ_M,i [-]
+  std::array<double, model::kJoints> phi_F{};  //!< Coulomb term φ_F,i [-]
 };
 
-constexpr int kLocal = 4;                                   // a, b, c, θ
+constexpr int kLocal = 6;                                   // a, b, c, θ, φ_M, φ_F
 constexpr int kShared = 6;                                  // β, γ
 constexpr int kFitParams = kShared + kLocal * model::kJoints;  // shared, then per joint
 
 InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSeries& U,
-                    const model::JointSeries& Z, const Eigen::MatrixXd* sens,
+                    const model::JointSeries& Z, const model::JointSeries& ZM,
+                    const model::JointSeries& ZF, const Eigen::MatrixXd* sens,
                     const Eigen::MatrixXd* sens_gyro, bool fit_c, bool fit_theta,
-                    double theta_limit) {
+                    bool fit_motor, double theta_limit) {
   using Vec = Eigen::Matrix<double, kShared + kLocal, 1>;
   using Mat = Eigen::Matrix<double, kShared + kLocal, kShared + kLocal>;
   using Big = Eigen::Matrix<double, kFitParams, kFitParams>;
@@ -92,7 +95,8 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
     for (Eigen::Index j = 0; j < n; ++j) {
       const double t = static_cast<double>(j) * dt;
       Vec phi;
-      phi << HP, GP, 1.0, t, fit_c ? 0.5 * t * t : 0.0, fit_theta ? Z(i, j) : 0.0;
+      phi << HP, GP, 1.0, t, fit_c ? 0.5 * t * t : 0.0, fit_theta ? Z(i, j) : 0.0,
+          fit_motor ? ZM(i, j) : 0.0, fit_motor ? ZF(i, j) : 0.0;
       Ni.selfadjointView<Eigen::Lower>().rankUpdate(phi);
       ri += phi * (Y(i, j) - P);
       yy[static_cast<std::size_t>(i)] += (Y(i, j) - P) * (Y(i, j) - P);
@@ -141,11 +145,12 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
        ++pass) {
     bool again = false;
     for (int i = 0; i < model::kJoints; ++i) {
-      const int k = kShared + kLocal * i + 3;
-      if (std::abs(x(k)) > theta_limit) {
-        drop(k);
-        fit.theta_rejected[static_cast<std::size_t>(i)] = true;
-        again = true;
+      for (int k = kShared + kLocal * i + 3; k < kShared + kLocal * (i + 1); ++k) {
+        if (Nn(k, k) != 1 && std::abs(x(k)) > theta_limit) {
+          drop(k);
+          if (k == kShared + kLocal * i + 3) fit.theta_rejected[static_cast<std::size_t>(i)] = true;
+          again = true;
+        }
       }
     }
     if (!again) break;
@@ -157,6 +162,8 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
   for (int i = 0; i < model::kJoints; ++i) {
     fit.c[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 2);
     fit.theta[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 3);
+    fit.phi_M[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 4);
+    fit.phi_F[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 5);
     Vec xi;
     xi << x.head<kShared>(), x.segment<kLocal>(kShared + kLocal * i);
     const auto ui = static_cast<std::size_t>(i);
@@ -179,6 +186,7 @@ EstimatorOptions paper_estimator_options() {
   o.fit_accel_bias = false;
   o.fit_gyro_bias = false;
   o.select_idk_per_joint = false;
+  o.fit_motor_parameters = false;
   o.kkf_model = KkfModel::kWhite;
   o.calibrate_imu = false;
   o.estimate_imu_latency = false;
@@ -258,7 +266,8 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
                                       idk_options);
   // Per-joint choice between the two IDK forms (load_estimator.hpp, "IDK form per joint").
   const bool have_gyro = input.w_S.cols() == n && n > 0;
-  const bool select = options.select_idk_per_joint && have_gyro;
+  const bool by_observability = options.idk_observability_threshold > 0 && have_gyro;
+  const bool select = (options.select_idk_per_joint || by_observability) && have_gyro;
   IdkResult idk_other;
   if (select) {
     IdkOptions o = idk_options;
@@ -296,11 +305,12 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
       options.remove_input_bias || options.fit_compliance || options.fit_accel_bias;
   const auto fit_of = [&](const IdkResult& src) {
     const bool gyro_fit = options.fit_gyro_bias && src.qd_per_gyro_bias.cols() == n;
-    return any_fit ? fit_inputs(dt, rough.q_l, src.qdd_l, Z,
+    return any_fit ? fit_inputs(dt, rough.q_l, src.qdd_l, Z, rough.deflection_inertia,
+                                rough.deflection_coulomb,
                                 options.fit_accel_bias ? &src.qdd_per_accel_bias : nullptr,
                                 gyro_fit ? &src.qd_per_gyro_bias : nullptr,
                                 options.remove_input_bias, options.fit_compliance,
-                                options.compliance_limit)
+                                options.fit_motor_parameters, options.compliance_limit)
                    : InputFit{};
   };
   const InputFit fit_main = fit_of(idk);
@@ -314,11 +324,21 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     ++rest_samples;
   for (int i = 0; i < model::kJoints; ++i) {
     const auto ui = static_cast<std::size_t>(i);
-    const bool take_other = select && fit_other.residual_rms[ui] < fit_main.residual_rms[ui];
+    // Observability is that of the accelerometer-only form (idk, or idk_other when idk is the
+    // gyro-aided one).
+    const bool main_is_gyro = idk_options.use_gyroscope;
+    const double obs = (main_is_gyro ? idk_other : idk).accel_observability(i);
+    const bool want_gyro = obs < options.idk_observability_threshold;
+    const bool take_other = by_observability
+                                ? (want_gyro != main_is_gyro)
+                                : select && fit_other.residual_rms[ui] < fit_main.residual_rms[ui];
+    if (by_observability || select) r.accel_observability(i) = obs;
     const IdkResult& idk_i = take_other ? idk_other : idk;
     const InputFit& in_fit = take_other ? fit_other : fit_main;
     const bool gyro_fit = options.fit_gyro_bias && idk_i.qd_per_gyro_bias.cols() == n;
-    y = rough.q_l.row(i).transpose() - in_fit.theta[ui] * Z.row(i).transpose();
+    y = rough.q_l.row(i).transpose() - in_fit.theta[ui] * Z.row(i).transpose() -
+        in_fit.phi_M[ui] * rough.deflection_inertia.row(i).transpose() -
+        in_fit.phi_F[ui] * rough.deflection_coulomb.row(i).transpose();
     u = idk_i.qdd_l.row(i).transpose();
     u.array() += in_fit.c[ui];
     if (options.fit_accel_bias) {
@@ -412,12 +432,15 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     jf.input_bias = bias;
     jf.compliance_correction = in_fit.theta[ui];
     jf.compliance_rejected = in_fit.theta_rejected[ui];
+    jf.motor_inertia_term = in_fit.phi_M[ui];
+    jf.coulomb_term = in_fit.phi_F[ui];
     jf.fit_residual_rad = in_fit.residual_rms[ui];
     jf.gyro_idk = take_other ? !idk_options.use_gyroscope : idk_options.use_gyroscope;
     jf.gyro_idk = jf.gyro_idk && have_gyro;
   }
   r.kkf_s = seconds_since(t0);
 
+  if (!select) r.accel_observability = idk.accel_observability;
   r.pdd_WS = idk.pdd_WS;
   r.condition_number = idk.condition_number;
   r.max_condition_number = idk.max_condition_number;
@@ -441,10 +464,11 @@ std::string summary(const EstimatorResult& r) {
     std::snprintf(line, sizeof line,
                   "  joint %d: EM %d iterations (%s), log-likelihood %.6g, sqrt(R) %.3g rad, "
                   "sqrt(Q) diag %.3g rad, %.3g rad/s, input bias %.3g rad/s^2, compliance "
-                  "correction %.3g\n",
+                  "correction %.3g, accelerometer observability %.2f, IDK %s\n",
                   i + 1, f.em_iterations, f.converged ? "converged" : "iteration cap",
                   f.log_likelihood, std::sqrt(f.R), std::sqrt(std::max(f.Q(0, 0), 0.0)),
-                  std::sqrt(std::max(f.Q(1, 1), 0.0)), f.input_bias, f.compliance_correction);
+                  std::sqrt(std::max(f.Q(1, 1), 0.0)), f.input_bias, f.compliance_correction,
+                  r.accel_observability(i), f.gyro_idk ? "gyro-aided" : "accelerometer only");
     o << line;
   }
   double rms = 0;

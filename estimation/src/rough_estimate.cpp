@@ -79,8 +79,6 @@ Eigen::VectorXd rough_load_position(const model::ElasticJoint& joint, double per
                                     const RoughEstimateOptions& options) {
   const Eigen::Index n = q_m.size();
   const double N = joint.gear_ratio;
-  const double K = joint.stiffness;
-  const double D = joint.joint_damping;
   // v_k = N τ_e(k): the load-side joint torque implied by the motor-side balance of (3a).
   Eigen::VectorXd v(n);
   for (Eigen::Index k = 0; k < n; ++k) {
@@ -91,7 +89,15 @@ Eigen::VectorXd rough_load_position(const model::ElasticJoint& joint, double per
                          joint.motor_damping * qd_m(k) - joint.motor_coulomb * sign;
     v(k) = N * tau_e;
   }
+  return q_m / N - joint_lag(joint, period_s, v);
+}
+
+Eigen::VectorXd joint_lag(const model::ElasticJoint& joint, double period_s,
+                          const Eigen::VectorXd& v) {
   // z = (D s + K)⁻¹ v, exact for piecewise-linear v.
+  const Eigen::Index n = v.size();
+  const double K = joint.stiffness;
+  const double D = joint.joint_damping;
   Eigen::VectorXd z(n);
   if (n > 0) z(0) = v(0) / K;
   if (D > 0) {
@@ -105,7 +111,7 @@ Eigen::VectorXd rough_load_position(const model::ElasticJoint& joint, double per
   } else {
     z = v / K;
   }
-  return q_m / N - z;
+  return z;
 }
 
 RoughEstimate rough_load_estimate(const std::array<model::ElasticJoint, model::kJoints>& joints,
@@ -145,14 +151,25 @@ RoughEstimate rough_load_estimate(const std::array<model::ElasticJoint, model::k
   const model::JointSeries& acc_used = measured ? acc : qdd_md;
   const model::JointSeries& tau_used = measured ? tau : tau_m;
   r.q_l.resize(model::kJoints, n);
+  r.deflection_inertia.resize(model::kJoints, n);
+  r.deflection_coulomb.resize(model::kJoints, n);
   for (int i = 0; i < model::kJoints; ++i) {
     const Eigen::VectorXd qi = q_m.row(i).transpose();
     const Eigen::VectorXd qdi = r.qd_m.row(i).transpose();
     const Eigen::VectorXd ti = tau_used.row(i).transpose();
     const Eigen::VectorXd ai = acc_used.row(i).transpose();
-    r.q_l.row(i) = rough_load_position(joints[static_cast<std::size_t>(i)], period_s, qi, qdi, ti,
-                                       ai, options)
-                       .transpose();
+    const model::ElasticJoint& ji = joints[static_cast<std::size_t>(i)];
+    r.q_l.row(i) = rough_load_position(ji, period_s, qi, qdi, ti, ai, options).transpose();
+    Eigen::VectorXd vm(n), vf(n);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      vm(k) = ji.gear_ratio * ji.motor_inertia * ai(k);
+      vf(k) = ji.gear_ratio * ji.motor_coulomb *
+              (options.coulomb_sign == CoulombSign::kSmoothed
+                   ? ji.motor_coulomb_sign(qdi(k))
+                   : sgn_deadband(qdi(k), options.coulomb_velocity_threshold_rad_s));
+    }
+    r.deflection_inertia.row(i) = joint_lag(ji, period_s, vm).transpose();
+    r.deflection_coulomb.row(i) = joint_lag(ji, period_s, vf).transpose();
   }
   r.qd_l = euler_velocity(r.q_l, period_s);
   return r;

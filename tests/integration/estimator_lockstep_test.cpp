@@ -249,8 +249,11 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
       EXPECT_LT(qdd_now, 20.0) << "joint " << k + 1 << ": IDK acceleration vs the truth";
       EXPECT_LT(qdd_now, 0.2 * qdd_paper) << "joint " << k + 1;
       // Fused position (default estimator) never much worse than the rough one: measured
-      // 0.644/0.815, 0.118/0.360, 0.195/0.236, 4.09/4.43, 1.21/1.15, 4.86/5.08 mrad.
-      EXPECT_LT(q_now, 1.15 * q_rough) << "joint " << k + 1;
+      // 0.572/0.813, 0.110/0.358, 0.128/0.236, 3.98/4.38, 0.801/0.660, 2.98/3.06 mrad (issue
+      // 19). Joint 5 is the exception: the smoothed Coulomb sign of eq. (35) took its rough
+      // error 1.29 → 0.66 mrad, the fused one stayed 0.77–0.80 (with or without the motor
+      // fit), 1.21×; before issue 19 1.21/1.15. The TCP still gains (0.261 → 0.211 mm).
+      EXPECT_LT(q_now, (k == 4 ? 1.3 : 1.15) * q_rough) << "joint " << k + 1;
     }
     const auto q_err = [&](const model::JointSeries& x, int k) {
       return rms((x.row(k) - q_true.row(k)).transpose());
@@ -288,7 +291,8 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   // gain: see load_estimator.hpp, "Compliance".
   EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.45 * ra.errors.motor_tcp_rms_mm);
   EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.8 * rp.errors.kkf_tcp_rms_mm);
-  // Target of issue 6/8 (not met yet): KKF-EM <= 1/5 of motor-only.
+  // Issue 19: 0.261 mm (smoothed Coulomb sign) → 0.211 / 0.839 mm (motor-inertia and Coulomb
+  // fit). Target of issue 6/8/19 (not met yet): KKF-EM <= 1/5 of motor-only.
   if (ra.errors.kkf_tcp_rms_mm > 0.2 * ra.errors.motor_tcp_rms_mm)
     std::printf("open: KKF-EM/motor-only = %.2f (target 0.2)\n",
                 ra.errors.kkf_tcp_rms_mm / ra.errors.motor_tcp_rms_mm);

@@ -110,6 +110,9 @@ struct IdkResult {
   Eigen::VectorXd condition_number; //!< cond(A_j A_jᵀ) per sample [-]
   double max_condition_number = 1;  //!< its maximum over the run [-]
   std::size_t damped_samples = 0;   //!< samples where λ > 0 [-]
+  //! Per joint, the run's mean of diag(Āᵀ(Ā Āᵀ)⁻¹Ā): how much of the joint's own direction the
+  //! accelerometer's 3 rows constrain (1: fully, 0: not at all, the null space of eq. 39) [-].
+  model::JointVector accel_observability{model::JointVector::Zero()};
   //! With IdkOptions::bias_sensitivity: ∂q̂̈_l(j)/∂b_S, the change of eq. (39)'s solution per
   //! accelerometer bias b_S [m/s²] in S (f_S − b_S used in eq. 41), −Aᵀ(A Aᵀ + λ²I)⁻¹ [R_WS; 0],
   //! rows 3i … 3i+2 of column j = joint i [rad/s² per m/s²] (18 × M; else empty).

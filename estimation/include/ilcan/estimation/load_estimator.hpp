@@ -129,6 +129,9 @@ struct EstimatorOptions {
   //! Fit the compliance error θ and measure q̂_l^o − θ z in eq. (42b) (file comment,
   //! "Compliance"); false is eq. (42b) with y = q̂_l^o.
   bool fit_compliance = true;
+  //! Also fit the motor-inertia and Coulomb parts of the deflection (file comment, "Motor
+  //! parameters"): y − S ≈ … + θ z + φ_M z_M + φ_F z_F, and measure q̂_l^o − θz − φ_M z_M − φ_F z_F.
+  bool fit_motor_parameters = true;
   //! Largest |θ_i| the compliance fit may return: beyond it θ_i is held at 0 and the fit
   //! redone (file comment, "Compliance"); 0: no limit.
   double compliance_limit = 0.8;
@@ -141,6 +144,10 @@ struct EstimatorOptions {
   //! per joint, the one whose fit above leaves the smaller residual (file comment, "IDK form
   //! per joint"); false uses idk.use_gyroscope for all joints.
   bool select_idk_per_joint = false;
+  //! With w_S given and > 0: per joint, the accelerometer-only IDK where its observability
+  //! (IdkResult::accel_observability) is at least this, the gyro-aided one elsewhere (file
+  //! comment, "IDK form per joint"); takes precedence over select_idk_per_joint. 0: off.
+  double idk_observability_threshold = 0;
 };
 
 //! The paper's eq. (35)–(43) literally: exact sgn and desired motor acceleration in eq. (35),
@@ -162,6 +169,8 @@ struct JointFit {
   double input_bias = 0;  //!< bias removed from u (u used = q̂̈_l − input_bias) [rad/s²]
   double compliance_correction = 0;  //!< θ ≈ K̂_J/K_J − 1 (y used = q̂_l^o − θ z) [-]
   bool compliance_rejected = false;  //!< the fit's θ was beyond compliance_limit: held at 0
+  double motor_inertia_term = 0;  //!< φ_M (fit_motor_parameters) [-]
+  double coulomb_term = 0;        //!< φ_F (fit_motor_parameters) [-]
   double fit_residual_rad = 0;  //!< rms residual of the input/compliance fit [rad]
   bool gyro_idk = false;        //!< the gyro-aided IDK was used for this joint
   //! KkfModel::kColouredError: the fitted input-acceleration noise σ_a [rad/s²], the coloured
@@ -190,6 +199,7 @@ struct EstimatorResult {
   Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< fitted accelerometer bias b_S [m/s²]
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< fitted gyroscope bias b_ω [rad/s]
   ImuCalibration imu;  //!< latency and rest-phase biases removed before eq. (41)
+  model::JointVector accel_observability{model::JointVector::Zero()};  //!< IdkResult's [-]
   Eigen::VectorXd condition_number;  //!< cond(A_j A_jᵀ) per sample [-]
   double max_condition_number = 1;   //!< its maximum [-]
   std::size_t damped_samples = 0;    //!< samples where eq. (39) was damped [-]

@@ -76,7 +76,17 @@ struct RoughEstimate {
   model::JointSeries q_l;   //!< q̂_l^o [rad], load side
   model::JointSeries qd_l;  //!< q̂̇_l^o, Euler difference of q̂_l^o [rad/s], load side
   model::JointSeries qd_m;  //!< q̇_m, Euler difference of q_m [rad/s], motor side
+  //! The parts of the subtracted deflection (D̂_J s + K̂_J)⁻¹ N τ̂_e that the motor inertia and
+  //! the Coulomb term contribute, (D̂_J s + K̂_J)⁻¹ N M̂_m q̈_m and (D̂_J s + K̂_J)⁻¹ N F̂_mc sgn
+  //! [rad] (regressors of the parameter fit, load_estimator.hpp).
+  model::JointSeries deflection_inertia;
+  model::JointSeries deflection_coulomb;
 };
+
+//! z = (D̂_J s + K̂_J)⁻¹ v [rad] for a load-side torque v [Nm] (the discretization of the file
+//! comment, at rest at the start).
+[[nodiscard]] Eigen::VectorXd joint_lag(const model::ElasticJoint& joint, double period_s,
+                                        const Eigen::VectorXd& v);
 
 //! Backward Euler difference of each row: (x_k − x_{k−1})/Δt, column 0 = column 1 (a single
 //! column gives zero). Units: those of x per second.
