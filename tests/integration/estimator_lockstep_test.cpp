@@ -289,7 +289,7 @@ TEST(EstimatorLockstep, FusedEstimateBeatsTheMotorOnlyEstimateOnTheSquare) {
   // the gyro bias makes its double integral drift 2 mrad on joints 3 and 5 and spoils θ).
   // Noise seeds 11–14 on this robot: 0.275–0.282 mm. Other robots (ILCAN_EST_SEED) do not all
   // gain: see load_estimator.hpp, "Compliance".
-  EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.45 * ra.errors.motor_tcp_rms_mm);
+  EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.3 * ra.errors.motor_tcp_rms_mm);  // 0.36 before issue 19
   EXPECT_LT(ra.errors.kkf_tcp_rms_mm, 0.8 * rp.errors.kkf_tcp_rms_mm);
   // Issue 19: 0.261 mm (smoothed Coulomb sign) → 0.211 / 0.839 mm (motor-inertia and Coulomb
   // fit). Target of issue 6/8/19 (not met yet): KKF-EM <= 1/5 of motor-only.
