@@ -149,6 +149,15 @@ std::string estimator_report_json(const EstimatorResult& r, const EstimatorOptio
     key(s, "compliance_theta");
     num(s, f.compliance_correction);
     s += ", ";
+    key(s, "motor_inertia_phi");
+    num(s, f.motor_inertia_term);
+    s += ", ";
+    key(s, "coulomb_phi");
+    num(s, f.coulomb_term);
+    s += ", ";
+    key(s, "accel_observability");
+    num(s, r.accel_observability(static_cast<Eigen::Index>(i)));
+    s += ", ";
     key(s, "compliance_rejected");
     s += f.compliance_rejected ? "true" : "false";
     s += ", ";

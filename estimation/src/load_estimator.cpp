@@ -360,6 +360,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     KalmanParams p0 = start;
     p0.x1 << y(0), idk_i.qd_l(i, 0) + qd0_correction;
     EmOptions em_known = options.em;
+    double known_sigma_u = s.acceleration_std_rad_s2;  // σ_u of kKnownSources [rad/s²]
     if (options.kkf_model == KkfModel::kKnownSources) {
       // Q: the input's noise while the robot rests (u should be 0 there), as acceleration
       // noise σ_u² G; R: the rms residual of the input/compliance fit (how far y and the double
@@ -368,6 +369,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
         const double su2 = u.segment(5, static_cast<Eigen::Index>(rest_samples) - 10).squaredNorm() /
                            static_cast<double>(rest_samples - 10);
         if (su2 > 0) p0.Q = su2 * q_shape;
+        known_sigma_u = std::sqrt(su2);
       }
       if (any_fit && in_fit.residual_rms[ui] > 0) p0.R = in_fit.residual_rms[ui] * in_fit.residual_rms[ui];
       // Measured over seeds 1–8 (mean KKF-EM/motor-only, EM to 1e-9/sample): EM on x̂_1, P_1
@@ -422,6 +424,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
       jf.R = fit.params.R;
       jf.x1 = fit.params.x1;
       jf.P1 = fit.params.P1;
+      if (options.kkf_model == KkfModel::kKnownSources) jf.acceleration_noise_std = known_sigma_u;
       for (std::size_t t = 0; t < T; ++t) {
         const auto j = static_cast<Eigen::Index>(t);
         r.q_l(i, j) = fit.smoother.x_smooth[t](0);
@@ -455,7 +458,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
 
 std::string summary(const EstimatorResult& r) {
   std::ostringstream o;
-  char line[320];
+  char line[480];
   std::snprintf(line, sizeof line, "load-side estimate: %ld samples at %.6g s\n",
                 static_cast<long>(r.samples()), r.period_s);
   o << line;
@@ -464,11 +467,12 @@ std::string summary(const EstimatorResult& r) {
     std::snprintf(line, sizeof line,
                   "  joint %d: EM %d iterations (%s), log-likelihood %.6g, sqrt(R) %.3g rad, "
                   "sqrt(Q) diag %.3g rad, %.3g rad/s, input bias %.3g rad/s^2, compliance "
-                  "correction %.3g, accelerometer observability %.2f, IDK %s\n",
+                  "correction %.3g, motor inertia %.3g, Coulomb %.3g, accelerometer "
+                  "observability %.2f, IDK %s\n",
                   i + 1, f.em_iterations, f.converged ? "converged" : "iteration cap",
                   f.log_likelihood, std::sqrt(f.R), std::sqrt(std::max(f.Q(0, 0), 0.0)),
                   std::sqrt(std::max(f.Q(1, 1), 0.0)), f.input_bias, f.compliance_correction,
-                  r.accel_observability(i), f.gyro_idk ? "gyro-aided" : "accelerometer only");
+                  f.motor_inertia_term, f.coulomb_term, r.accel_observability(i), f.gyro_idk ? "gyro-aided" : "accelerometer only");
     o << line;
   }
   double rms = 0;

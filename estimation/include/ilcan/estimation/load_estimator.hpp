@@ -47,6 +47,23 @@
 // it acts as a posture-dependent drift term — but it lowers the TCP error (0.331 → 0.289 mm).
 // The gyro bias b_ω can be fitted the same way (fit_gyro_bias, off: it spoiled θ).
 //
+// Motor parameters (DEVIATION, EstimatorOptions::fit_motor_parameters, issue 19): to first
+// order eq. (35)'s error is linear in the parameter errors, q̂_l^o − q_l ≈ θ z − δM z_M −
+// δF z_F (− δD z_D), z_M and z_F the motor-inertia and Coulomb parts of the subtracted
+// deflection (RoughEstimate::deflection_inertia, deflection_coulomb). φ_M and φ_F are fitted in
+// the same least squares as θ (held at 0 beyond compliance_limit, like θ) and the KKF measures
+// q̂_l^o − θ z − φ_M z_M − φ_F z_F. Seeds 1–8 of the study (run 0): mean KKF-EM/motor-only
+// 0.594 → 0.466, worst 1.137 → 0.680 (JointFit::motor_inertia_term, coulomb_term).
+//
+// Measurement model (EstimatorOptions::kkf_model, issue 19): eq. (42b) takes y's error as white,
+// but it is the smooth deflection error of eq. (35); EM run to convergence then drives R → 0 and
+// returns y (seeds 1–8: mean ratio 0.58 at 60 iterations, 0.80 at 500). The default
+// KkfModel::kKnownSources sets Q = σ_u² G from the input's noise while the robot rests at the
+// start (u should be 0 there; G = B Bᵀ + 10⁻³ diag(B)²) and R from the rms residual of the fit
+// above, and EM fits x̂_1, P_1: it converges in ~28 iterations and the estimate is the same
+// at caps 0, 60 and 500 (seeds 1–8 to 1 µm). KkfModel::kColouredError (coloured_kalman.hpp)
+// and KkfModel::kWhite (the paper) stay selectable. docs/estimator.md has the figures.
+//
 // IDK form per joint (select_idk_per_joint, off): both forms of eq. (38)–(39) and the one with
 // the smaller fit residual per joint. Measured on the lockstep square: every joint's error is
 // ≤ that of either form, yet the TCP is worse (0.457 vs 0.289 mm) — the accelerometer-only
@@ -173,6 +190,7 @@ struct JointFit {
   double coulomb_term = 0;        //!< φ_F (fit_motor_parameters) [-]
   double fit_residual_rad = 0;  //!< rms residual of the input/compliance fit [rad]
   bool gyro_idk = false;        //!< the gyro-aided IDK was used for this joint
+  //! KkfModel::kKnownSources: the input's noise at rest σ_u [rad/s²];
   //! KkfModel::kColouredError: the fitted input-acceleration noise σ_a [rad/s²], the coloured
   //! error's stationary standard deviation σ_e/√(1 − φ²) [rad] and its correlation time [s]
   //! (0 with the white model).
