@@ -2,6 +2,7 @@
 // line (study/, ilc/, estimation/ do the work; this file only parses, prints and writes).
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -16,6 +17,7 @@
 #include "ilcan/control/tables.hpp"
 #include "ilcan/io/atomic_file.hpp"
 #include "ilcan/estimation/estimate_csv.hpp"
+#include "ilcan/estimation/estimator_report.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learn_state.hpp"
@@ -151,8 +153,16 @@ void add_study_commands(CLI::App& app) {
       "(eq. 35) fused with the end-effector accelerometer (eq. 37-41) by a kinematic Kalman "
       "filter tuned by EM (eq. 42-43). Writes a CSV and prints a summary.");
   struct EstArgs {
-    std::string config = "config/default.yaml", trace, tables, trajectory, out, tracker, bus;
+    std::string config = "config/default.yaml", trace, tables, trajectory, out, tracker, bus, report;
     std::uint32_t time_scale = 1;
+    int em_iterations = estimation::EmOptions{}.max_iterations;
+    double em_tol = estimation::EmOptions{}.tolerance_per_sample;
+    std::string coulomb_sign = "smoothed";
+    std::string gyro = "default", imu_latency = "default", imu_rest_bias = "default";
+    bool paper = false;
+    std::string motor_fit = "default";
+    bool idk_per_joint = false;
+    double idk_observability = -1;
   };
   auto ea = std::make_shared<EstArgs>();
   est->add_option("--config", ea->config, "Robot configuration (YAML)")->capture_default_str();
@@ -166,11 +176,57 @@ void add_study_commands(CLI::App& app) {
   est->add_option("--bus", ea->bus,
                   "Interface names of the configured buses in the trace, in order (vcan0,vcan1,...)");
   est->add_option("--out", ea->out, "Estimate CSV to write")->required();
+  est->add_option("--report", ea->report,
+                  "JSON file of the estimator's diagnostics to write (per joint: EM iterations, "
+                  "log-likelihood, Q, R, x1, P1, theta, biases; the IMU latency and biases)");
   add_time_scale(est, ea->time_scale);
+  est->add_option("--em-iterations", ea->em_iterations,
+                  "EM iterations at most per joint (eq. 43); 0 runs the KKF at its start values")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100000));
+  est->add_option("--em-tol", ea->em_tol,
+                  "EM stops when an iteration gains less log-likelihood than this per sample")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  est->add_option("--coulomb-sign", ea->coulomb_sign,
+                  "sgn of eq. (35)'s Coulomb term: smoothed (the feedforward's) or exact (the "
+                  "paper's)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"smoothed", "exact"}));
+  est->add_option("--gyro", ea->gyro,
+                  "the gyroscope in the estimator: on, off, or default")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_option("--imu-latency", ea->imu_latency,
+                  "compensate the IMU latency estimated by alignment (it is always estimated and printed): on, off, default (off)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_option("--imu-rest-bias", ea->imu_rest_bias,
+                  "remove the IMU biases measured on the rest phases: on, off, default")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_option("--fit-motor", ea->motor_fit,
+                  "also fit the motor-inertia and Coulomb parts of eq. (35)'s deflection: on, off, "
+                  "default")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_flag("--idk-per-joint", ea->idk_per_joint,
+                "run both IDK forms and take per joint the one whose fit leaves the smaller "
+                "residual (needs the gyroscope in the trace)");
+  est->add_option("--idk-observability", ea->idk_observability,
+                  "per joint: the accelerometer-only IDK where the accelerometer observes the "
+                  "joint at least this much (0..1), the gyro-aided one elsewhere; 0: off");
+  est->add_flag("--paper", ea->paper,
+                "the paper's eq. (35)-(43) literally: exact sgn, desired motor acceleration, "
+                "accelerometer only, no fits, white-noise KKF with EM on x1, P1, Q, R");
   est->callback([ea] {
     no_output_over_input("--out", ea->out,
                          {{"--trace", ea->trace}, {"--tables", ea->tables}, {"--config", ea->config},
                           {"--tracker", ea->tracker}});
+    if (!ea->report.empty())
+      no_output_over_input("--report", ea->report,
+                           {{"--trace", ea->trace}, {"--tables", ea->tables},
+                            {"--config", ea->config}, {"--tracker", ea->tracker}, {"--out", ea->out}});
     const auto cfg = config::load_robot_config(ea->config);
     const auto robot = model::RobotModel::from_config(cfg);
     const auto traj = make(cfg, robot, ea->trajectory);
@@ -178,8 +234,29 @@ void add_study_commands(CLI::App& app) {
     study::AnalysisOptions ao;
     ao.bus_interfaces = split(ea->bus);
     ao.time_scale = ea->time_scale;
+    estimation::EstimatorOptions& eo = ao.estimator;
+    if (ea->paper) eo = estimation::paper_estimator_options();
+    eo.em.max_iterations = ea->em_iterations;
+    eo.em.tolerance_per_sample = ea->em_tol;
+    if (ea->coulomb_sign == "exact") eo.rough.coulomb_sign = estimation::CoulombSign::kExact;
+    if (ea->gyro != "default") eo.idk.use_gyroscope = ea->gyro == "on";
+    if (ea->imu_latency != "default") eo.compensate_imu_latency = ea->imu_latency == "on";
+    if (ea->idk_per_joint) eo.select_idk_per_joint = true;
+    if (ea->idk_observability >= 0) eo.idk_observability_threshold = ea->idk_observability;
+    if (ea->motor_fit != "default") eo.fit_motor_parameters = ea->motor_fit == "on";
+    if (ea->imu_rest_bias != "default") eo.calibrate_imu = ea->imu_rest_bias == "on";
     const auto ra = study::analyse_run(cfg, robot, traj, tables, ea->trace, ea->tracker, ao);
     estimation::write_estimate_csv(ea->out, ra.estimate);
+    if (!ea->report.empty()) {
+      std::string json = "{\"estimator\": " + estimation::estimator_report_json(ra.estimate, eo);
+      if (ra.errors.have_tracker) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, ", \"kkf_em_tcp_rms_mm\": %.9g, \"motor_tcp_rms_mm\": %.9g",
+                      ra.errors.kkf_tcp_rms_mm, ra.errors.motor_tcp_rms_mm);
+        json += buf;
+      }
+      drivers::write_file_atomically(ea->report, json + "}\n");
+    }
     std::cout << estimation::summary(ra.estimate);
     if (ra.errors.have_tracker)
       std::printf("TCP against the tracker: KKF-EM %.3f mm rms, motor encoders only %.3f mm rms\n",

@@ -64,16 +64,19 @@ struct InputFit {
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< γ [rad/s]
   std::array<double, model::kJoints> residual_rms{};  //!< per joint rms of the fit residual [rad]
   std::array<bool, model::kJoints> theta_rejected{};  //!< |θ_i| came out beyond the limit
+  std::array<double, model::kJoints> phi_M{};  //!< motor-inertia term φ_M,i [-]
+  std::array<double, model::kJoints> phi_F{};  //!< Coulomb term φ_F,i [-]
 };
 
-constexpr int kLocal = 4;                                   // a, b, c, θ
+constexpr int kLocal = 6;                                   // a, b, c, θ, φ_M, φ_F
 constexpr int kShared = 6;                                  // β, γ
 constexpr int kFitParams = kShared + kLocal * model::kJoints;  // shared, then per joint
 
 InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSeries& U,
-                    const model::JointSeries& Z, const Eigen::MatrixXd* sens,
+                    const model::JointSeries& Z, const model::JointSeries& ZM,
+                    const model::JointSeries& ZF, const Eigen::MatrixXd* sens,
                     const Eigen::MatrixXd* sens_gyro, bool fit_c, bool fit_theta,
-                    double theta_limit) {
+                    bool fit_motor, double theta_limit) {
   using Vec = Eigen::Matrix<double, kShared + kLocal, 1>;
   using Mat = Eigen::Matrix<double, kShared + kLocal, kShared + kLocal>;
   using Big = Eigen::Matrix<double, kFitParams, kFitParams>;
@@ -92,7 +95,8 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
     for (Eigen::Index j = 0; j < n; ++j) {
       const double t = static_cast<double>(j) * dt;
       Vec phi;
-      phi << HP, GP, 1.0, t, fit_c ? 0.5 * t * t : 0.0, fit_theta ? Z(i, j) : 0.0;
+      phi << HP, GP, 1.0, t, fit_c ? 0.5 * t * t : 0.0, fit_theta ? Z(i, j) : 0.0,
+          fit_motor ? ZM(i, j) : 0.0, fit_motor ? ZF(i, j) : 0.0;
       Ni.selfadjointView<Eigen::Lower>().rankUpdate(phi);
       ri += phi * (Y(i, j) - P);
       yy[static_cast<std::size_t>(i)] += (Y(i, j) - P) * (Y(i, j) - P);
@@ -141,11 +145,12 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
        ++pass) {
     bool again = false;
     for (int i = 0; i < model::kJoints; ++i) {
-      const int k = kShared + kLocal * i + 3;
-      if (std::abs(x(k)) > theta_limit) {
-        drop(k);
-        fit.theta_rejected[static_cast<std::size_t>(i)] = true;
-        again = true;
+      for (int k = kShared + kLocal * i + 3; k < kShared + kLocal * (i + 1); ++k) {
+        if (Nn(k, k) != 1 && std::abs(x(k)) > theta_limit) {
+          drop(k);
+          if (k == kShared + kLocal * i + 3) fit.theta_rejected[static_cast<std::size_t>(i)] = true;
+          again = true;
+        }
       }
     }
     if (!again) break;
@@ -157,6 +162,8 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
   for (int i = 0; i < model::kJoints; ++i) {
     fit.c[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 2);
     fit.theta[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 3);
+    fit.phi_M[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 4);
+    fit.phi_F[static_cast<std::size_t>(i)] = x(kShared + kLocal * i + 5);
     Vec xi;
     xi << x.head<kShared>(), x.segment<kLocal>(kShared + kLocal * i);
     const auto ui = static_cast<std::size_t>(i);
@@ -167,6 +174,24 @@ InputFit fit_inputs(double dt, const model::JointSeries& Y, const model::JointSe
 }
 
 }  // namespace
+
+EstimatorOptions paper_estimator_options() {
+  EstimatorOptions o;
+  o.rough.motor_acceleration = MotorAcceleration::kDesired;
+  o.rough.coulomb_sign = CoulombSign::kExact;
+  o.idk.literal_increment = true;
+  o.idk.use_gyroscope = false;
+  o.remove_input_bias = false;
+  o.fit_compliance = false;
+  o.fit_accel_bias = false;
+  o.fit_gyro_bias = false;
+  o.select_idk_per_joint = false;
+  o.fit_motor_parameters = false;
+  o.kkf_model = KkfModel::kWhite;
+  o.calibrate_imu = false;
+  o.estimate_imu_latency = false;
+  return o;
+}
 
 void validate_input(const EstimatorInput& in) {
   if (!(in.period_s > 0) || !std::isfinite(in.period_s)) {
@@ -211,21 +236,43 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   // Eq. (37)–(41).
   t0 = Clock::now();
   model::ModelWorkspace ws(model);
+  // IMU latency and biases (imu_calibration.hpp), from the trace itself.
+  model::PointSeries f_S = input.f_S;
+  model::PointSeries w_S = input.w_S;
+  if (options.calibrate_imu || options.estimate_imu_latency) {
+    ImuCalibrationOptions co = options.imu_calibration;
+    co.biases_at_rest = true;  // measured always (reported); removed only when calibrate_imu
+    co.latency = options.estimate_imu_latency;
+    co.compensate = options.compensate_imu_latency;
+    r.imu = calibrate_imu(model, ws, dt, rough.q_l, rough.qd_l, input.qdd_md, input.f_S,
+                          input.w_S, co);
+    r.imu.compensated = r.imu.latency_estimated && options.compensate_imu_latency;
+    r.imu.biases_removed = options.calibrate_imu && r.imu.rest_samples > 0;
+    const double L = options.compensate_imu_latency ? r.imu.latency_s / dt : 0.0;
+    if (L != 0) {
+      f_S = shifted(f_S, L);
+      if (w_S.cols() == n) w_S = shifted(w_S, L);
+    }
+    if (options.calibrate_imu) {
+      f_S.colwise() -= r.imu.accel_bias_S;
+      if (w_S.cols() == n) w_S.colwise() -= r.imu.gyro_bias_S;
+    }
+  }
   IdkOptions idk_options = options.idk;
   idk_options.bias_sensitivity =
       idk_options.bias_sensitivity || options.fit_accel_bias || options.fit_gyro_bias;
   const IdkResult idk =
-      inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S, input.w_S,
+      inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, f_S, w_S,
                                       idk_options);
   // Per-joint choice between the two IDK forms (load_estimator.hpp, "IDK form per joint").
   const bool have_gyro = input.w_S.cols() == n && n > 0;
-  const bool select = options.select_idk_per_joint && have_gyro;
+  const bool by_observability = options.idk_observability_threshold > 0 && have_gyro;
+  const bool select = (options.select_idk_per_joint || by_observability) && have_gyro;
   IdkResult idk_other;
   if (select) {
     IdkOptions o = idk_options;
     o.use_gyroscope = !o.use_gyroscope;
-    idk_other = inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, input.f_S,
-                                                input.w_S, o);
+    idk_other = inverse_differential_kinematics(model, ws, dt, rough.q_l, rough.qd_l, f_S, w_S, o);
   }
   r.idk_s = seconds_since(t0);
 
@@ -244,6 +291,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   const Matrix2d BBt = kkf.B * kkf.B.transpose();
   start.Q = s.acceleration_std_rad_s2 * s.acceleration_std_rad_s2 *
             (BBt + 1e-3 * Eigen::Vector2d(BBt.diagonal()).asDiagonal().toDenseMatrix());
+  const Matrix2d q_shape = start.Q / (s.acceleration_std_rad_s2 * s.acceleration_std_rad_s2);
   start.P1 = Eigen::Vector2d(s.position_std_rad * s.position_std_rad,
                              s.velocity_std_rad_s * s.velocity_std_rad_s)
                  .asDiagonal();
@@ -257,11 +305,12 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
       options.remove_input_bias || options.fit_compliance || options.fit_accel_bias;
   const auto fit_of = [&](const IdkResult& src) {
     const bool gyro_fit = options.fit_gyro_bias && src.qd_per_gyro_bias.cols() == n;
-    return any_fit ? fit_inputs(dt, rough.q_l, src.qdd_l, Z,
+    return any_fit ? fit_inputs(dt, rough.q_l, src.qdd_l, Z, rough.deflection_inertia,
+                                rough.deflection_coulomb,
                                 options.fit_accel_bias ? &src.qdd_per_accel_bias : nullptr,
                                 gyro_fit ? &src.qd_per_gyro_bias : nullptr,
                                 options.remove_input_bias, options.fit_compliance,
-                                options.compliance_limit)
+                                options.fit_motor_parameters, options.compliance_limit)
                    : InputFit{};
   };
   const InputFit fit_main = fit_of(idk);
@@ -270,13 +319,26 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   r.gyro_bias_S = fit_main.gyro_bias_S;
   r.qdd_l.resize(model::kJoints, n);
   r.qd_l_idk.resize(model::kJoints, n);
+  std::size_t rest_samples = 0;  // leading samples with no desired motion
+  while (rest_samples < T && input.qdd_md.col(static_cast<Eigen::Index>(rest_samples)).isZero(0.0))
+    ++rest_samples;
   for (int i = 0; i < model::kJoints; ++i) {
     const auto ui = static_cast<std::size_t>(i);
-    const bool take_other = select && fit_other.residual_rms[ui] < fit_main.residual_rms[ui];
+    // Observability is that of the accelerometer-only form (idk, or idk_other when idk is the
+    // gyro-aided one).
+    const bool main_is_gyro = idk_options.use_gyroscope;
+    const double obs = (main_is_gyro ? idk_other : idk).accel_observability(i);
+    const bool want_gyro = obs < options.idk_observability_threshold;
+    const bool take_other = by_observability
+                                ? (want_gyro != main_is_gyro)
+                                : select && fit_other.residual_rms[ui] < fit_main.residual_rms[ui];
+    if (by_observability || select) r.accel_observability(i) = obs;
     const IdkResult& idk_i = take_other ? idk_other : idk;
     const InputFit& in_fit = take_other ? fit_other : fit_main;
     const bool gyro_fit = options.fit_gyro_bias && idk_i.qd_per_gyro_bias.cols() == n;
-    y = rough.q_l.row(i).transpose() - in_fit.theta[ui] * Z.row(i).transpose();
+    y = rough.q_l.row(i).transpose() - in_fit.theta[ui] * Z.row(i).transpose() -
+        in_fit.phi_M[ui] * rough.deflection_inertia.row(i).transpose() -
+        in_fit.phi_F[ui] * rough.deflection_coulomb.row(i).transpose();
     u = idk_i.qdd_l.row(i).transpose();
     u.array() += in_fit.c[ui];
     if (options.fit_accel_bias) {
@@ -297,31 +359,91 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
     r.q_l_measurement.row(i) = y.transpose();
     KalmanParams p0 = start;
     p0.x1 << y(0), idk_i.qd_l(i, 0) + qd0_correction;
-    const EmFit fit = fit_em(kkf, p0, y.data(), u.data(), T, options.em);
+    EmOptions em_known = options.em;
+    double known_sigma_u = s.acceleration_std_rad_s2;  // σ_u of kKnownSources [rad/s²]
+    if (options.kkf_model == KkfModel::kKnownSources) {
+      // Q: the input's noise while the robot rests (u should be 0 there), as acceleration
+      // noise σ_u² G; R: the rms residual of the input/compliance fit (how far y and the double
+      // integral of u disagree once the fitted terms are out).
+      if (rest_samples >= 20) {
+        const double su2 = u.segment(5, static_cast<Eigen::Index>(rest_samples) - 10).squaredNorm() /
+                           static_cast<double>(rest_samples - 10);
+        if (su2 > 0) p0.Q = su2 * q_shape;
+        known_sigma_u = std::sqrt(su2);
+      }
+      if (any_fit && in_fit.residual_rms[ui] > 0) p0.R = in_fit.residual_rms[ui] * in_fit.residual_rms[ui];
+      // Measured over seeds 1–8 (mean KKF-EM/motor-only, EM to 1e-9/sample): EM on x̂_1, P_1
+      // only 0.594; also on σ_a² (Q = σ_a² G) 0.639; also on R 0.608.
+      em_known.estimate_Q = false;
+      em_known.estimate_R = false;
+    }
     JointFit& jf = r.fit[static_cast<std::size_t>(i)];
-    jf.em_iterations = fit.iterations;
-    jf.converged = fit.converged;
-    jf.log_likelihood = fit.log_likelihood.back();
-    jf.log_likelihood_history = fit.log_likelihood;
-    jf.Q = fit.params.Q;
-    jf.R = fit.params.R;
-    jf.x1 = fit.params.x1;
-    jf.P1 = fit.params.P1;
+    if (options.kkf_model == KkfModel::kColouredError) {
+      const ColouredModel cm = coloured_model(dt, options.error_time_s);
+      const double phi = cm.A(2, 2);
+      ColouredParams c0;
+      c0.x1 << y(0), idk_i.qd_l(i, 0) + qd0_correction, 0.0;
+      c0.P1 = Eigen::Vector3d(s.position_std_rad * s.position_std_rad,
+                              s.velocity_std_rad_s * s.velocity_std_rad_s,
+                              s.measurement_std_rad * s.measurement_std_rad)
+                  .asDiagonal();
+      c0.sigma_a2 = s.acceleration_std_rad_s2 * s.acceleration_std_rad_s2;
+      c0.sigma_e2 = s.measurement_std_rad * s.measurement_std_rad * (1.0 - phi * phi);
+      c0.R = 1e-2 * s.measurement_std_rad * s.measurement_std_rad;
+      ColouredEmOptions ce;
+      ce.max_iterations = options.em.max_iterations;
+      ce.tolerance_per_sample = options.em.tolerance_per_sample;
+      ce.min_variance = options.em.min_variance;
+      const ColouredFit fit = fit_coloured_em(cm, c0, y.data(), u.data(), T, ce);
+      jf.em_iterations = fit.iterations;
+      jf.converged = fit.converged;
+      jf.log_likelihood = fit.log_likelihood.back();
+      jf.log_likelihood_history = fit.log_likelihood;
+      jf.Q = fit.params.sigma_a2 * cm.G;
+      jf.R = fit.params.R;
+      jf.x1 = fit.params.x1.head<2>();
+      jf.P1 = fit.params.P1.topLeftCorner<2, 2>();
+      jf.acceleration_noise_std = std::sqrt(fit.params.sigma_a2);
+      jf.coloured_error_std_rad = std::sqrt(fit.params.sigma_e2 / (1.0 - phi * phi));
+      jf.error_time_s = options.error_time_s;
+      for (std::size_t t = 0; t < T; ++t) {
+        const auto j = static_cast<Eigen::Index>(t);
+        r.q_l(i, j) = fit.smoother.x_smooth[t](0);
+        r.qd_l(i, j) = fit.smoother.x_smooth[t](1);
+        r.q_l_std(i, j) = std::sqrt(std::max(fit.smoother.P_smooth[t](0, 0), 0.0));
+      }
+    } else {
+      EmOptions em = em_known;
+      if (em.q_form == EmOptions::QForm::kScaledShape) em.q_shape = q_shape;
+      const EmFit fit = fit_em(kkf, p0, y.data(), u.data(), T, em);
+      jf.em_iterations = fit.iterations;
+      jf.converged = fit.converged;
+      jf.log_likelihood = fit.log_likelihood.back();
+      jf.log_likelihood_history = fit.log_likelihood;
+      jf.Q = fit.params.Q;
+      jf.R = fit.params.R;
+      jf.x1 = fit.params.x1;
+      jf.P1 = fit.params.P1;
+      if (options.kkf_model == KkfModel::kKnownSources) jf.acceleration_noise_std = known_sigma_u;
+      for (std::size_t t = 0; t < T; ++t) {
+        const auto j = static_cast<Eigen::Index>(t);
+        r.q_l(i, j) = fit.smoother.x_smooth[t](0);
+        r.qd_l(i, j) = fit.smoother.x_smooth[t](1);
+        r.q_l_std(i, j) = std::sqrt(std::max(fit.smoother.P_smooth[t](0, 0), 0.0));
+      }
+    }
     jf.input_bias = bias;
     jf.compliance_correction = in_fit.theta[ui];
     jf.compliance_rejected = in_fit.theta_rejected[ui];
+    jf.motor_inertia_term = in_fit.phi_M[ui];
+    jf.coulomb_term = in_fit.phi_F[ui];
     jf.fit_residual_rad = in_fit.residual_rms[ui];
     jf.gyro_idk = take_other ? !idk_options.use_gyroscope : idk_options.use_gyroscope;
     jf.gyro_idk = jf.gyro_idk && have_gyro;
-    for (std::size_t t = 0; t < T; ++t) {
-      const auto j = static_cast<Eigen::Index>(t);
-      r.q_l(i, j) = fit.smoother.x_smooth[t](0);
-      r.qd_l(i, j) = fit.smoother.x_smooth[t](1);
-      r.q_l_std(i, j) = std::sqrt(std::max(fit.smoother.P_smooth[t](0, 0), 0.0));
-    }
   }
   r.kkf_s = seconds_since(t0);
 
+  if (!select) r.accel_observability = idk.accel_observability;
   r.pdd_WS = idk.pdd_WS;
   r.condition_number = idk.condition_number;
   r.max_condition_number = idk.max_condition_number;
@@ -336,7 +458,7 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
 
 std::string summary(const EstimatorResult& r) {
   std::ostringstream o;
-  char line[320];
+  char line[480];
   std::snprintf(line, sizeof line, "load-side estimate: %ld samples at %.6g s\n",
                 static_cast<long>(r.samples()), r.period_s);
   o << line;
@@ -345,10 +467,12 @@ std::string summary(const EstimatorResult& r) {
     std::snprintf(line, sizeof line,
                   "  joint %d: EM %d iterations (%s), log-likelihood %.6g, sqrt(R) %.3g rad, "
                   "sqrt(Q) diag %.3g rad, %.3g rad/s, input bias %.3g rad/s^2, compliance "
-                  "correction %.3g\n",
+                  "correction %.3g, motor inertia %.3g, Coulomb %.3g, accelerometer "
+                  "observability %.2f, IDK %s\n",
                   i + 1, f.em_iterations, f.converged ? "converged" : "iteration cap",
                   f.log_likelihood, std::sqrt(f.R), std::sqrt(std::max(f.Q(0, 0), 0.0)),
-                  std::sqrt(std::max(f.Q(1, 1), 0.0)), f.input_bias, f.compliance_correction);
+                  std::sqrt(std::max(f.Q(1, 1), 0.0)), f.input_bias, f.compliance_correction,
+                  f.motor_inertia_term, f.coulomb_term, r.accel_observability(i), f.gyro_idk ? "gyro-aided" : "accelerometer only");
     o << line;
   }
   double rms = 0;
@@ -358,6 +482,15 @@ std::string summary(const EstimatorResult& r) {
     rms = std::sqrt(d.squaredNorm() / static_cast<double>(d.size()));
     worst = d.maxCoeff();
   }
+  std::snprintf(line, sizeof line,
+                "  IMU: latency %.3f ms (%s), rest-phase biases (%s) gyro (%.5f, %.5f, %.5f) rad/s, "
+                "accelerometer (%.4f, %.4f, %.4f) m/s^2 from %zu samples\n",
+                1e3 * r.imu.latency_s, !r.imu.latency_estimated ? "not estimated" : r.imu.compensated ? "estimated, compensated" : "estimated, not compensated",
+                r.imu.biases_removed ? "removed" : "measured, not removed",
+                r.imu.gyro_bias_S(0), r.imu.gyro_bias_S(1), r.imu.gyro_bias_S(2),
+                r.imu.accel_bias_S(0), r.imu.accel_bias_S(1), r.imu.accel_bias_S(2),
+                r.imu.rest_samples);
+  o << line;
   std::snprintf(line, sizeof line,
                 "  inverse differential kinematics: max cond(A A^T) %.3g, %zu damped samples\n"
                 "  TCP fused - rough: rms %.3f mm, max %.3f mm\n"

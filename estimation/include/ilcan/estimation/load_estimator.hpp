@@ -47,6 +47,23 @@
 // it acts as a posture-dependent drift term — but it lowers the TCP error (0.331 → 0.289 mm).
 // The gyro bias b_ω can be fitted the same way (fit_gyro_bias, off: it spoiled θ).
 //
+// Motor parameters (DEVIATION, EstimatorOptions::fit_motor_parameters, issue 19): to first
+// order eq. (35)'s error is linear in the parameter errors, q̂_l^o − q_l ≈ θ z − δM z_M −
+// δF z_F (− δD z_D), z_M and z_F the motor-inertia and Coulomb parts of the subtracted
+// deflection (RoughEstimate::deflection_inertia, deflection_coulomb). φ_M and φ_F are fitted in
+// the same least squares as θ (held at 0 beyond compliance_limit, like θ) and the KKF measures
+// q̂_l^o − θ z − φ_M z_M − φ_F z_F. Seeds 1–8 of the study (run 0): mean KKF-EM/motor-only
+// 0.594 → 0.466, worst 1.137 → 0.680 (JointFit::motor_inertia_term, coulomb_term).
+//
+// Measurement model (EstimatorOptions::kkf_model, issue 19): eq. (42b) takes y's error as white,
+// but it is the smooth deflection error of eq. (35); EM run to convergence then drives R → 0 and
+// returns y (seeds 1–8: mean ratio 0.58 at 60 iterations, 0.80 at 500). The default
+// KkfModel::kKnownSources sets Q = σ_u² G from the input's noise while the robot rests at the
+// start (u should be 0 there; G = B Bᵀ + 10⁻³ diag(B)²) and R from the rms residual of the fit
+// above, and EM fits x̂_1, P_1: it converges in ~28 iterations and the estimate is the same
+// at caps 0, 60 and 500 (seeds 1–8 to 1 µm). KkfModel::kColouredError (coloured_kalman.hpp)
+// and KkfModel::kWhite (the paper) stay selectable. docs/estimator.md has the figures.
+//
 // IDK form per joint (select_idk_per_joint, off): both forms of eq. (38)–(39) and the one with
 // the smaller fit residual per joint. Measured on the lockstep square: every joint's error is
 // ≤ that of either form, yet the TCP is worse (0.457 vs 0.289 mm) — the accelerometer-only
@@ -61,6 +78,8 @@
 
 #include <Eigen/Core>
 
+#include "ilcan/estimation/coloured_kalman.hpp"
+#include "ilcan/estimation/imu_calibration.hpp"
 #include "ilcan/estimation/inverse_differential_kinematics.hpp"
 #include "ilcan/estimation/kinematic_kalman.hpp"
 #include "ilcan/estimation/rough_estimate.hpp"
@@ -91,10 +110,35 @@ struct KkfStart {
   double velocity_std_rad_s = 1e-1;        //!< √P₁(1,1) at start [rad/s]
 };
 
+//! The KKF's measurement model.
+enum class KkfModel {
+  kWhite,          //!< eq. (42) as printed: y = q_l + white v (kinematic_kalman.hpp)
+  kColouredError,  //!< y = q_l + e + v, e first-order Gauss–Markov (coloured_kalman.hpp)
+  //! eq. (42) with Q and R from the run's known error sources (file comment, "Measurement
+  //! model"), EM on x̂_1, P_1 (and on what EmOptions leaves on)
+  kKnownSources,
+};
+
 struct EstimatorOptions {
   RoughEstimateOptions rough;  //!< eq. (35)
   IdkOptions idk;              //!< eq. (38)–(39)
-  EmOptions em;                //!< eq. (43); em.max_iterations = 0 runs the KKF at `start`
+  //! eq. (43); em.max_iterations = 0 runs the KKF at `start`. Its cap and tolerance also stop
+  //! the coloured model's EM.
+  EmOptions em;
+  KkfModel kkf_model = KkfModel::kKnownSources;  //!< measurement model of the KKF
+  double error_time_s = 0.2;  //!< τ_e of the coloured error (coloured_kalman.hpp) [s]
+  //! Remove the gyroscope and accelerometer biases found on the rest phases
+  //! (imu_calibration.hpp) before eq. (41). Off: over seeds 1–8 the mean KKF-EM/motor-only
+  //! ratio went 0.59 → 0.90 with it (the rest accelerometer bias takes up the rough estimate's
+  //! orientation error at rest, which the joint least-squares bias fit handles better).
+  bool calibrate_imu = false;
+  //! Estimate the IMU-to-encoder latency (imu_calibration.hpp; reported in EstimatorResult::imu).
+  bool estimate_imu_latency = true;
+  //! Read the IMU that much later (compensation). Off: on the synchronous simulated IMU the
+  //! estimate is −0.07…+0.83 ms over seeds 1–8 (true 0), and shifting by it costs more than it
+  //! gains; with a real late IMU turn it on (ilcan estimate --imu-latency on).
+  bool compensate_imu_latency = false;
+  ImuCalibrationOptions imu_calibration;  //!< search range, rest length
   KkfStart start;              //!< EM's starting parameters
   //! Remove a constant bias from each joint's KKF input u = q̂̈_l before EM (file comment,
   //! "Input bias"); false is the paper's eq. (42) with u = q̂̈_l of eq. (39) as it is.
@@ -102,6 +146,9 @@ struct EstimatorOptions {
   //! Fit the compliance error θ and measure q̂_l^o − θ z in eq. (42b) (file comment,
   //! "Compliance"); false is eq. (42b) with y = q̂_l^o.
   bool fit_compliance = true;
+  //! Also fit the motor-inertia and Coulomb parts of the deflection (file comment, "Motor
+  //! parameters"): y − S ≈ … + θ z + φ_M z_M + φ_F z_F, and measure q̂_l^o − θz − φ_M z_M − φ_F z_F.
+  bool fit_motor_parameters = true;
   //! Largest |θ_i| the compliance fit may return: beyond it θ_i is held at 0 and the fit
   //! redone (file comment, "Compliance"); 0: no limit.
   double compliance_limit = 0.8;
@@ -114,7 +161,17 @@ struct EstimatorOptions {
   //! per joint, the one whose fit above leaves the smaller residual (file comment, "IDK form
   //! per joint"); false uses idk.use_gyroscope for all joints.
   bool select_idk_per_joint = false;
+  //! With w_S given and > 0: per joint, the accelerometer-only IDK where its observability
+  //! (IdkResult::accel_observability) is at least this, the gyro-aided one elsewhere (file
+  //! comment, "IDK form per joint"); takes precedence over select_idk_per_joint. 0: off.
+  double idk_observability_threshold = 0;
 };
+
+//! The paper's eq. (35)–(43) literally: exact sgn and desired motor acceleration in eq. (35),
+//! accelerometer-only IDK with the literal increment, no input, compliance or bias fits, no
+//! IMU calibration or latency compensation, the white-noise KKF of eq. (42) with EM on x̂_1,
+//! P_1, Q and R.
+[[nodiscard]] EstimatorOptions paper_estimator_options();
 
 //! EM fit of one joint's KKF.
 struct JointFit {
@@ -129,8 +186,17 @@ struct JointFit {
   double input_bias = 0;  //!< bias removed from u (u used = q̂̈_l − input_bias) [rad/s²]
   double compliance_correction = 0;  //!< θ ≈ K̂_J/K_J − 1 (y used = q̂_l^o − θ z) [-]
   bool compliance_rejected = false;  //!< the fit's θ was beyond compliance_limit: held at 0
+  double motor_inertia_term = 0;  //!< φ_M (fit_motor_parameters) [-]
+  double coulomb_term = 0;        //!< φ_F (fit_motor_parameters) [-]
   double fit_residual_rad = 0;  //!< rms residual of the input/compliance fit [rad]
   bool gyro_idk = false;        //!< the gyro-aided IDK was used for this joint
+  //! KkfModel::kKnownSources: the input's noise at rest σ_u [rad/s²];
+  //! KkfModel::kColouredError: the fitted input-acceleration noise σ_a [rad/s²], the coloured
+  //! error's stationary standard deviation σ_e/√(1 − φ²) [rad] and its correlation time [s]
+  //! (0 with the white model).
+  double acceleration_noise_std = 0;
+  double coloured_error_std_rad = 0;
+  double error_time_s = 0;
 };
 
 struct EstimatorResult {
@@ -150,6 +216,8 @@ struct EstimatorResult {
   std::array<JointFit, model::kJoints> fit;  //!< per-joint EM fit
   Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< fitted accelerometer bias b_S [m/s²]
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< fitted gyroscope bias b_ω [rad/s]
+  ImuCalibration imu;  //!< latency and rest-phase biases removed before eq. (41)
+  model::JointVector accel_observability{model::JointVector::Zero()};  //!< IdkResult's [-]
   Eigen::VectorXd condition_number;  //!< cond(A_j A_jᵀ) per sample [-]
   double max_condition_number = 1;   //!< its maximum [-]
   std::size_t damped_samples = 0;    //!< samples where eq. (39) was damped [-]
