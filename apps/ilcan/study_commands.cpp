@@ -1,6 +1,7 @@
 // ilcan tables init | estimate | learn | experiment — the offline learning loop on the command
 // line (study/, ilc/, estimation/ do the work; this file only parses, prints and writes).
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -18,6 +19,7 @@
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learn_state.hpp"
+#include "ilcan/ilc/q_choice.hpp"
 #include "ilcan/model/robot_model.hpp"
 #include "ilcan/model/trajectory.hpp"
 #include "ilcan/study/experiment.hpp"
@@ -62,6 +64,66 @@ model::JointTrajectory make(const config::RobotConfig& cfg, const model::RobotMo
                                 static_cast<double>(cfg.control_period_us) * 1e-6);
 }
 
+// The learning options `ilcan learn` and `ilcan experiment` share (issue 18, item 6).
+struct LearnFlags {
+  std::vector<double> q_cutoff_scale;  // empty: chosen automatically
+  int q_order = 0;                     // 0: automatic (2 or 4), or kDefaultQOrder with --q-cutoff
+  std::string update = std::string(ilc::to_string(ilc::UpdateForm::kIncrement));
+  std::string gains = std::string(ilc::to_string(ilc::GainNorm::kFiltered));
+};
+
+void add_learn_flags(CLI::App* cmd, LearnFlags& f, bool q_only = false) {
+  std::ostringstream q_default;  // the help names ilc::kDefaultQCutoffScale, never a copy of it
+  q_default << ilc::kDefaultQCutoffScale[0];
+  cmd->add_option("--q-cutoff", f.q_cutoff_scale,
+                  "Q-filter cut-off as a multiple of each joint's first anti-resonance: one value "
+                  "for every joint, or six comma separated (e.g. " + q_default.str() +
+                      ", the hand choice before issue 18). Default: chosen per joint, the "
+                      "largest cut-off and order with beta_r, beta_u (eq. 23, 27) below 0.9 over "
+                      "the model uncertainty (printed)")
+      ->delimiter(',')
+      ->check(CLI::Range(0.05, 5.0));
+  cmd->add_option("--q-order", f.q_order,
+                  "Butterworth order of the Q filter (2 or 4); default: chosen with the cut-off "
+                  "(with --q-cutoff: " + std::to_string(ilc::kDefaultQOrder) + ")")
+      ->check(CLI::IsMember({2, 4}));
+  if (q_only) return;
+  cmd->add_option("--update", f.update,
+                  "increment: x_k+1 = x_0 + Q(x_k - x_0) + gamma L Q e, Q only on what was "
+                  "learned (beyond the paper); literal: eq. (29)-(30), Q x_k + gamma L Q e")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"increment", "literal"}));
+  cmd->add_option("--gains", f.gains,
+                  "hybrid gains of eq. (31): filtered: ||e_p||_2 taken on Q e_p (beyond the "
+                  "paper); literal: on e_p as written")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"filtered", "literal"}));
+}
+
+//! The six cut-off scales of --q-cutoff (the default when not given).
+std::array<double, model::kJoints> q_cutoff_scales(const LearnFlags& f) {
+  std::array<double, model::kJoints> out = ilc::kDefaultQCutoffScale;
+  if (f.q_cutoff_scale.size() == 1)
+    out.fill(f.q_cutoff_scale[0]);
+  else if (f.q_cutoff_scale.size() == out.size())
+    std::copy(f.q_cutoff_scale.begin(), f.q_cutoff_scale.end(), out.begin());
+  else if (!f.q_cutoff_scale.empty())
+    throw UserError("--q-cutoff: " + std::to_string(f.q_cutoff_scale.size()) +
+                    " values; expected 1 (every joint) or " + std::to_string(out.size()) +
+                    " (one per joint)");
+  return out;
+}
+
+//! The flags as the study's options (the same reading for `ilcan learn` and the study).
+void apply_learn_flags(const LearnFlags& f, study::ExperimentOptions& o) {
+  o.auto_q = f.q_cutoff_scale.empty();
+  o.q_cutoff_scale = q_cutoff_scales(f);
+  o.q_order = f.q_order != 0 ? f.q_order : ilc::kDefaultQOrder;
+  if (f.q_order != 0) o.auto_q_orders = {f.q_order};
+  o.update = ilc::parse_update_form(f.update);
+  o.gain_norm = ilc::parse_gain_norm(f.gains);
+}
+
 //! The learn state next to tables T: T.ilc.yaml.
 // drivers::refuse_output_over_input as the command line's error.
 void no_output_over_input(const std::string& flag, const std::string& out,
@@ -84,6 +146,7 @@ std::string json_report(const ilc::LearnReport& rep, const study::RunAnalysis& r
     s << (j ? "," : "") << "\n    {\"joint\": " << j + 1 << ", \"rms_load_rad\": " << r.rms_load_rad
       << ", \"max_load_rad\": " << r.max_load_rad << ", \"rms_motor_rad\": " << r.rms_motor_rad
       << ", \"max_motor_rad\": " << r.max_motor_rad << ", \"ep_rms\": " << r.ep_rms
+      << ", \"ep_filtered_rms\": " << r.ep_filtered_rms << ", \"ep_norm2\": " << r.ep_norm2
       << ", \"gamma_r\": " << r.gains.gamma_r << ", \"gamma_u\": " << r.gains.gamma_u
       << ", \"q_cutoff_hz\": " << r.q_cutoff_hz << "}";
   }
@@ -106,12 +169,14 @@ void add_study_commands(CLI::App& app) {
       "(default: the paper's 10 cm square in the Y-Z plane).");
   struct InitArgs {
     std::string config = "config/default.yaml", trajectory, out;
+    LearnFlags flags;
   };
   auto ia = std::make_shared<InitArgs>();
   init->add_option("--config", ia->config, "Robot configuration (YAML)")->capture_default_str();
   init->add_option("--trajectory", ia->trajectory,
                    "Trajectory file (YAML, see config/trajectories/); default: the square");
   init->add_option("--out", ia->out, "Tables file to write (atomically)")->required();
+  add_learn_flags(init, ia->flags, true);  // only to print the Q choice that learning will make
   init->callback([ia] {
     no_output_over_input("--out", ia->out, {{"--config", ia->config}, {"--trajectory", ia->trajectory}});
     const auto cfg = config::load_robot_config(ia->config);
@@ -122,6 +187,24 @@ void add_study_commands(CLI::App& app) {
     std::printf("wrote %s: trajectory '%s', %zu samples (%.3f s), iteration 0\n", ia->out.c_str(),
                 traj.name.c_str(), t.header.samples,
                 static_cast<double>(t.header.samples) * t.header.sample_period_s);
+    // The Q `ilcan learn` will choose for this trajectory (same flags, same rule).
+    study::ExperimentOptions eo;
+    apply_learn_flags(ia->flags, eo);
+    for (const ilc::Setting s : {ilc::Setting::kHybridLoad, ilc::Setting::kHybridMotor}) {
+      std::array<ilc::QChoice, model::kJoints> choice{};
+      const ilc::LearnOptions lo = study::learn_options(cfg, robot, traj, s, eo, &choice);
+      if (eo.auto_q) {
+        std::printf("Q chosen per joint for %s-side learning:\n%s",
+                    ilc::learns_load_side(s) ? "load" : "motor", ilc::describe(choice, cfg).c_str());
+      } else {
+        std::printf("Q of --q-cutoff (%s-side learning) [Hz] / order:",
+                    ilc::learns_load_side(s) ? "load" : "motor");
+        for (std::size_t j = 0; j < lo.q_cutoff_hz.size(); ++j)
+          std::printf(" %.2f/%d", lo.q_cutoff_hz[j], lo.q_orders[j] ? lo.q_orders[j] : lo.q_order);
+        std::printf("\n");
+        break;  // the same for both sides
+      }
+    }
   });
 
   // --- ilcan estimate ------------------------------------------------------------------------
@@ -181,6 +264,7 @@ void add_study_commands(CLI::App& app) {
     bool no_guard = false;
     double guard_factor = 2.0;
     std::uint32_t time_scale = 1;
+    LearnFlags flags;
   };
   auto la = std::make_shared<LearnArgs>();
   learn->add_option("--config", la->config, "Robot configuration (YAML)")->capture_default_str();
@@ -198,6 +282,7 @@ void add_study_commands(CLI::App& app) {
   learn->add_option("--guard-factor", la->guard_factor, "Divergence guard factor")
       ->capture_default_str();
   add_time_scale(learn, la->time_scale);
+  add_learn_flags(learn, la->flags);
   learn->callback([la] {
     // An output over an input would destroy T_k or the trace (the help promises T_k is never
     // touched): refused before anything is read.
@@ -222,7 +307,15 @@ void add_study_commands(CLI::App& app) {
     ao.bus_interfaces = split(la->bus);
     ao.time_scale = la->time_scale;
     const auto ra = study::analyse_run(cfg, robot, traj, tables, la->trace, "", ao);
-    ilc::LearnOptions lo;
+    study::ExperimentOptions eo;  // the study's reading of the flags, for the same tables
+    apply_learn_flags(la->flags, eo);
+    std::array<ilc::QChoice, model::kJoints> choice{};
+    ilc::LearnOptions lo = study::learn_options(cfg, robot, traj, setting, eo, &choice);
+    if (eo.auto_q)
+      std::printf("Q chosen per joint (%s learning):\n%s",
+                  ilc::learns_load_side(setting) ? "load-side" : "motor-side",
+                  ilc::describe(choice, cfg).c_str());
+    lo.clamp_feedforward = false;  // a deployed robot's tables are refused beyond the limits
     lo.divergence_guard = !la->no_guard;
     lo.divergence_factor = la->guard_factor;
     ilc::LearnResult r;
@@ -239,6 +332,10 @@ void add_study_commands(CLI::App& app) {
                 std::string(ilc::to_string(setting)).c_str());
     for (const auto& j : r.report.joints) std::printf(" %.3f", 1e3 * j.rms_load_rad);
     std::printf("\n");
+    std::printf("update %s, gains (31) %s, Q cut-off [Hz] / order", to_string(lo.update).data(),
+                to_string(lo.gain_norm).data());
+    for (const auto& j : r.report.joints) std::printf(" %.2f/%d", j.q_cutoff_hz, j.q_order);
+    std::printf("\n");
     for (const auto& w : r.report.convergence.warnings) std::printf("warning: %s\n", w.c_str());
     std::printf("wrote %s (iteration %u)\n", la->out.c_str(), r.tables.header.iteration);
   });
@@ -253,11 +350,11 @@ void add_study_commands(CLI::App& app) {
   struct ExArgs {
     std::string config = "config/default.yaml", settings = "all", out = "ilcan-study",
                 bus = "sim", trajectory, rt, rt_args, sim_args;
-    int iterations = 10, jobs = 2, q_order = ilc::kDefaultQOrder;
+    int iterations = 10, jobs = 2;
     std::uint32_t time_scale = 1;
     std::uint64_t seed = 1;
     double mismatch = 1.0, run_timeout_s = 300;
-    std::vector<double> q_cutoff_scale;  // empty: the default
+    LearnFlags flags;
   };
   auto xa = std::make_shared<ExArgs>();
   ex->add_option("--config", xa->config, "Robot configuration (YAML)")->capture_default_str();
@@ -294,16 +391,7 @@ void add_study_commands(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
   ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
-  std::ostringstream q_default;  // the help names ilc::kDefaultQCutoffScale, never a copy of it
-  q_default << ilc::kDefaultQCutoffScale[0];
-  ex->add_option("--q-cutoff", xa->q_cutoff_scale,
-                 "Q-filter cut-off as a multiple of each joint's first anti-resonance: one value "
-                 "for every joint, or six comma separated (default " + q_default.str() + ")")
-      ->delimiter(',')
-      ->check(CLI::Range(0.05, 5.0));
-  ex->add_option("--q-order", xa->q_order, "Butterworth order of the Q filter (2 or 4)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({2, 4}));
+  add_learn_flags(ex, xa->flags);
   ex->add_option("--trajectory", xa->trajectory, "Trajectory file (default: the square)");
   ex->callback([xa] {
     if (xa->bus == "sim" && xa->time_scale != 1)
@@ -318,15 +406,7 @@ void add_study_commands(CLI::App& app) {
     o.mismatch = xa->mismatch;
     o.out_dir = xa->out;
     o.jobs = xa->jobs;
-    if (xa->q_cutoff_scale.size() == 1)
-      o.q_cutoff_scale.fill(xa->q_cutoff_scale[0]);
-    else if (xa->q_cutoff_scale.size() == o.q_cutoff_scale.size())
-      std::copy(xa->q_cutoff_scale.begin(), xa->q_cutoff_scale.end(), o.q_cutoff_scale.begin());
-    else if (!xa->q_cutoff_scale.empty())
-      throw UserError("experiment --q-cutoff: " + std::to_string(xa->q_cutoff_scale.size()) +
-                      " values; expected 1 (every joint) or " +
-                      std::to_string(o.q_cutoff_scale.size()) + " (one per joint)");
-    o.q_order = xa->q_order;
+    apply_learn_flags(xa->flags, o);
     o.trajectory = trajectory_of(xa->trajectory);
     o.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); std::fflush(stdout); };
     study::ExperimentResult r;

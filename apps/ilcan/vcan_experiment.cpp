@@ -295,7 +295,7 @@ study::SettingSummary run_setting(const config::RobotConfig& cfg, const model::R
   fs::create_directories(dir);
   control::Tables tables = ilc::initial_tables(cfg, robot, traj);
   ilc::LearnState state = ilc::initial_learn_state(setting);
-  const ilc::LearnOptions lo = study::learn_options(cfg, o);
+  const ilc::LearnOptions lo = study::learn_options(cfg, robot, traj, setting, o);
   const model::JointVector q0 = traj.derivative[0].col(0);
   for (int k = 0; k <= o.iterations; ++k) {
     const auto t0 = Clock::now();

@@ -31,13 +31,13 @@ Complex pid_response(const config::PidGains& g, double period_s, double f_hz) no
          g.kd * (1.0 - zi) / ((tau + period_s) - tau * zi);
 }
 
-Rates convergence_rates(const model::ElasticJoint& nominal, const model::ElasticJoint& actual,
-                        const config::PidGains& pid, const ZeroPhaseLowPass& q, bool load_side) {
-  const double T = q.period_s();
+RateSpectrum rate_spectrum(const model::ElasticJoint& nominal, const model::ElasticJoint& actual,
+                           const config::PidGains& pid, double T, bool load_side) {
   const model::DecoupledJoint nom = model::decoupled_model(nominal);
   const model::DiscreteDecoupledJoint nom_d = model::discretize(nom, T);
   const model::DiscreteDecoupledJoint act_d = model::discretize(model::decoupled_model(actual), T);
-  Rates r;
+  RateSpectrum r;
+  for (auto* v : {&r.f_hz, &r.reference, &r.torque, &r.sensitivity}) v->resize(kGridPoints);
   const double f_lo = 0.01;
   const double f_hi = 0.99 * 0.5 / T;
   for (int k = 0; k < kGridPoints; ++k) {
@@ -50,10 +50,25 @@ Rates convergence_rates(const model::ElasticJoint& nominal, const model::Elastic
     const Complex pu_nom = load_side ? nom.P_lu.frequency_response(f)
                                      : nom.P_mu.frequency_response(f);
     const Complex ratio = pu / pu_nom;  // P̂_u⁻¹ P_u
+    const auto u = static_cast<std::size_t>(k);
+    r.f_hz[u] = f;
+    r.reference[u] = std::abs(1.0 - ratio * s_p / s_p_nom);
+    r.torque[u] = std::abs((1.0 - ratio) * s_p);
+    r.sensitivity[u] = std::abs(s_p);
+  }
+  return r;
+}
+
+Rates convergence_rates(const model::ElasticJoint& nominal, const model::ElasticJoint& actual,
+                        const config::PidGains& pid, const ZeroPhaseLowPass& q, bool load_side) {
+  const RateSpectrum sp = rate_spectrum(nominal, actual, pid, q.period_s(), load_side);
+  Rates r;
+  for (std::size_t k = 0; k < sp.f_hz.size(); ++k) {
+    const double f = sp.f_hz[k];
     const double qf = q.response(f);
-    keep_max(r.beta_r, std::abs(qf * (1.0 - ratio * s_p / s_p_nom)), f);
-    keep_max(r.beta_u, std::abs(qf * (1.0 - ratio) * s_p), f);
-    keep_max(r.sensitivity, std::abs(s_p), f);
+    keep_max(r.beta_r, qf * sp.reference[k], f);
+    keep_max(r.beta_u, qf * sp.torque[k], f);
+    keep_max(r.sensitivity, sp.sensitivity[k], f);
   }
   return r;
 }

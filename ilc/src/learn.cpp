@@ -1,4 +1,5 @@
-// The learn step: errors, gains (31), updates (29–30), tables, state, report, guard.
+// The learn step: errors, gains (31), updates (29–30, literal or on the increment), tables,
+// state, report, guard.
 #include "ilcan/ilc/learn.hpp"
 
 #include <algorithm>
@@ -73,6 +74,30 @@ Signal edge_window(Eigen::Index n, Eigen::Index lead, Eigen::Index trail) {
 
 }  // namespace
 
+std::string_view to_string(UpdateForm f) noexcept {
+  return f == UpdateForm::kLiteral ? "literal" : "increment";
+}
+
+std::string_view to_string(GainNorm g) noexcept {
+  return g == GainNorm::kLiteral ? "literal" : "filtered";
+}
+
+UpdateForm parse_update_form(std::string_view name) {
+  if (name == "increment") return UpdateForm::kIncrement;
+  if (name == "literal") return UpdateForm::kLiteral;
+  throw std::invalid_argument("unknown update form '" + std::string(name) +
+                              "'; expected \"increment\" (x_0 + Q(x_k - x_0) + gamma L Q e) or "
+                              "\"literal\" (eq. 29-30: Q x_k + gamma L Q e)");
+}
+
+GainNorm parse_gain_norm(std::string_view name) {
+  if (name == "filtered") return GainNorm::kFiltered;
+  if (name == "literal") return GainNorm::kLiteral;
+  throw std::invalid_argument("unknown gain norm '" + std::string(name) +
+                              "'; expected \"filtered\" (eq. 31 on Q e_p) or \"literal\" "
+                              "(eq. 31 on e_p as written)");
+}
+
 std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
                                                 const LearnOptions& options, double period_s) {
   auto make = [&](std::size_t i) {
@@ -80,7 +105,8 @@ std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
     if (fc == 0)
       fc = kDefaultQCutoffScale[i] * model::anti_resonance(model::P_mu(joints[i])).frequency_hz;
     try {
-      return ZeroPhaseLowPass(fc, period_s, options.q_order);
+      return ZeroPhaseLowPass(fc, period_s,
+                              options.q_orders[i] != 0 ? options.q_orders[i] : options.q_order);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("Q filter of joint " + std::to_string(i + 1) + ": " + e.what());
     }
@@ -91,7 +117,7 @@ std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
 LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& robot,
                        const model::JointTrajectory& traj, const control::Tables& tables_k,
                        const LearnState& state, Setting setting, const Measurements& measured,
-                       const LearnOptions& options) {
+                       const LearnOptions& options, const LearnBase* base) {
   if (setting != state.setting) {
     throw std::invalid_argument("learn_step: setting " + std::string(to_string(setting)) +
                                 " differs from the learn state's " +
@@ -132,6 +158,24 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
   const std::uint32_t k = state.iteration;
   const auto [lead, trail] = rest_samples(traj);
   const Signal window = edge_window(n, lead, trail);
+  // x_0 of the increment form: the model-based initial updates (eq. 9–10), the very values
+  // initial_tables() puts into the iteration-0 tables.
+  const bool increment = options.update == UpdateForm::kIncrement;
+  LearnBase x0;
+  if (increment && base != nullptr) {
+    for (const JointSeries* b : {&base->r_q, &base->tau_nl}) {
+      if (b->rows() != kJoints || b->cols() != n) {
+        std::ostringstream m;
+        m << "learn_step: the base x_0 is " << b->rows() << " x " << b->cols() << ", expected "
+          << kJoints << " x " << n;
+        throw std::invalid_argument(m.str());
+      }
+    }
+    x0 = *base;
+  } else if (increment) {
+    InitialUpdates u = initial_updates(cfg, robot, traj);
+    x0 = {std::move(u.r_q), std::move(u.tau_nl)};
+  }
 
   LearnResult out{JointSeries(kJoints, n), JointSeries(kJoints, n), {}, state, {}};
   out.report.iteration = k;
@@ -154,9 +198,12 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
     jr.max_load_rad = e_load.cwiseAbs().maxCoeff();
     jr.rms_motor_rad = rms(e_motor);
     jr.max_motor_rad = e_motor.cwiseAbs().maxCoeff();
-    jr.ep_norm2 = e_p.norm();
+    const Signal e_p_filtered = q[i].apply(e_p);
+    jr.ep_norm2 = options.gain_norm == GainNorm::kFiltered ? e_p_filtered.norm() : e_p.norm();
     jr.ep_rms = rms(e_p);
+    jr.ep_filtered_rms = rms(e_p_filtered);
     jr.q_cutoff_hz = q[i].cutoff_hz();
+    jr.q_order = q[i].order();
     const double e_rms = load ? jr.rms_load_rad : jr.rms_motor_rad;
     const double e_inf = load ? jr.max_load_rad : jr.max_motor_rad;
 
@@ -177,14 +224,20 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
                << " rad (run " << prev.best_iteration << ")";
     }
 
-    // Eq. (29) and (30), the change from run k windowed at the rest edges (file comment).
+    // Eq. (29) and (30), literally or on the increment x_k − x_0 (file comment), the change
+    // from run k windowed at the rest edges.
     const Signal tau_now = tau_k.row(r).transpose();
     const Signal r_now = r_k.row(r).transpose();
+    auto filtered = [&](const Signal& now, const JointSeries& x0_all) -> Signal {
+      if (!increment) return q[i].apply(now);
+      const Signal b = x0_all.row(r).transpose();
+      return b + q[i].apply(now - b);
+    };
     const Signal tau_next =
-        q[i].apply(tau_now) +
+        filtered(tau_now, x0.tau_nl) +
         jr.gains.gamma_u * torque_increment(j, load, q[i], mu, velocity, accel, T);
     const Signal r_next =
-        q[i].apply(r_now) + jr.gains.gamma_r * reference_increment(j, load, q[i], e, T);
+        filtered(r_now, x0.r_q) + jr.gains.gamma_r * reference_increment(j, load, q[i], e, T);
     out.tau_nl.row(r) = (tau_now + window.cwiseProduct(tau_next - tau_now)).transpose();
     out.r_q.row(r) = (r_now + window.cwiseProduct(r_next - r_now)).transpose();
 

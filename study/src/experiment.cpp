@@ -92,12 +92,28 @@ void record_and_learn(const config::RobotConfig& cfg, const model::RobotModel& r
   ilc::write_learn_state((dir / "learn_state.yaml").string(), state);
 }
 
-ilc::LearnOptions learn_options(const config::RobotConfig& cfg, const ExperimentOptions& o) {
+ilc::LearnOptions learn_options(const config::RobotConfig& cfg, const model::RobotModel& robot,
+                                const model::JointTrajectory& traj, ilc::Setting setting,
+                                const ExperimentOptions& o,
+                                std::array<ilc::QChoice, model::kJoints>* choice) {
   ilc::LearnOptions lo;
   lo.divergence_guard = o.divergence_guard;
   lo.clamp_feedforward = true;  // the drive saturates anyway; the study records how often
   lo.q_order = o.q_order;
+  lo.update = o.update;
+  lo.gain_norm = o.gain_norm;
   const auto nominal = model::elastic_joints(cfg);
+  if (o.auto_q) {
+    const auto c = ilc::choose_q(cfg, nominal, ilc::learns_load_side(setting),
+                                 ilc::load_inertia_range(robot, traj, lo.inertia_stride),
+                                 traj.period_s, o.uncertainty, o.auto_q_orders);
+    for (std::size_t j = 0; j < nominal.size(); ++j) {
+      lo.q_cutoff_hz[j] = c[j].cutoff_hz;
+      lo.q_orders[j] = c[j].order;
+    }
+    if (choice) *choice = c;
+    return lo;
+  }
   for (std::size_t j = 0; j < nominal.size(); ++j)
     lo.q_cutoff_hz[j] = o.q_cutoff_scale[j] * nominal[j].anti_resonance_hz();
   return lo;
@@ -172,7 +188,14 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
   fs::create_directories(dir);
   control::Tables tables = ilc::initial_tables(cfg, robot, traj);
   ilc::LearnState state = ilc::initial_learn_state(setting);
-  const ilc::LearnOptions lo = learn_options(cfg, o);
+  std::array<ilc::QChoice, model::kJoints> choice{};
+  const ilc::LearnOptions lo = learn_options(cfg, robot, traj, setting, o, &choice);
+  if (o.auto_q && progress) {
+    std::string text = std::string(ilc::to_string(setting)) + ": Q chosen per joint\n" +
+                       ilc::describe(choice, cfg);
+    text.pop_back();
+    progress(text);
+  }
   for (int k = 0; k <= o.iterations; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     RunSummary rs;

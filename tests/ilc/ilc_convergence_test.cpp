@@ -97,7 +97,9 @@ TEST(IlcConvergence, HybridLoadSideCutsTheLoadErrorFivefoldInTenIterations) {
   Measurements m = run(tab, nominal, traj);
   for (int i = 0; i < 6; ++i) first[static_cast<std::size_t>(i)] = rms_load(m, traj, i);
   for (int k = 0; k < 10; ++k) {
-    const LearnResult res = learn_step(cfg, testing::m16ib20(), traj, tab, state, setting, m, options);
+    const LearnBase base{zero, zero};  // this sequence starts from empty updates
+    const LearnResult res =
+        learn_step(cfg, testing::m16ib20(), traj, tab, state, setting, m, options, &base);
     tab = res.tables;
     state = res.state;
     m = run(tab, nominal, traj);

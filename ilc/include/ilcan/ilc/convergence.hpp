@@ -43,6 +43,19 @@ struct Rates {
   Peak sensitivity;  //!< max |S_p| of the actual loop
 };
 
+//! The unfiltered terms of the rates over the frequency grid: |1 − P̂_u⁻¹ P_u S_p Ŝ_p⁻¹| (23),
+//! |(1 − P_u P̂_u⁻¹) S_p| (27) and |S_p|. β of a Q filter is max_f Q(f)·term, Q(f) ≥ 0.
+struct RateSpectrum {
+  std::vector<double> f_hz;         //!< the grid [Hz]
+  std::vector<double> reference;    //!< of β_r [1]
+  std::vector<double> torque;       //!< of β_u [1]
+  std::vector<double> sensitivity;  //!< |S_p| of the actual loop [1]
+};
+[[nodiscard]] RateSpectrum rate_spectrum(const model::ElasticJoint& nominal,
+                                         const model::ElasticJoint& actual,
+                                         const config::PidGains& pid, double period_s,
+                                         bool load_side);
+
 //! Rates for nominal model `nominal`, actual joint `actual`, PID `pid`, Q filter `q`, learning
 //! side (load: P_u = P_lu; motor: P_u = P_mu).
 [[nodiscard]] Rates convergence_rates(const model::ElasticJoint& nominal,

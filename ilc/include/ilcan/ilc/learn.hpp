@@ -4,9 +4,22 @@
 //   e_k     = q_ld − q̂_l (load-side settings) or q_md − q_m (motor side), q_md = F1 q_ld
 //   μ_k     = commanded torque − τ_nl,k                      (learning.hpp: reading of eq. 24)
 //   e_p,k   = P̂_u μ_k − q_k                                  (24)
-//   γ_k     = eq. (31) for the hybrid settings (γ_u,0 = 1, γ_r,0 = 0.2), fixed otherwise
+//   γ_k     = eq. (31) for the hybrid settings (γ_u,0 = 1, γ_r,0 = 0.2), fixed otherwise;
+//             by default its ‖e_p‖₂ is taken on Q e_p (GainNorm::kFiltered, beyond the paper;
+//             GainNorm::kLiteral: on e_p as the paper writes it)
+//   the update, by default on the learned increment (UpdateForm::kIncrement, beyond the paper):
+//   τ_nl,k+1 = τ_nl,0 + Q (τ_nl,k − τ_nl,0) + γ_u,k L_u Q e_p,k
+//   r_q,k+1  = r_q,0  + Q (r_q,k  − r_q,0)  + γ_r,k L_r Q e_k
+//   with x_0 = (r_q,0, τ_nl,0) the updates the sequence started from: by default the
+//   model-based initial updates (eq. 9–10, feedforward.hpp) recomputed from the configuration
+//   and the trajectory, which are what `ilcan tables init` wrote; or literally
+//   (UpdateForm::kLiteral):
 //   τ_nl,k+1 = Q τ_nl,k + γ_u,k L_u Q e_p,k                  (29)
 //   r_q,k+1  = Q r_q,k  + γ_r,k L_r Q e_k                    (30)
+//   The literal form low-passes the model-based part of the tables again in every run: on a
+//   perfect model the tables then drift away from the right ones (the sharp Coulomb and
+//   gravity features of τ_nl,0 and r_q,0 are smeared a little more each run); the increment
+//   form filters only what was learned, and is the literal form's fixed point when x_0 = 0.
 // with Q the joint's zero-phase filter (q_filter.hpp), cut-off LearnOptions::q_cutoff_hz or by
 // default kDefaultQCutoffScale × the joint's first anti-resonance (model::anti_resonance of the
 // nominal P_mu).
@@ -31,6 +44,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ilcan/config/robot_config.hpp"
@@ -69,11 +83,31 @@ inline constexpr std::array<double, model::kJoints> kDefaultQCutoffScale = {0.6,
 //! Default Butterworth order of Q1 (q_filter.hpp).
 inline constexpr int kDefaultQOrder = 2;
 
+//! Which form the table update takes (file comment).
+enum class UpdateForm {
+  kIncrement,  //!< x_k+1 = x_0 + Q (x_k − x_0) + γ L Q e (default; beyond the paper)
+  kLiteral,    //!< x_k+1 = Q x_k + γ L Q e, eq. (29)–(30) as written
+};
+//! Where eq. (31a)'s ‖e_p‖₂ is taken.
+enum class GainNorm {
+  kFiltered,  //!< on Q e_p, the band the torque update learns from (default; beyond the paper)
+  kLiteral,   //!< on e_p as the paper writes it (mostly estimator noise on the load side)
+};
+[[nodiscard]] std::string_view to_string(UpdateForm f) noexcept;  //!< "increment" | "literal"
+[[nodiscard]] std::string_view to_string(GainNorm g) noexcept;    //!< "filtered" | "literal"
+//! @throws std::invalid_argument naming the value and the accepted names.
+[[nodiscard]] UpdateForm parse_update_form(std::string_view name);
+[[nodiscard]] GainNorm parse_gain_norm(std::string_view name);
+
 //! Options of the learning.
 struct LearnOptions {
+  UpdateForm update = UpdateForm::kIncrement;  //!< form of the table update (file comment)
+  GainNorm gain_norm = GainNorm::kFiltered;    //!< ‖e_p‖₂ of eq. (31a) on Q e_p or on e_p
   //! Cut-off f_c of each joint's Q1 [Hz]; 0 = kDefaultQCutoffScale × its first anti-resonance.
   std::array<double, model::kJoints> q_cutoff_hz{};
   int q_order = kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4 (q_filter.hpp)
+  //! Order of each joint's Q1 (0 = q_order), e.g. from choose_q (q_choice.hpp).
+  std::array<int, model::kJoints> q_orders{};
   bool divergence_guard = true;    //!< refuse to learn from a diverged run
   double divergence_factor = 2.0;  //!< diverged: RMS error > factor × best RMS so far [1]
   std::size_t inertia_stride = 10;  //!< every n-th sample for the inertia range of β [samples]
@@ -94,10 +128,13 @@ struct JointReport {
   double max_load_rad = 0;    //!< max |q_ld − q̂_l| [rad]
   double rms_motor_rad = 0;   //!< RMS of q_md − q_m [rad]
   double max_motor_rad = 0;   //!< max |q_md − q_m| [rad]
-  double ep_norm2 = 0;        //!< ‖e_p,k‖₂ [rad/s² load side, rad/s motor side]
-  double ep_rms = 0;          //!< RMS of e_p,k (same unit)
+  double ep_norm2 = 0;        //!< ‖e_p,k‖₂ as eq. (31a) takes it (LearnOptions::gain_norm)
+                              //!< [rad/s² load side, rad/s motor side]
+  double ep_rms = 0;          //!< RMS of e_p,k, unfiltered (same unit)
+  double ep_filtered_rms = 0; //!< RMS of Q e_p,k (same unit)
   Gains gains;                //!< γ_r,k, γ_u,k used for this update
   double q_cutoff_hz = 0;     //!< Q1 cut-off [Hz]
+  int q_order = 0;            //!< Q1 order
 };
 
 //! Report of one learn step.
@@ -125,7 +162,15 @@ class DivergenceError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-//! One learn step (file comment).
+//! The updates x_0 = (r_q,0, τ_nl,0) a sequence started from (the increment form's base).
+struct LearnBase {
+  JointSeries r_q;     //!< r_q,0 [rad], motor side
+  JointSeries tau_nl;  //!< τ_nl,0 [Nm]
+};
+
+//! One learn step (file comment). `base`: x_0 of the increment form; nullptr = the model's
+//! initial updates (initial_updates(cfg, robot, traj)).
+//! @throws std::invalid_argument also when base has another size than the trajectory.
 //! @throws std::invalid_argument when sizes differ (naming the signal), the tables are not of
 //!         iteration state.iteration or of another sample count, the setting differs from the
 //!         state's, or a measured value is not finite (naming signal, joint and sample);
@@ -135,6 +180,7 @@ class DivergenceError : public std::runtime_error {
                                      const model::JointTrajectory& traj,
                                      const control::Tables& tables_k, const LearnState& state,
                                      Setting setting, const Measurements& measured,
-                                     const LearnOptions& options = {});
+                                     const LearnOptions& options = {},
+                                     const LearnBase* base = nullptr);
 
 }  // namespace ilcan::ilc

@@ -20,6 +20,7 @@
 #include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learn_state.hpp"
 #include "ilcan/ilc/learning.hpp"
+#include "ilcan/ilc/q_choice.hpp"
 #include "ilcan/model/joint_trajectory.hpp"
 #include "ilcan/model/robot_model.hpp"
 #include "ilcan/study/run_analysis.hpp"
@@ -34,10 +35,17 @@ struct ExperimentOptions {
   std::string out_dir = "ilcan-study"; //!< everything goes here
   int jobs = 2;                        //!< settings run in parallel
   bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
-  //! Q-filter cut-off of each joint as a multiple of its first anti-resonance [1]; the default
-  //! is `ilcan learn`'s (ilc::kDefaultQCutoffScale, where the choice is explained).
+  //! Q chosen per joint and setting by ilc::choose_q (the largest cut-off and order with β below
+  //! its margin over `uncertainty`); false: q_cutoff_scale and q_order.
+  bool auto_q = true;
+  ilc::ModelUncertainty uncertainty{};  //!< of the automatic choice
+  std::vector<int> auto_q_orders{2, 4};  //!< orders the automatic choice tries
+  //! Q-filter cut-off of each joint as a multiple of its first anti-resonance [1] (auto_q
+  //! false); the default is ilc::kDefaultQCutoffScale, where the hand choice is explained.
   std::array<double, model::kJoints> q_cutoff_scale = ilc::kDefaultQCutoffScale;
-  int q_order = ilc::kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4
+  int q_order = ilc::kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4 (auto_q false)
+  ilc::UpdateForm update = ilc::UpdateForm::kIncrement;  //!< table update (ilc/learn.hpp)
+  ilc::GainNorm gain_norm = ilc::GainNorm::kFiltered;    //!< ‖e_p‖₂ of eq. (31a)
   config::TrajectorySpec trajectory = config::default_square();
   //! Progress: called (from any thread, serialized) with one line per finished run.
   std::function<void(const std::string&)> progress;
@@ -92,11 +100,17 @@ void record_and_learn(const config::RobotConfig& cfg, const model::RobotModel& r
                       const std::filesystem::path& dir, control::Tables& tables,
                       ilc::LearnState& state, RunSummary& rs);
 
-//! The learn options of every learn step of a study (`--bus sim` and vcan alike): the guard as
-//! asked, saturated feedforward clamped, Q of q_order at q_cutoff_scale × each joint's first
-//! anti-resonance.
+//! The learn options of every learn step of a setting's sequence (`--bus sim`, vcan and
+//! `ilcan learn` alike): the guard as asked, saturated feedforward clamped, the update form and
+//! gain norm, and Q: chosen by ilc::choose_q for the setting's learning side over the
+//! trajectory's inertia range (auto_q), or of q_order at q_cutoff_scale × each joint's first
+//! anti-resonance. `choice` (if given) receives the automatic choice.
 [[nodiscard]] ilc::LearnOptions learn_options(const config::RobotConfig& cfg,
-                                              const ExperimentOptions& o);
+                                              const model::RobotModel& robot,
+                                              const model::JointTrajectory& traj,
+                                              ilc::Setting setting, const ExperimentOptions& o,
+                                              std::array<ilc::QChoice, model::kJoints>* choice =
+                                                  nullptr);
 
 [[nodiscard]] ExperimentResult run_experiment(const config::RobotConfig& cfg,
                                               const ExperimentOptions& options);
