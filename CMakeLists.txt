@@ -33,7 +33,7 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
   add_subdirectory(sim)
 endif()
-foreach(offline estimation ilc)  # offline modules, added once they have sources
+foreach(offline estimation ilc identification)  # offline modules, added once they have sources
   file(GLOB _offline_sources ${CMAKE_CURRENT_SOURCE_DIR}/${offline}/src/*.cpp)
   if(_offline_sources)
     add_subdirectory(${offline})

@@ -3,7 +3,8 @@
 find_package(CLI11 REQUIRED)
 file(GLOB ILCAN_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ilcan/*.cpp)
 add_executable(ilcan ${ILCAN_APP_SOURCES})
-target_link_libraries(ilcan PRIVATE ilcan::study ilcan::rt ilcan::drivers ilcan::config CLI11::CLI11 ilcan_warnings)
+target_link_libraries(ilcan PRIVATE ilcan::study ilcan::identification ilcan::rt ilcan::drivers ilcan::config
+                      CLI11::CLI11 ilcan_warnings)
 install(TARGETS ilcan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(TARGET ilcan::sim)
   # ilcan sim: the virtual robot on SocketCAN (apps/ilcan/sim_command.cpp)

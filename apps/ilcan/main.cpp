@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   ilcan::app::add_sim_command(app);
 #endif
   ilcan::app::add_study_commands(app);
+  ilcan::app::add_identify_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
