@@ -11,6 +11,7 @@ target_include_directories(ilcan_study PUBLIC
 target_compile_features(ilcan_study PUBLIC cxx_std_20)
 target_link_libraries(ilcan_study
   PUBLIC ilcan::rt ilcan::sim ilcan::control ilcan::config ilcan::estimation ilcan::ilc
+         ilcan::identification
   PRIVATE $<BUILD_INTERFACE:ilcan_warnings>)
 install(TARGETS ilcan_study EXPORT ilcanTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -66,10 +66,11 @@ model::JointTrajectory make(const config::RobotConfig& cfg, const model::RobotMo
 
 // The learning options `ilcan learn` and `ilcan experiment` share (issue 18, item 6).
 struct LearnFlags {
-  std::vector<double> q_cutoff_scale;  // empty: chosen automatically
-  int q_order = 0;                     // 0: automatic (2 or 4), or kDefaultQOrder with --q-cutoff
+  std::vector<double> q_cutoff_scale;  // empty: kDefaultQCutoffScale (or --q-auto)
+  bool q_auto = false;                 // --q-auto: chosen per joint by ilc::choose_q
+  int q_order = 0;                     // 0: kDefaultQOrder (with --q-auto: 2 or 4)
   std::string update = std::string(ilc::to_string(ilc::UpdateForm::kIncrement));
-  std::string gains = std::string(ilc::to_string(ilc::GainNorm::kFiltered));
+  std::string gains = std::string(ilc::to_string(ilc::GainNorm::kLiteral));
 };
 
 void add_learn_flags(CLI::App* cmd, LearnFlags& f, bool q_only = false) {
@@ -77,15 +78,17 @@ void add_learn_flags(CLI::App* cmd, LearnFlags& f, bool q_only = false) {
   q_default << ilc::kDefaultQCutoffScale[0];
   cmd->add_option("--q-cutoff", f.q_cutoff_scale,
                   "Q-filter cut-off as a multiple of each joint's first anti-resonance: one value "
-                  "for every joint, or six comma separated (e.g. " + q_default.str() +
-                      ", the hand choice before issue 18). Default: chosen per joint, the "
-                      "largest cut-off and order with beta_r, beta_u (eq. 23, 27) below 0.9 over "
-                      "the model uncertainty (printed)")
+                  "for every joint, or six comma separated (default " + q_default.str() + ")")
       ->delimiter(',')
       ->check(CLI::Range(0.05, 5.0));
+  cmd->add_flag("--q-auto", f.q_auto,
+                "Q chosen per joint: the largest cut-off and order with beta_r, beta_u (eq. 23, "
+                "27) below 0.9 over the model uncertainty (K_J, M_m, M_n +-30 %; printed). "
+                "Measured worse than the default on the virtual robot (the estimator, not beta, "
+                "limits Q there: README)");
   cmd->add_option("--q-order", f.q_order,
-                  "Butterworth order of the Q filter (2 or 4); default: chosen with the cut-off "
-                  "(with --q-cutoff: " + std::to_string(ilc::kDefaultQOrder) + ")")
+                  "Butterworth order of the Q filter (2 or 4; default " +
+                      std::to_string(ilc::kDefaultQOrder) + ", with --q-auto both are tried)")
       ->check(CLI::IsMember({2, 4}));
   if (q_only) return;
   cmd->add_option("--update", f.update,
@@ -94,8 +97,8 @@ void add_learn_flags(CLI::App* cmd, LearnFlags& f, bool q_only = false) {
       ->capture_default_str()
       ->check(CLI::IsMember({"increment", "literal"}));
   cmd->add_option("--gains", f.gains,
-                  "hybrid gains of eq. (31): filtered: ||e_p||_2 taken on Q e_p (beyond the "
-                  "paper); literal: on e_p as written")
+                  "hybrid gains of eq. (31): literal: ||e_p||_2 on e_p as written; filtered: on "
+                  "Q e_p (beyond the paper; measured no better on the virtual robot: README)")
       ->capture_default_str()
       ->check(CLI::IsMember({"filtered", "literal"}));
 }
@@ -116,7 +119,9 @@ std::array<double, model::kJoints> q_cutoff_scales(const LearnFlags& f) {
 
 //! The flags as the study's options (the same reading for `ilcan learn` and the study).
 void apply_learn_flags(const LearnFlags& f, study::ExperimentOptions& o) {
-  o.auto_q = f.q_cutoff_scale.empty();
+  if (f.q_auto && !f.q_cutoff_scale.empty())
+    throw UserError("--q-auto and --q-cutoff: give one of them");
+  o.auto_q = f.q_auto;
   o.q_cutoff_scale = q_cutoff_scales(f);
   o.q_order = f.q_order != 0 ? f.q_order : ilc::kDefaultQOrder;
   if (f.q_order != 0) o.auto_q_orders = {f.q_order};
@@ -351,6 +356,7 @@ void add_study_commands(CLI::App& app) {
     std::string config = "config/default.yaml", settings = "all", out = "ilcan-study",
                 bus = "sim", trajectory, rt, rt_args, sim_args;
     int iterations = 10, jobs = 2;
+    bool identify = false;
     std::uint32_t time_scale = 1;
     std::uint64_t seed = 1;
     double mismatch = 1.0, run_timeout_s = 300;
@@ -392,6 +398,10 @@ void add_study_commands(CLI::App& app) {
       ->check(CLI::Range(1, 100));
   ex->add_option("--jobs", xa->jobs, "Settings run in parallel")->capture_default_str();
   add_learn_flags(ex, xa->flags);
+  ex->add_flag("--identify", xa->identify,
+               "Start with an identification run (ilcan identify on the initial tables' trace): "
+               "every setting then learns on the identified model (tool, motor parameters); "
+               "--bus sim only");
   ex->add_option("--trajectory", xa->trajectory, "Trajectory file (default: the square)");
   ex->callback([xa] {
     if (xa->bus == "sim" && xa->time_scale != 1)
@@ -407,6 +417,9 @@ void add_study_commands(CLI::App& app) {
     o.out_dir = xa->out;
     o.jobs = xa->jobs;
     apply_learn_flags(xa->flags, o);
+    o.identify = xa->identify;
+    if (o.identify && xa->bus != "sim")
+      throw UserError("experiment --identify: only with --bus sim");
     o.trajectory = trajectory_of(xa->trajectory);
     o.progress = [](const std::string& line) { std::printf("%s\n", line.c_str()); std::fflush(stdout); };
     study::ExperimentResult r;

@@ -13,6 +13,9 @@
 
 #include "ilcan/drivers/atomic_file.hpp"
 #include "ilcan/estimation/estimate_csv.hpp"
+#include "ilcan/estimation/trace_samples.hpp"
+#include "ilcan/identification/apply.hpp"
+#include "ilcan/identification/identify.hpp"
 #include "ilcan/ilc/feedforward.hpp"
 #include "ilcan/ilc/learn.hpp"
 #include "ilcan/ilc/learn_state.hpp"
@@ -175,13 +178,29 @@ void write_joints_csv(const std::string& path, const model::JointTrajectory& tra
 }
 
 //! One setting's sequence of runs.
-SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTrajectory& traj,
+//! The model the learning uses: the configuration's, or an identified one (ExperimentOptions::
+//! identify). `plant` stays the configuration the virtual robot is drawn from.
+struct LearningModel {
+  const config::RobotConfig* plant = nullptr;
+  config::RobotConfig cfg;
+  std::string urdf_xml;  //!< "" = the configuration's URDF
+  [[nodiscard]] model::RobotModel robot() const {
+    if (urdf_xml.empty()) return model::RobotModel::from_config(cfg);
+    identification::IdentifiedModel m;
+    m.cfg = cfg;
+    m.urdf_xml = urdf_xml;
+    return m.robot();
+  }
+};
+
+SettingSummary run_setting(const LearningModel& lm, const model::JointTrajectory& traj,
                            ilc::Setting setting, const ExperimentOptions& o,
                            const std::function<void(const std::string&)>& progress) {
+  const config::RobotConfig& cfg = lm.cfg;
   // A model of this thread's own: a RobotModel and its copies share one KDL chain, whose joints
   // cache their last pose in mutable members (KDL::Joint), so one model used by two threads
   // races (seen: different results.json for the same seed with --jobs 2).
-  const model::RobotModel robot = model::RobotModel::from_config(cfg);
+  const model::RobotModel robot = lm.robot();
   SettingSummary out;
   out.setting = setting;
   const fs::path dir = fs::path(o.out_dir) / setting_dir(setting);
@@ -211,7 +230,7 @@ SettingSummary run_setting(const config::RobotConfig& cfg, const model::JointTra
     lso.trace_path = (it / "trace.log").string();
     lso.tracker_path = (it / "tracker.csv").string();
     lso.record_truth = true;
-    const LockstepResult lr = run_lockstep(cfg, tables, lso);
+    const LockstepResult lr = run_lockstep(*lm.plant, tables, lso);
     if (!lr.completed) {
       rs.failure = "run stopped: " + lr.stop_text;
     } else {
@@ -261,6 +280,51 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg, const Experiment
   r.mismatch = o.mismatch;
   r.iterations = o.iterations;
   r.settings.resize(settings.size());
+  LearningModel lm{&cfg, cfg, ""};
+  if (o.identify) {
+    // The identification run: the configuration's initial tables, a noise draw of its own.
+    const fs::path dir = fs::path(o.out_dir) / "identification";
+    fs::create_directories(dir);
+    const control::Tables tables = ilc::initial_tables(cfg, robot, traj);
+    LockstepOptions lso;
+    lso.physics.seed = o.seed;
+    lso.physics.mismatch_scale = o.mismatch;
+    lso.physics.noise_seed = run_noise_seed(o.seed, 999);
+    lso.physics.initial_q_l = traj.derivative[0].col(0);
+    lso.trace_path = (dir / "trace.log").string();
+    lso.tracker_path = (dir / "tracker.csv").string();
+    const LockstepResult run = run_lockstep(cfg, tables, lso);
+    if (!run.completed)
+      throw std::runtime_error("experiment: the identification run stopped: " + run.stop_text);
+    AnalysisOptions ao;
+    ao.settle_cycles = lso.controller.settle_cycles;
+    ao.play_start = static_cast<std::size_t>(run.play_start_cycle);
+    const RunAnalysis ra =
+        analyse_run(cfg, robot, traj, tables, lso.trace_path, lso.tracker_path, ao);
+    r.identification_tcp_rms_mm = ra.errors.tcp_rms_mm;
+    const identification::Identification id = identification::identify(
+        cfg, robot, estimation::read_trace(cfg, lso.trace_path));
+    const identification::IdentifiedModel im =
+        identification::apply_identification(cfg, id, traj.derivative[0].col(0));
+    std::string text = identification::describe(id, cfg);
+    for (const auto& n : im.notes) text += "applied: " + n + "\n";
+    drivers::write_file_atomically((dir / "identification.txt").string(), text);
+    drivers::write_file_atomically((dir / "identified.yaml").string(),
+                                   identification::variant_yaml(id, cfg, cfg.source));
+    lm.cfg = im.cfg;
+    lm.urdf_xml = im.urdf_xml;
+    r.identified = true;
+    r.identified_payload_kg = id.tool_mass_kg;
+    r.identified_payload_sigma_kg = id.tool[0].sigma;
+    if (o.progress) {
+      char line[200];
+      std::snprintf(line, sizeof line,
+                    "identification run: TCP rms %.3f mm; tool %.2f +- %.2f kg (95 %%); the "
+                    "settings learn on the identified model",
+                    r.identification_tcp_rms_mm, id.tool_mass_kg, 1.96 * id.tool[0].sigma);
+      o.progress(line);
+    }
+  }
   std::mutex mu;
   const auto progress = [&](const std::string& line) {
     const std::lock_guard<std::mutex> lock(mu);
@@ -277,7 +341,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg, const Experiment
         i = next++;
       }
       try {
-        r.settings[i] = run_setting(cfg, traj, settings[i], o, progress);
+        r.settings[i] = run_setting(lm, traj, settings[i], o, progress);
       } catch (const std::exception& e) {
         errors[i] = std::string(ilc::to_string(settings[i])) + ": " + e.what();
       }
@@ -333,7 +397,14 @@ std::string results_json(const ExperimentResult& r) {
     }
     s << "\n    ]}";
   }
-  s << "\n  ],\n  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
+  s << "\n  ],\n  \"identification\": ";
+  if (r.identified)
+    s << "{\"run_tcp_rms_mm\": " << json_number(r.identification_tcp_rms_mm)
+      << ", \"tool_mass_kg\": " << json_number(r.identified_payload_kg)
+      << ", \"tool_mass_sigma_kg\": " << json_number(r.identified_payload_sigma_kg) << "}";
+  else
+    s << "null";
+  s << ",\n  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
     << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm) << "}\n}\n";
   return s.str();
 }

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <random>
 
 #include "ilc_test_util.hpp"
 #include "ilcan/control/pid.hpp"
@@ -157,6 +158,39 @@ TEST(UpdateForm, OnAPerfectModelTheHybridLearnsFurtherOnTheIncrement) {
   }
   EXPECT_LT(inc.back(), 0.6 * inc[0]);
   EXPECT_GT(lit.back(), 1.4 * inc.back());
+}
+
+// Eq. (31a)'s norm: with white noise on the estimated q̈_l (what the inverse differential
+// kinematics leaves, issue 18: 38 rad/s² rms against 1.9 true on joint 2), GainNorm::kFiltered
+// takes ‖Q e_p‖₂, which the noise hardly reaches, and kLiteral the raw ‖e_p‖₂.
+TEST(GainNorm, FilteredNormIgnoresAccelerationNoise) {
+  const config::RobotConfig& cfg = testing::default_config();
+  const NominalJoints nominal = model::elastic_joints(cfg);
+  const model::JointTrajectory traj = test_trajectory();
+  const Disturbances d = disturbances(nominal, traj);
+  const control::Tables tab = initial_tables(cfg, testing::m16ib20(), traj);
+  Measurements m = run(tab, nominal, traj, d);
+  std::mt19937_64 g(18);
+  std::normal_distribution<double> noise(0.0, 20.0);
+  for (Eigen::Index c = 0; c < m.qdd_l.cols(); ++c)
+    for (int i = 0; i < 6; ++i) m.qdd_l(i, c) += noise(g);
+  LearnOptions lit, filt;
+  lit.gain_norm = GainNorm::kLiteral;
+  filt.gain_norm = GainNorm::kFiltered;
+  const LearnState s0 = initial_learn_state(Setting::kHybridLoad);
+  const LearnResult a = learn_step(cfg, testing::m16ib20(), traj, tab, s0, Setting::kHybridLoad, m, lit);
+  const LearnResult b = learn_step(cfg, testing::m16ib20(), traj, tab, s0, Setting::kHybridLoad, m, filt);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const JointReport& ja = a.report.joints[i];
+    const JointReport& jb = b.report.joints[i];
+    EXPECT_NEAR(ja.ep_norm2, ja.ep_rms * std::sqrt(static_cast<double>(m.qdd_l.cols())),
+                1e-9 * ja.ep_norm2) << "joint " << i + 1;
+    EXPECT_NEAR(jb.ep_norm2, jb.ep_filtered_rms * std::sqrt(static_cast<double>(m.qdd_l.cols())),
+                1e-9 * jb.ep_norm2) << "joint " << i + 1;
+    EXPECT_LT(jb.ep_norm2, 0.5 * ja.ep_norm2) << "joint " << i + 1;
+    EXPECT_EQ(a.state.joints[i].ep_norm2, ja.ep_norm2);  // what the next step's ratio uses
+    EXPECT_EQ(b.state.joints[i].ep_norm2, jb.ep_norm2);
+  }
 }
 
 TEST(UpdateForm, NamesParseAndPrint) {

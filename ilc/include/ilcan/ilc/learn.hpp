@@ -5,8 +5,9 @@
 //   μ_k     = commanded torque − τ_nl,k                      (learning.hpp: reading of eq. 24)
 //   e_p,k   = P̂_u μ_k − q_k                                  (24)
 //   γ_k     = eq. (31) for the hybrid settings (γ_u,0 = 1, γ_r,0 = 0.2), fixed otherwise;
-//             by default its ‖e_p‖₂ is taken on Q e_p (GainNorm::kFiltered, beyond the paper;
-//             GainNorm::kLiteral: on e_p as the paper writes it)
+//             its ‖e_p‖₂ on e_p as the paper writes it (GainNorm::kLiteral, default), or on
+//             Q e_p (GainNorm::kFiltered, beyond the paper: the band the torque update learns
+//             from; measured no better, 27–35 % against 26–30 % of run 0 on eight robots)
 //   the update, by default on the learned increment (UpdateForm::kIncrement, beyond the paper):
 //   τ_nl,k+1 = τ_nl,0 + Q (τ_nl,k − τ_nl,0) + γ_u,k L_u Q e_p,k
 //   r_q,k+1  = r_q,0  + Q (r_q,k  − r_q,0)  + γ_r,k L_r Q e_k
@@ -90,8 +91,8 @@ enum class UpdateForm {
 };
 //! Where eq. (31a)'s ‖e_p‖₂ is taken.
 enum class GainNorm {
-  kFiltered,  //!< on Q e_p, the band the torque update learns from (default; beyond the paper)
-  kLiteral,   //!< on e_p as the paper writes it (mostly estimator noise on the load side)
+  kLiteral,   //!< on e_p as the paper writes it (default; mostly estimator noise, load side)
+  kFiltered,  //!< on Q e_p, the band the torque update learns from (beyond the paper)
 };
 [[nodiscard]] std::string_view to_string(UpdateForm f) noexcept;  //!< "increment" | "literal"
 [[nodiscard]] std::string_view to_string(GainNorm g) noexcept;    //!< "filtered" | "literal"
@@ -102,7 +103,7 @@ enum class GainNorm {
 //! Options of the learning.
 struct LearnOptions {
   UpdateForm update = UpdateForm::kIncrement;  //!< form of the table update (file comment)
-  GainNorm gain_norm = GainNorm::kFiltered;    //!< ‖e_p‖₂ of eq. (31a) on Q e_p or on e_p
+  GainNorm gain_norm = GainNorm::kLiteral;     //!< ‖e_p‖₂ of eq. (31a) on e_p or on Q e_p
   //! Cut-off f_c of each joint's Q1 [Hz]; 0 = kDefaultQCutoffScale × its first anti-resonance.
   std::array<double, model::kJoints> q_cutoff_hz{};
   int q_order = kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4 (q_filter.hpp)

@@ -36,8 +36,9 @@ struct ExperimentOptions {
   int jobs = 2;                        //!< settings run in parallel
   bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
   //! Q chosen per joint and setting by ilc::choose_q (the largest cut-off and order with β below
-  //! its margin over `uncertainty`); false: q_cutoff_scale and q_order.
-  bool auto_q = true;
+  //! its margin over `uncertainty`); false (default: measured better, README): q_cutoff_scale
+  //! and q_order.
+  bool auto_q = false;
   ilc::ModelUncertainty uncertainty{};  //!< of the automatic choice
   std::vector<int> auto_q_orders{2, 4};  //!< orders the automatic choice tries
   //! Q-filter cut-off of each joint as a multiple of its first anti-resonance [1] (auto_q
@@ -45,7 +46,12 @@ struct ExperimentOptions {
   std::array<double, model::kJoints> q_cutoff_scale = ilc::kDefaultQCutoffScale;
   int q_order = ilc::kDefaultQOrder;  //!< Butterworth order of Q1: 2 or 4 (auto_q false)
   ilc::UpdateForm update = ilc::UpdateForm::kIncrement;  //!< table update (ilc/learn.hpp)
-  ilc::GainNorm gain_norm = ilc::GainNorm::kFiltered;    //!< ‖e_p‖₂ of eq. (31a)
+  ilc::GainNorm gain_norm = ilc::GainNorm::kLiteral;     //!< ‖e_p‖₂ of eq. (31a)
+  //! Start with an identification run (issue 18): the initial tables of the configuration are
+  //! run once, the trace identified (identification/identify.hpp) and every setting's tables,
+  //! learning and estimator use the identified model (identification/apply.hpp); the virtual
+  //! robot stays the configuration's seeded one. Written to out_dir/identification/.
+  bool identify = false;
   config::TrajectorySpec trajectory = config::default_square();
   //! Progress: called (from any thread, serialized) with one line per finished run.
   std::function<void(const std::string&)> progress;
@@ -80,6 +86,9 @@ struct ExperimentResult {
   double mismatch = 0;
   int iterations = 0;
   std::vector<SettingSummary> settings;
+  bool identified = false;       //!< the settings learned on an identified model
+  double identified_payload_kg = 0, identified_payload_sigma_kg = 0;  //!< its tool mass ± σ
+  double identification_tcp_rms_mm = 0;  //!< TCP RMS of the identification run (nominal tables)
   double kkf_em_tcp_rms_mm = 0;  //!< estimation quality at iteration 0 (first setting)
   double motor_tcp_rms_mm = 0;
   double wall_s = 0;
