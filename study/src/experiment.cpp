@@ -205,7 +205,16 @@ SettingSummary run_setting(const LearningModel& lm, const model::JointTrajectory
   out.setting = setting;
   const fs::path dir = fs::path(o.out_dir) / setting_dir(setting);
   fs::create_directories(dir);
-  control::Tables tables = ilc::initial_tables(cfg, robot, traj);
+  // Iteration 0 (eq. 9–13), its feedforward saturated at the torque limits as the drive would
+  // (an identified payload can ask for more than a wrist motor has); the configuration's own
+  // model never does on the shipped robot, so without --identify this is initial_tables().
+  const ilc::InitialUpdates x0 = ilc::initial_updates(cfg, robot, traj);
+  std::size_t clamped0 = 0;
+  control::Tables tables = ilc::make_tables(cfg, model::elastic_joints(cfg), traj, x0.r_q,
+                                            x0.tau_nl, 0, &clamped0);
+  if (clamped0 > 0 && progress)
+    progress(std::string(ilc::to_string(setting)) + ": " + std::to_string(clamped0) +
+             " joint samples of the initial feedforward saturated at the torque limit");
   ilc::LearnState state = ilc::initial_learn_state(setting);
   std::array<ilc::QChoice, model::kJoints> choice{};
   const ilc::LearnOptions lo = learn_options(cfg, robot, traj, setting, o, &choice);
