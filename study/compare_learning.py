@@ -66,6 +66,12 @@ def main():
                     runs = s["runs"]
                     stopped = any(x.get("failure") for x in runs) or runs[-1]["iteration"] != a.iterations
                     good = [x for x in runs if x.get("ok") and x.get("tcp_rms_mm") is not None]
+                    if not good:
+                        print(f"  mismatch {mm} seed {seed} {s['name']:<20} run 0 STOPPED: {runs[0].get('failure')}")
+                        if s["name"] == HYBRID:
+                            stops += 1
+                        last[s["name"]] = (float("inf"), float("inf"), True)
+                        continue
                     r0, rk = good[0], good[-1]  # a stopped sequence: its last good run
                     last[s["name"]] = (rk["tcp_rms_mm"], rk["imu_rms_mps2"], stopped)
                     ratio = rk["tcp_rms_mm"] / r0["tcp_rms_mm"] if rk["tcp_rms_mm"] else float("nan")

@@ -2,6 +2,7 @@
 #include "ilcan/identification/apply.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -46,12 +47,23 @@ IdentifiedModel apply_identification(const config::RobotConfig& cfg, const Ident
   if (id.tool_mass_kg < 0) out.notes.push_back("tool mass < 0 identified: 0 applied");
   model::Matrix3d I = id.tool_inertia_C;
   const Eigen::SelfAdjointEigenSolver<model::Matrix3d> eig(I);
-  if (mass == 0 || eig.eigenvalues().minCoeff() <= 0) {
+  const model::Vector3d pm = eig.eigenvalues();  // ascending
+  if (mass == 0 || pm(0) <= 0 || pm(2) > pm(0) + pm(1)) {
     if (mass > 0)
-      out.notes.push_back("tool inertia about its centre of mass not positive definite: a point mass applied");
+      out.notes.push_back("tool inertia about its centre of mass not physical (principal moments "
+                          "> 0, each <= the sum of the others): a point mass applied");
     I.setZero();
   }
-  const model::Vector3d c = mass > 0 ? id.tool_com_m : model::Vector3d::Zero();
+  // A centre-of-mass coordinate within its 95 % confidence of E's origin is not significant:
+  // 0 is applied (an offset the run cannot tell from 0 would add a gravity torque of its own).
+  model::Vector3d c = mass > 0 ? id.tool_com_m : model::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) {
+    if (c(k) != 0 && std::abs(c(k)) <= 1.96 * id.tool_com_sigma_m(k)) {
+      out.notes.push_back(std::string("tool centre of mass ") + "xyz"[k] + " = " +
+                          std::to_string(c(k)) + " m within its 95 % confidence of 0: 0 applied");
+      c(k) = 0;
+    }
+  }
   char buf[600];
   std::snprintf(buf, sizeof buf,
                 "<link name=\"%s\"><inertial><origin xyz=\"%.9g %.9g %.9g\" rpy=\"0 0 0\"/>"

@@ -2,9 +2,9 @@
 // each joint's identified motor-side parameters and its nominal load inertia M_n raised by the
 // tool's share of M(q0), and the URDF with the tool as the inertial of the chain's tip link.
 // What a physical body cannot have is not applied: a negative friction becomes 0, a motor
-// inertia below a tenth of the configured one is raised to it, and a tool inertia about the
-// centre of mass that is not positive definite is replaced by 0 (a point mass), each named in
-// `notes`. The simulator's truth is never used.
+// inertia below a tenth of the configured one is raised to it, a tool inertia about the centre
+// of mass that is not physical is replaced by 0 (a point mass), and a centre-of-mass coordinate
+// within its 95 % confidence of 0 is taken as 0, each named in `notes`. The simulator's truth is never used.
 #pragma once
 
 #include <string>
