@@ -76,6 +76,16 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   # --q-cutoff: one value for every joint or one per joint, nothing in between.
   ilcan_cli_test(experiment_q_cutoff_count "--q-cutoff: 2 values; expected 1 \\(every joint\\) or 6"
     experiment --q-cutoff 0.6,0.7 --iterations 0 --out ${PROJECT_BINARY_DIR}/never-study)
+  # Issue 18: one way to set Q, the update form by name, identification options.
+  ilcan_cli_test(experiment_q_auto_and_cutoff "--q-auto and --q-cutoff: give one of them"
+    experiment --q-auto --q-cutoff 0.5 --iterations 0 --out ${PROJECT_BINARY_DIR}/never-study)
+  ilcan_cli_test(experiment_update_bad "--update: bogus not in \\{increment,literal\\}"
+    experiment --update bogus)
+  ilcan_cli_test(experiment_identify_sim_only "--identify: only with --bus sim"
+    experiment --identify --bus vcan0 --out ${PROJECT_BINARY_DIR}/never-study)
+  ilcan_cli_test(identify_help "95 % confidence" identify --help)
+  ilcan_cli_test(tables_init_prints_q "Q of --q-cutoff \\(load-side learning\\)"
+    tables init --out ${PROJECT_BINARY_DIR}/tables0-q.csv)
   # Slow motion is for real processes against `ilcan sim` only, and bounded.
   ilcan_cli_test(experiment_time_scale_sim "--time-scale: only with --bus <interfaces>"
     experiment --time-scale 20 --iterations 0 --out ${PROJECT_BINARY_DIR}/never-study)
