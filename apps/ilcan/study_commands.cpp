@@ -68,6 +68,7 @@ model::JointTrajectory make(const config::RobotConfig& cfg, const model::RobotMo
 struct LearnFlags {
   std::vector<double> q_cutoff_scale;  // empty: kDefaultQCutoffScale (or --q-auto)
   bool q_auto = false;                 // --q-auto: chosen per joint by ilc::choose_q
+  bool trust = false;                  // --trust: per-joint trust in the estimate
   int q_order = 0;                     // 0: kDefaultQOrder (with --q-auto: 2 or 4)
   std::string update = std::string(ilc::to_string(ilc::UpdateForm::kIncrement));
   std::string gains = std::string(ilc::to_string(ilc::GainNorm::kLiteral));
@@ -91,6 +92,9 @@ void add_learn_flags(CLI::App* cmd, LearnFlags& f, bool q_only = false) {
                       std::to_string(ilc::kDefaultQOrder) + ", with --q-auto both are tried)")
       ->check(CLI::IsMember({2, 4}));
   if (q_only) return;
+  cmd->add_flag("--trust", f.trust,
+                "per joint, scale both gains by e^2/(e^2 + s^2): e the joint's RMS tracking "
+                "error, s the estimator's own RMS standard deviation (beyond the paper)");
   cmd->add_option("--update", f.update,
                   "increment: x_k+1 = x_0 + Q(x_k - x_0) + gamma L Q e, Q only on what was "
                   "learned (beyond the paper); literal: eq. (29)-(30), Q x_k + gamma L Q e")
@@ -126,6 +130,7 @@ void apply_learn_flags(const LearnFlags& f, study::ExperimentOptions& o) {
   o.q_order = f.q_order != 0 ? f.q_order : ilc::kDefaultQOrder;
   if (f.q_order != 0) o.auto_q_orders = {f.q_order};
   o.update = ilc::parse_update_form(f.update);
+  o.trust = f.trust;
   o.gain_norm = ilc::parse_gain_norm(f.gains);
 }
 
@@ -153,7 +158,8 @@ std::string json_report(const ilc::LearnReport& rep, const study::RunAnalysis& r
       << ", \"max_motor_rad\": " << r.max_motor_rad << ", \"ep_rms\": " << r.ep_rms
       << ", \"ep_filtered_rms\": " << r.ep_filtered_rms << ", \"ep_norm2\": " << r.ep_norm2
       << ", \"gamma_r\": " << r.gains.gamma_r << ", \"gamma_u\": " << r.gains.gamma_u
-      << ", \"q_cutoff_hz\": " << r.q_cutoff_hz << "}";
+      << ", \"q_cutoff_hz\": " << r.q_cutoff_hz << ", \"trust\": " << r.trust
+      << ", \"estimate_std_rad\": " << r.estimate_std_rad << "}";
   }
   s << "\n  ],\n  \"tcp_rms_mm\": " << (ra.errors.have_tracker ? ra.errors.tcp_rms_mm : -1)
     << ",\n  \"tcp_max_mm\": " << (ra.errors.have_tracker ? ra.errors.tcp_max_mm : -1)
@@ -341,6 +347,12 @@ void add_study_commands(CLI::App& app) {
                 to_string(lo.gain_norm).data());
     for (const auto& j : r.report.joints) std::printf(" %.2f/%d", j.q_cutoff_hz, j.q_order);
     std::printf("\n");
+    if (lo.trust) {
+      std::printf("trust per joint (estimate sigma / load error rms [mrad]):");
+      for (const auto& j : r.report.joints)
+        std::printf(" %.2f (%.3f/%.3f)", j.trust, 1e3 * j.estimate_std_rad, 1e3 * j.rms_load_rad);
+      std::printf("\n");
+    }
     for (const auto& w : r.report.convergence.warnings) std::printf("warning: %s\n", w.c_str());
     std::printf("wrote %s (iteration %u)\n", la->out.c_str(), r.tables.header.iteration);
   });

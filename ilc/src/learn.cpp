@@ -147,6 +147,10 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
   check_series(measured.q_m, n, "q_m");
   check_series(measured.qd_m, n, "qd_m");
   check_series(measured.tau_cmd_Nm, n, "tau_cmd_Nm");
+  const bool have_std = measured.q_l_std.size() > 0;
+  if (have_std) check_series(measured.q_l_std, n, "q_l_std");
+  if (options.trust && learns_load_side(setting) && !have_std)
+    throw std::invalid_argument("learn_step: trust needs the estimator's q_l_std");
 
   const double T = traj.period_s;
   const NominalJoints joints = model::elastic_joints(cfg);
@@ -216,6 +220,15 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
       jr.gains.gamma_u = gamma_u(prev.gamma_u, jr.ep_norm2, prev.ep_norm2);
       jr.gains.gamma_r = gamma_r(jr.gains.gamma_u, e_inf, prev.e0_inf);
     }
+    const Gains schedule = jr.gains;  // eq. (31)'s own history, without the trust
+    if (have_std) jr.estimate_std_rad = rms(Signal(measured.q_l_std.row(r).transpose()));
+    if (options.trust && load) {
+      const double e2 = jr.rms_load_rad * jr.rms_load_rad;
+      const double s2 = jr.estimate_std_rad * jr.estimate_std_rad;
+      jr.trust = e2 + s2 > 0 ? e2 / (e2 + s2) : 1.0;
+      jr.gains.gamma_r *= jr.trust;
+      jr.gains.gamma_u *= jr.trust;
+    }
     if (options.divergence_guard && k > 0 && std::isfinite(prev.best_rms) &&
         e_rms > options.divergence_factor * prev.best_rms) {
       diverged << "\n  joint " << cfg.joints[i].name << ": RMS " << (load ? "load" : "motor")
@@ -242,8 +255,8 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
     out.r_q.row(r) = (r_now + window.cwiseProduct(r_next - r_now)).transpose();
 
     JointLearnState& next = out.state.joints[i];
-    next.gamma_u = jr.gains.gamma_u > 0 ? jr.gains.gamma_u : prev.gamma_u;
-    next.gamma_r = jr.gains.gamma_r;
+    next.gamma_u = schedule.gamma_u > 0 ? schedule.gamma_u : prev.gamma_u;
+    next.gamma_r = schedule.gamma_r;
     next.ep_norm2 = jr.ep_norm2;
     if (k == 0) next.e0_inf = e_inf;
     if (!(e_rms >= prev.best_rms)) {

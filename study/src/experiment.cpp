@@ -105,6 +105,7 @@ ilc::LearnOptions learn_options(const config::RobotConfig& cfg, const model::Rob
   lo.q_order = o.q_order;
   lo.update = o.update;
   lo.gain_norm = o.gain_norm;
+  lo.trust = o.trust;
   const auto nominal = model::elastic_joints(cfg);
   if (o.auto_q) {
     const auto c = ilc::choose_q(cfg, nominal, ilc::learns_load_side(setting),

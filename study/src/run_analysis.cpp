@@ -80,6 +80,7 @@ RunAnalysis analyse_run(const config::RobotConfig& cfg, const model::RobotModel&
   out.measured.q_m = s.q_m;
   out.measured.qd_m = s.qd_m;
   out.measured.tau_cmd_Nm = s.tau_cmd;
+  out.measured.q_l_std = est.q_l_std;  // the estimator's own uncertainty (per-joint trust)
 
   // IMU: measured specific force against the one the desired motion gives (eq. 41).
   model::ModelWorkspace ws(robot);

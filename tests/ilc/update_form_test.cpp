@@ -193,6 +193,36 @@ TEST(GainNorm, FilteredNormIgnoresAccelerationNoise) {
   }
 }
 
+// Per-joint trust: an estimator σ equal to a joint's RMS error halves both its gains, a σ of 0
+// leaves them; the schedule's state keeps the untrusted gains; without σ trust is refused.
+TEST(Trust, ScalesEachJointsGainsByItsEstimateCertainty) {
+  const config::RobotConfig& cfg = testing::default_config();
+  const NominalJoints nominal = model::elastic_joints(cfg);
+  const model::JointTrajectory traj = test_trajectory();
+  const control::Tables tab = initial_tables(cfg, testing::m16ib20(), traj);
+  Measurements m = run(tab, nominal, traj, disturbances(nominal, traj));
+  LearnOptions plain, trusting;
+  trusting.trust = true;
+  const LearnState s0 = initial_learn_state(Setting::kHybridLoad);
+  EXPECT_THROW((void)learn_step(cfg, testing::m16ib20(), traj, tab, s0, Setting::kHybridLoad, m,
+                                trusting),
+               std::invalid_argument);
+  m.q_l_std = JointSeries::Zero(6, traj.q().cols());
+  const double e3 = rms_load(m, traj, 2);
+  m.q_l_std.row(2).setConstant(e3);  // joint 3: σ = its RMS error
+  const LearnResult a = learn_step(cfg, testing::m16ib20(), traj, tab, s0, Setting::kHybridLoad, m, plain);
+  const LearnResult b = learn_step(cfg, testing::m16ib20(), traj, tab, s0, Setting::kHybridLoad, m, trusting);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const double t = i == 2 ? 0.5 : 1.0;
+    EXPECT_NEAR(b.report.joints[i].trust, t, 1e-12) << "joint " << i + 1;
+    EXPECT_NEAR(b.report.joints[i].gains.gamma_u, t * a.report.joints[i].gains.gamma_u, 1e-12);
+    EXPECT_NEAR(b.report.joints[i].gains.gamma_r, t * a.report.joints[i].gains.gamma_r, 1e-12);
+    EXPECT_EQ(b.state.joints[i].gamma_u, a.state.joints[i].gamma_u);
+  }
+  EXPECT_GT((b.r_q.row(2) - a.r_q.row(2)).cwiseAbs().maxCoeff(), 0.0);  // joint 3 learned less
+  EXPECT_EQ((b.r_q.row(0) - a.r_q.row(0)).cwiseAbs().maxCoeff(), 0.0);
+}
+
 TEST(UpdateForm, NamesParseAndPrint) {
   EXPECT_EQ(parse_update_form("increment"), UpdateForm::kIncrement);
   EXPECT_EQ(parse_update_form("literal"), UpdateForm::kLiteral);

@@ -67,6 +67,9 @@ struct Measurements {
   JointSeries q_m;         //!< motor position, encoders [rad]
   JointSeries qd_m;        //!< motor velocity, encoders [rad/s]
   JointSeries tau_cmd_Nm;  //!< commanded motor torque (PID + feedforward) [Nm]
+  //! The estimator's own standard deviation of q̂_l [rad] (optional: empty = unknown); used by
+  //! LearnOptions::trust.
+  JointSeries q_l_std;
 };
 
 //! Default Q cut-off of each joint as a multiple of its first anti-resonance [1]: 0.6 for every
@@ -112,6 +115,11 @@ struct LearnOptions {
   bool divergence_guard = true;    //!< refuse to learn from a diverged run
   double divergence_factor = 2.0;  //!< diverged: RMS error > factor × best RMS so far [1]
   std::size_t inertia_stride = 10;  //!< every n-th sample for the inertia range of β [samples]
+  //! Per-joint trust (issue 18, beyond the paper; load-side settings): both gains of joint i are
+  //! scaled by t_i = e_i² / (e_i² + σ_i²), e_i the RMS of its tracking error, σ_i the RMS of the
+  //! estimator's own standard deviation (Measurements::q_l_std): a joint whose estimate is less
+  //! certain than its error learns less, one whose estimate is as uncertain as its error half.
+  bool trust = false;
   //! Saturate a learned feedforward beyond a joint's torque limit (counted in
   //! LearnResult::clamped_samples) instead of refusing the step with a LimitError.
   bool clamp_feedforward = false;
@@ -133,7 +141,9 @@ struct JointReport {
                               //!< [rad/s² load side, rad/s motor side]
   double ep_rms = 0;          //!< RMS of e_p,k, unfiltered (same unit)
   double ep_filtered_rms = 0; //!< RMS of Q e_p,k (same unit)
-  Gains gains;                //!< γ_r,k, γ_u,k used for this update
+  Gains gains;                //!< γ_r,k, γ_u,k used for this update (trust included)
+  double trust = 1;           //!< t_i of LearnOptions::trust (1 when off) [1]
+  double estimate_std_rad = 0;  //!< RMS of the estimator's σ of q̂_l (0: not given) [rad]
   double q_cutoff_hz = 0;     //!< Q1 cut-off [Hz]
   int q_order = 0;            //!< Q1 order
 };

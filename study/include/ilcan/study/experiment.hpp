@@ -52,6 +52,7 @@ struct ExperimentOptions {
   //! learning and estimator use the identified model (identification/apply.hpp); the virtual
   //! robot stays the configuration's seeded one. Written to out_dir/identification/.
   bool identify = false;
+  bool trust = false;  //!< per-joint trust (ilc::LearnOptions::trust)
   config::TrajectorySpec trajectory = config::default_square();
   //! Progress: called (from any thread, serialized) with one line per finished run.
   std::function<void(const std::string&)> progress;
