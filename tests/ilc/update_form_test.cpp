@@ -127,8 +127,8 @@ std::vector<double> learn(UpdateForm form, int iterations, Setting setting) {
 }
 
 // TrqILC(L) keeps r_q at r_q,0 in the increment form (γ_r ≡ 0), and the literal form filters
-// it once more every run: its error grows run after run (measured: 1.66 → 2.01 mrad summed over
-// the joints in runs 1 → 6, the increment form 1.35 throughout).
+// it once more every run: its error grows run after run (measured, Q at the default 0.55×:
+// 1.74 → 2.17 mrad summed over the joints in runs 1 → 6, the increment form 1.34 throughout).
 TEST(UpdateForm, OnAPerfectModelTheLiteralFormDriftsAndTheIncrementFormDoesNot) {
   const int iterations = 6;
   const std::vector<double> inc = learn(UpdateForm::kIncrement, iterations, Setting::kTrqIlcLoad);
@@ -147,7 +147,7 @@ TEST(UpdateForm, OnAPerfectModelTheLiteralFormDriftsAndTheIncrementFormDoesNot) 
 }
 
 // The hybrid RefILC(L)+TrqILC(L): learning on the increment ends below run 0, the literal form
-// well above the increment form (measured: 1.20 → 0.47 and 0.74 mrad in 6 runs).
+// well above the increment form (measured: 1.20 → 0.50 and 0.88 mrad in 6 runs).
 TEST(UpdateForm, OnAPerfectModelTheHybridLearnsFurtherOnTheIncrement) {
   const int iterations = 6;
   const std::vector<double> inc = learn(UpdateForm::kIncrement, iterations, Setting::kHybridLoad);

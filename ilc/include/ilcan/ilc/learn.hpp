@@ -81,8 +81,13 @@ struct Measurements {
 //! after learning is mostly 5–10 Hz (joints 1–4) and, on joint 5, 10–20 Hz around its 16 Hz
 //! anti-resonance, which the learning excites; the wrist joints' load-side estimates are the
 //! worst (joint 6's estimate error exceeds its true tracking error).
-inline constexpr std::array<double, model::kJoints> kDefaultQCutoffScale = {0.6, 0.6, 0.6,
-                                                                            0.6, 0.6, 0.6};
+//! With the update on the increment (issue 18, UpdateForm::kIncrement), which learns harder than
+//! the literal form, 0.55 instead: hybrid run 10 / run 0 over seeds 1–8 at mismatch 0.5 / 1 /
+//! 1.5: at 0.6 27–30 % / 26–30 % / 27–29 % where it ran but 5 of 8 stopped at 1.5; at 0.55
+//! 28–34 % / 28–32 % / 29–105 % with 1 of 24 stopped (mismatch 1.5, seed 6); at 0.5 30–109 %
+//! at 1.5 with 1 stopped and 30–33 % at 1.
+inline constexpr std::array<double, model::kJoints> kDefaultQCutoffScale = {0.55, 0.55, 0.55,
+                                                                            0.55, 0.55, 0.55};
 
 //! Default Butterworth order of Q1 (q_filter.hpp).
 inline constexpr int kDefaultQOrder = 2;
