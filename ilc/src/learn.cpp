@@ -1,4 +1,5 @@
-// The learn step: errors, gains (31), updates (29–30), tables, state, report, guard.
+// The learn step: errors, gains (31), updates (29–30, literal or on the increment), tables,
+// state, report, guard.
 #include "ilcan/ilc/learn.hpp"
 
 #include <algorithm>
@@ -74,6 +75,30 @@ Signal edge_window(Eigen::Index n, Eigen::Index lead, Eigen::Index trail) {
 
 }  // namespace
 
+std::string_view to_string(UpdateForm f) noexcept {
+  return f == UpdateForm::kLiteral ? "literal" : "increment";
+}
+
+std::string_view to_string(GainNorm g) noexcept {
+  return g == GainNorm::kLiteral ? "literal" : "filtered";
+}
+
+UpdateForm parse_update_form(std::string_view name) {
+  if (name == "increment") return UpdateForm::kIncrement;
+  if (name == "literal") return UpdateForm::kLiteral;
+  throw std::invalid_argument("unknown update form '" + std::string(name) +
+                              "'; expected \"increment\" (x_0 + Q(x_k - x_0) + gamma L Q e) or "
+                              "\"literal\" (eq. 29-30: Q x_k + gamma L Q e)");
+}
+
+GainNorm parse_gain_norm(std::string_view name) {
+  if (name == "filtered") return GainNorm::kFiltered;
+  if (name == "literal") return GainNorm::kLiteral;
+  throw std::invalid_argument("unknown gain norm '" + std::string(name) +
+                              "'; expected \"filtered\" (eq. 31 on Q e_p) or \"literal\" "
+                              "(eq. 31 on e_p as written)");
+}
+
 std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
                                                 const LearnOptions& options, double period_s) {
   auto make = [&](std::size_t i) {
@@ -81,7 +106,8 @@ std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
     if (fc == 0)
       fc = kDefaultQCutoffScale[i] * model::anti_resonance(model::P_mu(joints[i])).frequency_hz;
     try {
-      return ZeroPhaseLowPass(fc, period_s, options.q_order);
+      return ZeroPhaseLowPass(fc, period_s,
+                              options.q_orders[i] != 0 ? options.q_orders[i] : options.q_order);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("Q filter of joint " + std::to_string(i + 1) + ": " + e.what());
     }
@@ -92,7 +118,7 @@ std::array<ZeroPhaseLowPass, kJoints> q_filters(const NominalJoints& joints,
 LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& robot,
                        const model::JointTrajectory& traj, const control::Tables& tables_k,
                        const LearnState& state, Setting setting, const Measurements& measured,
-                       const LearnOptions& options) {
+                       const LearnOptions& options, const LearnBase* base) {
   if (setting != state.setting) {
     throw std::invalid_argument("learn_step: setting " + std::string(to_string(setting)) +
                                 " differs from the learn state's " +
@@ -126,6 +152,10 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
   check_series(measured.q_m, n, "q_m");
   check_series(measured.qd_m, n, "qd_m");
   check_series(measured.tau_cmd_Nm, n, "tau_cmd_Nm");
+  const bool have_std = measured.q_l_std.size() > 0;
+  if (have_std) check_series(measured.q_l_std, n, "q_l_std");
+  if (options.trust && learns_load_side(setting) && !have_std)
+    throw std::invalid_argument("learn_step: trust needs the estimator's q_l_std");
 
   const double T = traj.period_s;
   const NominalJoints joints = model::elastic_joints(cfg);
@@ -137,6 +167,24 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
   const std::uint32_t k = state.iteration;
   const auto [lead, trail] = rest_samples(traj);
   const Signal window = edge_window(n, lead, trail);
+  // x_0 of the increment form: the model-based initial updates (eq. 9–10), the very values
+  // initial_tables() puts into the iteration-0 tables.
+  const bool increment = options.update == UpdateForm::kIncrement;
+  LearnBase x0;
+  if (increment && base != nullptr) {
+    for (const JointSeries* b : {&base->r_q, &base->tau_nl}) {
+      if (b->rows() != kJoints || b->cols() != n) {
+        std::ostringstream m;
+        m << "learn_step: the base x_0 is " << b->rows() << " x " << b->cols() << ", expected "
+          << kJoints << " x " << n;
+        throw std::invalid_argument(m.str());
+      }
+    }
+    x0 = *base;
+  } else if (increment) {
+    InitialUpdates u = initial_updates(cfg, robot, traj);
+    x0 = {std::move(u.r_q), std::move(u.tau_nl)};
+  }
 
   LearnResult out{JointSeries(kJoints, n), JointSeries(kJoints, n), {}, state, {}};
   out.report.iteration = k;
@@ -159,9 +207,12 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
     jr.max_load_rad = e_load.cwiseAbs().maxCoeff();
     jr.rms_motor_rad = rms(e_motor);
     jr.max_motor_rad = e_motor.cwiseAbs().maxCoeff();
-    jr.ep_norm2 = e_p.norm();
+    const Signal e_p_filtered = q[i].apply(e_p);
+    jr.ep_norm2 = options.gain_norm == GainNorm::kFiltered ? e_p_filtered.norm() : e_p.norm();
     jr.ep_rms = rms(e_p);
+    jr.ep_filtered_rms = rms(e_p_filtered);
     jr.q_cutoff_hz = q[i].cutoff_hz();
+    jr.q_order = q[i].order();
     const double e_rms = load ? jr.rms_load_rad : jr.rms_motor_rad;
     const double e_inf = load ? jr.max_load_rad : jr.max_motor_rad;
 
@@ -174,6 +225,15 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
       jr.gains.gamma_u = gamma_u(prev.gamma_u, jr.ep_norm2, prev.ep_norm2);
       jr.gains.gamma_r = gamma_r(jr.gains.gamma_u, e_inf, prev.e0_inf);
     }
+    const Gains schedule = jr.gains;  // eq. (31)'s own history, without the trust
+    if (have_std) jr.estimate_std_rad = rms(Signal(measured.q_l_std.row(r).transpose()));
+    if (options.trust && load) {
+      const double e2 = jr.rms_load_rad * jr.rms_load_rad;
+      const double s2 = jr.estimate_std_rad * jr.estimate_std_rad;
+      jr.trust = e2 + s2 > 0 ? e2 / (e2 + s2) : 1.0;
+      jr.gains.gamma_r *= jr.trust;
+      jr.gains.gamma_u *= jr.trust;
+    }
     if (options.divergence_guard && k > 0 && std::isfinite(prev.best_rms) &&
         e_rms > options.divergence_factor * prev.best_rms) {
       diverged << "\n  joint " << cfg.joints[i].name << ": RMS " << (load ? "load" : "motor")
@@ -182,20 +242,26 @@ LearnResult learn_step(const config::RobotConfig& cfg, const model::RobotModel& 
                << " rad (run " << prev.best_iteration << ")";
     }
 
-    // Eq. (29) and (30), the change from run k windowed at the rest edges (file comment).
+    // Eq. (29) and (30), literally or on the increment x_k − x_0 (file comment), the change
+    // from run k windowed at the rest edges.
     const Signal tau_now = tau_k.row(r).transpose();
     const Signal r_now = r_k.row(r).transpose();
+    auto filtered = [&](const Signal& now, const JointSeries& x0_all) -> Signal {
+      if (!increment) return q[i].apply(now);
+      const Signal b = x0_all.row(r).transpose();
+      return b + q[i].apply(now - b);
+    };
     const Signal tau_next =
-        q[i].apply(tau_now) +
+        filtered(tau_now, x0.tau_nl) +
         jr.gains.gamma_u * torque_increment(j, load, q[i], mu, velocity, accel, T);
     const Signal r_next =
-        q[i].apply(r_now) + jr.gains.gamma_r * reference_increment(j, load, q[i], e, T);
+        filtered(r_now, x0.r_q) + jr.gains.gamma_r * reference_increment(j, load, q[i], e, T);
     out.tau_nl.row(r) = (tau_now + window.cwiseProduct(tau_next - tau_now)).transpose();
     out.r_q.row(r) = (r_now + window.cwiseProduct(r_next - r_now)).transpose();
 
     JointLearnState& next = out.state.joints[i];
-    next.gamma_u = jr.gains.gamma_u > 0 ? jr.gains.gamma_u : prev.gamma_u;
-    next.gamma_r = jr.gains.gamma_r;
+    next.gamma_u = schedule.gamma_u > 0 ? schedule.gamma_u : prev.gamma_u;
+    next.gamma_r = schedule.gamma_r;
     next.ep_norm2 = jr.ep_norm2;
     if (k == 0) next.e0_inf = e_inf;
     if (!(e_rms >= prev.best_rms)) {
