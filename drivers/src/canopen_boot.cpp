@@ -60,6 +60,40 @@ void write_verified(SdoRunner& runner, std::size_t iface, std::uint8_t node, std
                         "keep)");
 }
 
+//! True for the aborts a drive answers for an object it does not have.
+bool no_such_object(const SdoTransferError& e) noexcept {
+  return e.error() == SdoError::kServerAbort &&
+         (e.abort_code() == kAbortNoObject || e.abort_code() == kAbortNoSubindex);
+}
+
+//! Writes an optional object; a drive that lacks it gets a note instead of a failed boot.
+template <typename T>
+void write_optional(SdoRunner& runner, std::size_t iface, std::uint8_t node, std::uint16_t index,
+                    std::uint8_t sub, T value, std::int64_t to, const char* what,
+                    std::vector<std::string>& notes) {
+  try {
+    runner.download_value<T>(iface, node, index, sub, value, to);
+  } catch (const SdoTransferError& e) {
+    if (!no_such_object(e)) throw;
+    notes.push_back(runner.node_name(iface, node) + ": " + detail::object(index, sub) + " " + what +
+                    " not written: the drive has no such object (abort " +
+                    detail::hex(e.abort_code(), 8) + ")");
+  }
+}
+
+//! Sets the runner's SDO retries for a scope.
+class RetryScope {
+ public:
+  RetryScope(SdoRunner& r, int n) : r_(r), old_(r.retries()) { r_.set_retries(n); }
+  ~RetryScope() { r_.set_retries(old_); }
+  RetryScope(const RetryScope&) = delete;
+  RetryScope& operator=(const RetryScope&) = delete;
+
+ private:
+  SdoRunner& r_;
+  int old_;
+};
+
 }  // namespace
 
 void configure_master_consumer(SdoRunner& runner, std::size_t iface, std::uint8_t node,
@@ -120,8 +154,16 @@ void configure_pdo(SdoRunner& runner, std::size_t iface, std::uint8_t node, cons
                                 detail::hex(cob, 8));
   const std::uint16_t comm = comm_index(pdo.transmit, pdo.number);
   const std::uint16_t map = mapping_index(pdo.transmit, pdo.number);
-  runner.download_value<std::uint32_t>(iface, node, comm, kPdoCommCobId, cob | kPdoInvalid,
-                                       timeout_ns);
+  // CiA 301 §7.5.2.35: bits 0..29 of a valid PDO's COB-ID do not change, not even in the write
+  // that sets bit 31. So the PDO is made invalid with its own CAN-ID first; the new id goes in
+  // only with the last write, which makes it valid again. Bit 30 (RTR not allowed) is kept as
+  // the device has it: a device without RTR support refuses to clear it.
+  const auto current =
+      runner.upload_value<std::uint32_t>(iface, node, comm, kPdoCommCobId, timeout_ns);
+  if ((current & kPdoInvalid) == 0)
+    runner.download_value<std::uint32_t>(iface, node, comm, kPdoCommCobId, current | kPdoInvalid,
+                                         timeout_ns);
+  cob |= current & kPdoNoRtr;
   runner.download_value<std::uint8_t>(iface, node, map, 0, 0, timeout_ns);
   const auto entries = pdo.mapping.view();
   for (std::size_t i = 0; i < entries.size(); ++i)
@@ -196,6 +238,10 @@ DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
     return std::nullopt;
   };
   DriveBootInfo info;
+  if (c.sdo_retries < 0)
+    throw std::invalid_argument(who + ": sdo_retries must be >= 0, found " +
+                                std::to_string(c.sdo_retries));
+  const RetryScope retry(runner, c.sdo_retries);
 
   // (a) pre-operational
   enter_pre_operational(runner, c.iface, c.node, c.reset, c.boot_up_timeout_ns);
@@ -266,17 +312,18 @@ DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
       info.rpdo_timeout_set = true;
     } catch (const SdoTransferError& e) {
       // Optional in CiA 301: a drive without RPDO deadline monitoring relies on 0x1016.
-      if (!(e.error() == SdoError::kServerAbort &&
-            (e.abort_code() == kAbortNoObject || e.abort_code() == kAbortNoSubindex)))
-        throw;
+      if (!no_such_object(e)) throw;
+      info.notes.push_back(who + ": 0x1400:05 RPDO1 deadline not written: the drive has no such "
+                                 "object (abort " + detail::hex(e.abort_code(), 8) + ")");
     }
   }
 
   // (d) limits and the drive's own stop
   write_verified<std::uint16_t>(runner, c.iface, c.node, kMaxTorque, 0, c.max_torque_permille, to,
                                 "max torque");
-  runner.download_value<std::uint32_t>(c.iface, c.node, kFollowingErrorWindow, 0,
-                                       c.following_error_window, to);
+  write_optional<std::uint32_t>(runner, c.iface, c.node, kFollowingErrorWindow, 0,
+                                c.following_error_window, to, "following error window",
+                                info.notes);
   write_verified<std::int16_t>(runner, c.iface, c.node, kQuickStopOption, 0, c.quick_stop_option,
                                to, "quick stop option");
   if (c.quick_stop_deceleration != 0)
@@ -286,8 +333,12 @@ DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
     write_verified<std::uint32_t>(runner, c.iface, c.node, kTorqueSlope, 0, c.torque_slope, to,
                                   "torque slope");
   if (ip) {
-    runner.download_value<std::uint8_t>(c.iface, c.node, kInterpolationPeriod, 1, ip->first, to);
-    runner.download_value<std::int8_t>(c.iface, c.node, kInterpolationPeriod, 2, ip->second, to);
+    const std::size_t before = info.notes.size();
+    write_optional<std::uint8_t>(runner, c.iface, c.node, kInterpolationPeriod, 1, ip->first, to,
+                                 "interpolation period value", info.notes);
+    if (info.notes.size() == before)  // no 0x60C2 at all: sub 2 is absent too
+      write_optional<std::int8_t>(runner, c.iface, c.node, kInterpolationPeriod, 2, ip->second,
+                                  to, "interpolation period exponent", info.notes);
   }
 
   // (e) cyclic synchronous torque, verified
@@ -298,14 +349,18 @@ DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
     info.mode_display =
         runner.upload_value<std::int8_t>(c.iface, c.node, kModesOfOperationDisplay, 0, to);
     if (info.mode_display == kModeCyclicSyncTorque || runner.now_ns() >= mode_deadline) break;
-    runner.wait(1'000'000);
+    // 1 ms polls at first, then 10 ms: a drive that takes seconds gets a few hundred reads.
+    const std::int64_t waited = runner.now_ns() - (mode_deadline - c.mode_verify_timeout_ns);
+    runner.wait(waited < 10'000'000 ? 1'000'000 : 10'000'000);
   }
   if (info.mode_display != kModeCyclicSyncTorque)
     throw BootError(c.iface, c.node,
                     who + ": mode of operation display 0x6061:00 is " +
                         std::to_string(info.mode_display) + " after writing " +
-                        std::to_string(kModeCyclicSyncTorque) +
-                        " to 0x6060:00; expected 10 (cyclic synchronous torque), found " +
+                        std::to_string(kModeCyclicSyncTorque) + " to 0x6060:00 and waiting " +
+                        detail::ms(c.mode_verify_timeout_ns) +
+                        " (mode_verify_timeout_ns); expected 10 (cyclic synchronous torque), "
+                        "found " +
                         std::to_string(info.mode_display));
 
   // (f) rated torque
@@ -322,6 +377,11 @@ void boot_imu(SdoRunner& runner, const ImuBootConfig& c) {
   check_timeout(c.sdo_timeout_ns, "sdo_timeout_ns", c.node);
   check_timeout(c.boot_up_timeout_ns, "boot_up_timeout_ns", c.node);
   const std::int64_t to = c.sdo_timeout_ns;
+  if (c.sdo_retries < 0)
+    throw std::invalid_argument("boot_imu (node " + std::to_string(c.node) +
+                                "): sdo_retries must be >= 0, found " +
+                                std::to_string(c.sdo_retries));
+  const RetryScope retry(runner, c.sdo_retries);
   enter_pre_operational(runner, c.iface, c.node, c.reset, c.boot_up_timeout_ns);
   configure_pdo(runner, c.iface, c.node, {true, 1, kImuTpdo1Mapping, c.transmission_type, 0}, to);
   if (c.gyro_tpdo)

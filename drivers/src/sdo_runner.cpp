@@ -48,8 +48,10 @@ BusClock sim_clock(SimNetwork& net, std::function<void(std::int64_t now_ns)> ste
   return c;
 }
 
-SdoTransferError::SdoTransferError(const SdoClient& c)
-    : std::runtime_error(c.describe()),
+SdoTransferError::SdoTransferError(const SdoClient& c, int attempts)
+    : std::runtime_error(attempts > 1 ? c.describe() + "; " + std::to_string(attempts) +
+                                            " attempts"
+                                      : c.describe()),
       node_(c.node()),
       iface_(c.iface()),
       index_(c.index()),
@@ -98,7 +100,7 @@ std::optional<RxFrame> SdoRunner::pump(const std::function<bool(const RxFrame&)>
 
 void SdoRunner::idle_wait(std::int64_t until_ns) { clock_.wait(until_ns); }
 
-void SdoRunner::run(SdoClient& c) {
+SdoStatus SdoRunner::run(SdoClient& c) {
   active_ = &c;
   struct Reset {
     SdoClient** p;
@@ -121,7 +123,11 @@ void SdoRunner::run(SdoClient& c) {
     idle_wait(clock_.now() + 100'000);
     c.poll(clock_.now());
   }
-  if (c.status() != SdoStatus::kDone) throw SdoTransferError(c);
+  return c.status();
+}
+
+void SdoRunner::finish(const SdoClient& c, int attempts) const {
+  if (c.status() != SdoStatus::kDone) throw SdoTransferError(c, attempts);
 }
 
 std::vector<std::uint8_t> SdoRunner::upload(std::size_t iface, std::uint8_t node,
@@ -129,10 +135,17 @@ std::vector<std::uint8_t> SdoRunner::upload(std::size_t iface, std::uint8_t node
                                             std::int64_t timeout_ns, std::size_t max_bytes) {
   SdoClient& c = client(iface, node);
   std::vector<std::uint8_t> out(max_bytes);
-  if (!c.start_upload(index, sub, out, clock_.now(), timeout_ns))
-    throw std::logic_error(node_name(iface, node) + ": SDO upload " + detail::object(index, sub) +
-                           " started while another transfer is in progress");
-  run(c);
+  int attempt = 0;
+  for (;;) {
+    ++attempt;
+    if (!c.start_upload(index, sub, out, clock_.now(), timeout_ns))
+      throw std::logic_error(node_name(iface, node) + ": SDO upload " +
+                             detail::object(index, sub) +
+                             " started while another transfer is in progress");
+    if (run(c) == SdoStatus::kDone || c.error() != SdoError::kTimeout || attempt > retries_) break;
+    ++retried_;
+  }
+  finish(c, attempt);
   last_size_indicated_ = c.size_indicated();
   out.resize(c.size());
   return out;
@@ -142,10 +155,18 @@ void SdoRunner::download(std::size_t iface, std::uint8_t node, std::uint16_t ind
                          std::uint8_t sub, std::span<const std::uint8_t> data,
                          std::int64_t timeout_ns) {
   SdoClient& c = client(iface, node);
-  if (!c.start_download(index, sub, data, clock_.now(), timeout_ns))
-    throw std::logic_error(node_name(iface, node) + ": SDO download " + detail::object(index, sub) +
-                           " started while another transfer is in progress");
-  run(c);
+  const int retries = data.size() <= 4 ? retries_ : 0;  // expedited only
+  int attempt = 0;
+  for (;;) {
+    ++attempt;
+    if (!c.start_download(index, sub, data, clock_.now(), timeout_ns))
+      throw std::logic_error(node_name(iface, node) + ": SDO download " +
+                             detail::object(index, sub) +
+                             " started while another transfer is in progress");
+    if (run(c) == SdoStatus::kDone || c.error() != SdoError::kTimeout || attempt > retries) break;
+    ++retried_;
+  }
+  finish(c, attempt);
 }
 
 void SdoRunner::check_size(std::size_t iface, std::uint8_t node, std::uint16_t index,

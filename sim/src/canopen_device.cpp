@@ -52,6 +52,10 @@ CanopenDevice::CanopenDevice(drivers::CanBus& bus, DeviceConfig config, DeviceAp
     config_error(c, "expected 1..8 consumer heartbeat entries (0x1016), found " +
                         std::to_string(c.consumer_heartbeats));
   }
+  if (c.max_mapped_objects < 1 || c.max_mapped_objects > kMaxMapEntries) {
+    config_error(c, "expected a maximum of 1..8 mapped objects per PDO, found " +
+                        std::to_string(c.max_mapped_objects));
+  }
   if (c.sdo_timeout_ns <= 0) {
     config_error(c,
                  "expected a positive SDO timeout [ns], found " + std::to_string(c.sdo_timeout_ns));
@@ -151,6 +155,12 @@ void CanopenDevice::finish_configuration() {
       const PdoDefault& d = rx ? config_.rpdo[k] : config_.tpdo[k];
       const std::string what = std::string(rx ? "RPDO" : "TPDO") + std::to_string(k + 1);
       const PdoDirection pd = rx ? PdoDirection::kReceive : PdoDirection::kTransmit;
+      if (d.mapping.size() > config_.max_mapped_objects) {
+        config_error(config_, what + " default mapping: expected at most " +
+                                  std::to_string(config_.max_mapped_objects) +
+                                  " entries (max_mapped_objects), found " +
+                                  std::to_string(d.mapping.size()));
+      }
       std::size_t bits = 0;
       for (std::size_t e = 0; e < d.mapping.size(); ++e) {
         const std::uint32_t code =
@@ -252,7 +262,9 @@ void CanopenDevice::boot(BootKind kind) noexcept {
   if (kind == BootKind::kPowerOn) drain();  // what came while off never reached the node
   if (kind == BootKind::kResetCommunication) {
     od_.restore_defaults(0x1000, 0x1FFF);
+    update_error_register();  // the application's errors are still there
   } else {
+    error_count_ = 0;  // the application starts over
     od_.restore_defaults(0x0000, 0xFFFF);
     app_->reset_application(now_);
   }
@@ -262,6 +274,7 @@ void CanopenDevice::boot(BootKind kind) noexcept {
     p.pending = false;
     p.length_error = false;
     p.deadline_ns = kNever;
+    p.timed_out = false;
   }
   for (Pdo& p : tpdo_) rebuild_pdo(p);
   rebuild_consumers();
@@ -390,6 +403,10 @@ void CanopenDevice::on_sdo(const CanFrame& f) noexcept {
     return;
   }
   if (faults_.sdo_silent) return;
+  if (faults_.sdo_drop > 0) {
+    --faults_.sdo_drop;
+    return;
+  }
   SdoPayload r{};
   if (sdo_.on_request(std::span<const std::uint8_t, 8>(f.data.data(), 8), now_, r))
     send(co::sdo_tx_id(config_.node_id), r.data(), r.size());
@@ -400,6 +417,10 @@ void CanopenDevice::on_heartbeat(std::uint8_t node) noexcept {
     if (c.node != node || c.ms == 0) continue;
     c.active = true;
     c.deadline_ns = after_ms(now_, c.ms);
+    if (c.lost) {
+      c.lost = false;
+      app_->heartbeat_resumed(node, now_);
+    }
   }
 }
 
@@ -407,17 +428,26 @@ void CanopenDevice::on_rpdo(Pdo& p, const CanFrame& f) noexcept {
   ++stats_.rpdos_received;
   if (f.len != p.length) {
     ++stats_.rpdo_length_errors;
-    if (!p.length_error) {
-      p.length_error = true;
-      send_emcy(f.len < p.length ? emcy::kPdoLength : emcy::kPdoLengthExceeded,
-                static_cast<std::uint8_t>(error_register() | emcy::kRegGeneric |
-                                          emcy::kRegCommunication));
-    }
+    const std::uint16_t code = f.len < p.length ? emcy::kPdoLength : emcy::kPdoLengthExceeded;
+    const std::uint16_t other = f.len < p.length ? emcy::kPdoLengthExceeded : emcy::kPdoLength;
+    if (p.length_error) clear_error(other);  // the other length error ended
+    p.length_error = true;
+    raise_error(code);  // once: an active error is not sent again
     if (f.len < p.length) return;  // not processed
-  } else {
+  } else if (p.length_error) {
     p.length_error = false;
+    bool other_bad = false;  // another RPDO may still have its length error
+    for (const Pdo& q : rpdo_) other_bad = other_bad || (&q != &p && q.length_error);
+    if (!other_bad) {
+      clear_error(emcy::kPdoLength);
+      clear_error(emcy::kPdoLengthExceeded);
+    }
   }
   if (p.deadline_ms > 0) p.deadline_ns = after_ms(now_, p.deadline_ms);
+  if (p.timed_out) {
+    p.timed_out = false;
+    app_->rpdo_resumed(p.n, now_);
+  }
   if (p.type >= 254) {
     apply_rpdo(p, f.data.data());
     return;
@@ -489,6 +519,7 @@ void CanopenDevice::run_timers() noexcept {
   for (Consumer& c : consumers_) {
     if (!c.active || now_ <= c.deadline_ns || rx_buffered()) continue;
     c.active = false;  // monitoring resumes with the next heartbeat heard
+    c.lost = true;
     ++stats_.heartbeats_lost;
     app_->heartbeat_lost(c.node, now_);
   }
@@ -498,6 +529,7 @@ void CanopenDevice::run_timers() noexcept {
     for (Pdo& p : rpdo_) {
       if (p.deadline_ns == kNever || now_ <= p.deadline_ns || rx_buffered()) continue;
       p.deadline_ns = kNever;  // monitoring resumes with the next RPDO
+      p.timed_out = true;
       ++stats_.rpdo_timeouts;
       app_->rpdo_timeout(p.n, now_);
       if (nmt_ != NmtState::kOperational) break;  // the application may have changed it
@@ -572,7 +604,9 @@ std::uint32_t CanopenDevice::check_comm_write(ObjectId id,
       const bool valid = (v & co::kPdoInvalid) == 0;
       const std::uint32_t can_id = v & 0x7FFU;
       if (valid && restricted_can_id(can_id)) return co::kAbortValueRange;
-      if (valid && p->valid && can_id != p->can_id) return co::kAbortValueRange;
+      // Bits 0..29 of a valid PDO are fixed, also in the write that sets bit 31 (CiA 301).
+      const auto cur = static_cast<std::uint32_t>(od_.get(p->cob_obj));
+      if (p->valid && (v & 0x3FFFFFFFU) != (cur & 0x3FFFFFFFU)) return co::kAbortValueRange;
       return 0;
     }
     if (s.sub == 2) {
@@ -585,6 +619,7 @@ std::uint32_t CanopenDevice::check_comm_write(ObjectId id,
   // Mapping object: only while the PDO is not valid.
   if (p->valid) return co::kAbortDeviceState;
   if (s.sub == 0) {
+    if (v > config_.max_mapped_objects) return co::kAbortMappingLength;  // vendor limit
     std::array<std::uint32_t, kMaxMapEntries> entries{};
     for (std::size_t i = 0; i < v && i < kMaxMapEntries; ++i)
       entries[i] = static_cast<std::uint32_t>(od_.get(p->entry_obj[i]));
@@ -612,6 +647,7 @@ void CanopenDevice::comm_written(ObjectId id) noexcept {
     if (p->dir == PdoDirection::kReceive) {
       p->pending = false;
       p->deadline_ns = kNever;  // a new configuration: monitoring starts with the next RPDO
+      p->timed_out = false;
     } else if (!was_valid || s.sub == 2 || s.sub == 5) {
       p->sync_count = 0;
       p->sent_once = false;
@@ -662,12 +698,12 @@ void CanopenDevice::rebuild_consumers() noexcept {
 
 // --- Services ----------------------------------------------------------------------------------
 
-bool CanopenDevice::send_emcy(std::uint16_t code, std::uint8_t reg) noexcept {
+bool CanopenDevice::send_emcy(std::uint16_t code) noexcept {
   if (!powered_ || (nmt_ != NmtState::kPreOperational && nmt_ != NmtState::kOperational))
     return false;
   const std::uint8_t d[8] = {static_cast<std::uint8_t>(code & 0xFFU),
                              static_cast<std::uint8_t>(code >> 8),
-                             reg,
+                             error_register(),
                              0,
                              0,
                              0,
@@ -678,8 +714,33 @@ bool CanopenDevice::send_emcy(std::uint16_t code, std::uint8_t reg) noexcept {
   return true;
 }
 
-void CanopenDevice::set_error_register(std::uint8_t reg) noexcept {
+void CanopenDevice::update_error_register() noexcept {
+  std::uint8_t reg = 0;
+  for (std::size_t i = 0; i < error_count_; ++i) reg |= emcy::register_for(errors_[i]);
   od_.set(error_register_obj_, reg);
+}
+
+bool CanopenDevice::error_active(std::uint16_t code) const noexcept {
+  for (std::size_t i = 0; i < error_count_; ++i)
+    if (errors_[i] == code) return true;
+  return false;
+}
+
+bool CanopenDevice::raise_error(std::uint16_t code) noexcept {
+  if (code == emcy::kNoError || error_active(code)) return false;
+  if (error_count_ < errors_.size()) errors_[error_count_++] = code;
+  update_error_register();
+  return send_emcy(code);
+}
+
+bool CanopenDevice::clear_error(std::uint16_t code) noexcept {
+  for (std::size_t i = 0; i < error_count_; ++i) {
+    if (errors_[i] != code) continue;
+    errors_[i] = errors_[--error_count_];
+    update_error_register();
+    return send_emcy(emcy::kNoError);
+  }
+  return false;
 }
 
 std::uint8_t CanopenDevice::error_register() const noexcept {

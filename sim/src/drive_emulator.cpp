@@ -20,6 +20,11 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr std::uint16_t kAbortConnectionOption = 0x6007;  //!< I16 0..3
 constexpr std::uint16_t kQuickStopDeceleration = 0x6085;  //!< U32 [counts/s^2]
 constexpr std::uint16_t kTorqueSlope = 0x6087;            //!< U32 [0.1 % of rated per s]
+//! Objects a drive may lack (DriveConfig::absent_objects).
+constexpr std::uint16_t kOptionalObjects[] = {kAbortConnectionOption, co::kErrorCode,
+                                              co::kFollowingErrorWindow, kQuickStopDeceleration,
+                                              kTorqueSlope, 0x608F, co::kInterpolationPeriod,
+                                              0x6502};
 
 DeviceConfig make_device_config(const DriveConfig& c) {
   DeviceConfig d;
@@ -31,6 +36,7 @@ DeviceConfig make_device_config(const DriveConfig& c) {
   d.heartbeat_ms = c.heartbeat_ms;
   d.consumer_heartbeats = c.consumer_heartbeats;
   d.sdo_timeout_ns = c.sdo_timeout_ns;
+  d.max_mapped_objects = c.max_mapped_objects;
   if (c.default_pdo_mapping) {
     using std::begin, std::end;
     d.rpdo[0] = PdoDefault{true, 0, 1, 0, {begin(drive_pdo::kRpdo1), end(drive_pdo::kRpdo1)}};
@@ -78,10 +84,28 @@ DriveEmulator::DriveEmulator(drivers::CanBus& bus, const DriveConfig& config, Mo
     bad(c, "expected self_test_ns and fault_reaction_ns >= 0");
   if (!std::isfinite(c.standstill_rad_s) || c.standstill_rad_s <= 0.0)
     bad(c, "expected standstill_rad_s > 0, found " + std::to_string(c.standstill_rad_s));
+  if (c.mode_change_ns < 0) bad(c, "expected mode_change_ns >= 0, found " +
+                                       std::to_string(c.mode_change_ns));
+  for (const std::uint16_t a : c.absent_objects) {
+    if (std::find(std::begin(kOptionalObjects), std::end(kOptionalObjects), a) ==
+        std::end(kOptionalObjects)) {
+      bad(c, "absent_objects: expected one of 0x6007 0x603F 0x6065 0x6085 0x6087 0x608F "
+             "0x60C2 0x6502 (objects a drive may lack), found " + object_name(a, 0).substr(0, 6));
+    }
+  }
 
   using A = Access;
   using T = DataType;
-  ObjectDictionary& od = device_.od();
+  ObjectDictionary& dict = device_.od();
+  // Adds spec unless the configuration says the drive lacks its object (a vendor quirk).
+  struct Adder {
+    ObjectDictionary& od;
+    const std::vector<std::uint16_t>& absent;
+    ObjectId add(const ObjectSpec& spec) const {
+      if (std::find(absent.begin(), absent.end(), spec.index) != absent.end()) return kNoObject;
+      return od.add(spec);
+    }
+  } od{dict, c.absent_objects};
   error_code_ =
       od.add(ObjectSpec(co::kErrorCode, 0, T::kUnsigned16, A::kReadOnly, "error code").map());
   abort_option_ = od.add(ObjectSpec(kAbortConnectionOption, 0, T::kInteger16, A::kReadWrite,
@@ -149,6 +173,7 @@ DriveEmulator::DriveEmulator(drivers::CanBus& bus, const DriveConfig& config, Mo
              .init(-3));
   od.add(ObjectSpec(0x6502, 0, T::kUnsigned32, A::kConst, "supported drive modes")
              .init(kSupportedModesCst));
+  active_mode_ = c.initial_mode;
   device_.finish_configuration();
 }
 
@@ -163,10 +188,12 @@ void DriveEmulator::reset_application(std::int64_t now_ns) noexcept {
   self_test_end_ns_ = now_ns + config_.self_test_ns;
   braking_ = false;
   tau_Nm_ = 0.0;
+  mode_pending_ = false;
+  active_mode_ = config_.initial_mode;
+  fault_code_ = 0;
   if (boot_fault_code_ != 0) {
     sm_.force(DriveState::kFault);
-    device_.od().set(error_code_, boot_fault_code_);
-    device_.set_error_register(emcy::register_for(boot_fault_code_));
+    set_error_code(boot_fault_code_);
     boot_fault_pending_ = true;
   } else if (config_.self_test_ns == 0) {
     sm_.self_test_done();
@@ -177,8 +204,7 @@ void DriveEmulator::reset_application(std::int64_t now_ns) noexcept {
 void DriveEmulator::booted(std::int64_t /*now_ns*/) noexcept {
   if (!boot_fault_pending_) return;
   boot_fault_pending_ = false;
-  device_.send_emcy(static_cast<std::uint16_t>(device_.od().get(error_code_)),
-                    device_.error_register());
+  device_.raise_error(fault_code_);  // the boot cleared the active errors: this one is new
 }
 
 void DriveEmulator::advance(std::int64_t now_ns) noexcept {
@@ -217,7 +243,13 @@ void DriveEmulator::advance(std::int64_t now_ns) noexcept {
   // (update_outputs); every other path that changes an input refreshes them itself (written(),
   // the fault hooks, reset_application). So only a transition here or a moved motor can change
   // one: on most device steps nothing moved (the plant steps once per SYNC).
-  if (sm_.state() != before || braking_ != braking_before || motor_moved()) update_outputs();
+  bool mode_changed = false;
+  if (mode_pending_ && now_ns >= mode_due_ns_) {  // the slow mode change is done
+    mode_pending_ = false;
+    mode_changed = true;
+  }
+  if (sm_.state() != before || braking_ != braking_before || mode_changed || motor_moved())
+    update_outputs();
 }
 
 void DriveEmulator::nmt_changed(NmtState state, std::int64_t /*now_ns*/) noexcept {
@@ -227,13 +259,14 @@ void DriveEmulator::nmt_changed(NmtState state, std::int64_t /*now_ns*/) noexcep
 }
 
 std::int64_t DriveEmulator::app_wakeup_ns() const noexcept {
+  const std::int64_t mode = mode_pending_ ? mode_due_ns_ : kNever;
   switch (sm_.state()) {
     case DriveState::kNotReadyToSwitchOn:
-      return self_test_end_ns_;
+      return std::min(mode, self_test_end_ns_);
     case DriveState::kFaultReactionActive:
-      return fault_reaction_end_ns_;
+      return std::min(mode, fault_reaction_end_ns_);
     default:
-      return kNever;
+      return mode;
   }
 }
 
@@ -246,7 +279,17 @@ std::uint32_t DriveEmulator::check_write(ObjectId id,
   return 0;
 }
 
-void DriveEmulator::written(ObjectId id, std::int64_t /*now_ns*/) noexcept {
+void DriveEmulator::written(ObjectId id, std::int64_t now_ns) noexcept {
+  if (id == mode_ && config_.mode_change_ns > 0) {
+    // A slow drive: the new mode takes effect (and shows in 0x6061) mode_change_ns later.
+    const auto m = static_cast<std::int8_t>(device_.od().get(mode_));
+    if (m == active_mode_) {
+      mode_pending_ = false;
+    } else if (!mode_pending_) {
+      mode_pending_ = true;
+      mode_due_ns_ = now_ns + config_.mode_change_ns;
+    }
+  }
   if (id == controlword_) {
     const auto cw = static_cast<std::uint16_t>(device_.od().get(controlword_));
     after_transition(sm_.on_controlword(cw, conditions()));
@@ -267,11 +310,34 @@ void DriveEmulator::rpdo_timeout(int /*n*/, std::int64_t /*now_ns*/) noexcept {
   abort_connection(emcy::kRpdoTimeout, true);
 }
 
+void DriveEmulator::heartbeat_resumed(std::uint8_t /*node*/, std::int64_t /*now_ns*/) noexcept {
+  connection_back(emcy::kHeartbeat);
+}
+
+void DriveEmulator::rpdo_resumed(int /*n*/, std::int64_t /*now_ns*/) noexcept {
+  connection_back(emcy::kRpdoTimeout);
+}
+
+void DriveEmulator::connection_back(std::uint16_t code) noexcept {
+  // A warning ends with its cause; the same code as the latched fault waits for a fault reset.
+  const DriveState s = sm_.state();
+  const bool latched = (s == DriveState::kFault || s == DriveState::kFaultReactionActive) &&
+                       fault_code_ == code;
+  if (!latched) device_.clear_error(code);
+}
+
+void DriveEmulator::set_error_code(std::uint16_t code) noexcept {
+  fault_code_ = code;
+  if (error_code_ != kNoObject) device_.od().set(error_code_, code);
+}
+
 void DriveEmulator::abort_connection(std::uint16_t code, bool emcy) noexcept {
   const DriveState s = sm_.state();
   const bool power_stage = s == DriveState::kReadyToSwitchOn || s == DriveState::kSwitchedOn ||
                            s == DriveState::kOperationEnabled || s == DriveState::kQuickStopActive;
-  const std::int64_t option = power_stage ? device_.od().get(abort_option_) : 0;
+  const std::int64_t configured = abort_option_ != kNoObject ? device_.od().get(abort_option_)
+                                                             : config_.abort_connection_option;
+  const std::int64_t option = power_stage ? configured : 0;
   if (option == 1) {
     fault(code);  // sends EMCY code itself
     return;
@@ -299,7 +365,10 @@ void DriveEmulator::after_transition(int transition) noexcept {
       const double w = motor_->velocity_rad_s();
       brake_sign_ = w > 0.0 ? 1.0 : (w < 0.0 ? -1.0 : 0.0);
       brake_tau0_Nm_ = tau_Nm_;  // what operation enabled applied until now
-      brake_slope_Nm_s_ = static_cast<double>(device_.od().get(torque_slope_)) * 1e-3 * rated_Nm();
+      brake_slope_Nm_s_ =
+          torque_slope_ != kNoObject
+              ? static_cast<double>(device_.od().get(torque_slope_)) * 1e-3 * rated_Nm()
+              : 0.0;
       brake_start_ns_ = device_.now_ns();
       braking_ = true;
       if (device_.od().get(quick_stop_option_) == 0) {  // disable drive function: coast
@@ -312,11 +381,12 @@ void DriveEmulator::after_transition(int transition) noexcept {
     case 16:
       braking_ = false;
       break;
-    case 15:
-      device_.od().set(error_code_, 0);
-      device_.set_error_register(0);
-      device_.send_emcy(emcy::kNoError, 0);
+    case 15: {
+      const std::uint16_t code = fault_code_;
+      set_error_code(0);
+      device_.clear_error(code);
       break;
+    }
     default:
       break;
   }
@@ -325,10 +395,8 @@ void DriveEmulator::after_transition(int transition) noexcept {
 void DriveEmulator::fault(std::uint16_t code) noexcept {
   if (sm_.fault() == 0) return;
   braking_ = false;
-  device_.od().set(error_code_, code);
-  const std::uint8_t reg = emcy::register_for(code);
-  device_.set_error_register(reg);
-  device_.send_emcy(code, reg);
+  set_error_code(code);
+  device_.raise_error(code);
   fault_reaction_end_ns_ = device_.now_ns() + config_.fault_reaction_ns;
   if (config_.fault_reaction_ns == 0) sm_.fault_reaction_done();
   update_outputs();
@@ -336,19 +404,18 @@ void DriveEmulator::fault(std::uint16_t code) noexcept {
 
 void DriveEmulator::inject_fault(std::uint16_t code) noexcept { fault(code); }
 
-void DriveEmulator::raise_emcy(std::uint16_t code) noexcept {
-  device_.send_emcy(code,
-                    static_cast<std::uint8_t>(emcy::register_for(code) | device_.error_register()));
-}
+void DriveEmulator::raise_emcy(std::uint16_t code) noexcept { device_.raise_error(code); }
+
+void DriveEmulator::clear_emcy(std::uint16_t code) noexcept { device_.clear_error(code); }
 
 void DriveEmulator::set_main_voltage(bool present) noexcept {
   if (present == voltage_) return;
   voltage_ = present;
   if (!present) {
     after_transition(sm_.disable_voltage());
-    raise_emcy(emcy::kUnderVoltage);
-  } else if (sm_.state() != DriveState::kFault && sm_.state() != DriveState::kFaultReactionActive) {
-    device_.send_emcy(emcy::kNoError, device_.error_register());
+    device_.raise_error(emcy::kUnderVoltage);
+  } else {
+    device_.clear_error(emcy::kUnderVoltage);
   }
   update_outputs();
 }
@@ -394,9 +461,9 @@ double DriveEmulator::brake_torque_mean(std::int64_t a_ns, std::int64_t b_ns) co
 void DriveEmulator::update_outputs() noexcept {
   ObjectDictionary& od = device_.od();
   const DriveState s = sm_.state();
-  const std::int64_t m = od.get(mode_);
-  od.set(mode_display_, reported_mode_ ? *reported_mode_ : m);
-  const bool cst = m == co::kModeCyclicSyncTorque;
+  if (!mode_pending_) active_mode_ = static_cast<std::int8_t>(od.get(mode_));
+  od.set(mode_display_, reported_mode_ ? *reported_mode_ : active_mode_);
+  const bool cst = active_mode_ == co::kModeCyclicSyncTorque;
 
   double tau = 0.0;
   limited_ = false;
@@ -445,9 +512,7 @@ std::int8_t DriveEmulator::mode_display() const noexcept {
   return static_cast<std::int8_t>(device_.od().get(mode_display_));
 }
 
-std::uint16_t DriveEmulator::error_code() const noexcept {
-  return static_cast<std::uint16_t>(device_.od().get(error_code_));
-}
+std::uint16_t DriveEmulator::error_code() const noexcept { return fault_code_; }
 
 std::int32_t DriveEmulator::position_counts() const noexcept {
   return static_cast<std::int32_t>(device_.od().get(position_));

@@ -295,8 +295,9 @@ TEST(BootDrive, ModeDisplayMismatchNamesExpectedAndFound) {
     FAIL() << "no exception";
   } catch (const BootError& e) {
     EXPECT_STREQ(e.what(),
-                 "node 3: mode of operation display 0x6061:00 is 8 after writing 10 to 0x6060:00; "
-                 "expected 10 (cyclic synchronous torque), found 8");
+                 "node 3: mode of operation display 0x6061:00 is 8 after writing 10 to 0x6060:00 "
+                 "and waiting 50 ms (mode_verify_timeout_ns); expected 10 (cyclic synchronous "
+                 "torque), found 8");
   }
 }
 
@@ -353,7 +354,9 @@ TEST(BootDrive, SilentDriveTimesOut) {
     boot_drive(b.runner, drive_config(3));
     FAIL() << "no exception";
   } catch (const SdoTransferError& e) {
-    EXPECT_STREQ(e.what(), "node 3: SDO upload 0x6041:00 timed out after 100 ms (no response)");
+    // Two retries (DriveBootConfig::sdo_retries), then the error.
+    EXPECT_STREQ(e.what(),
+                 "node 3: SDO upload 0x6041:00 timed out after 100 ms (no response); 3 attempts");
   }
 }
 
@@ -458,6 +461,8 @@ TEST(BringUp, BootStartEnableAndSupervise) {
   ScriptedDrive& d1 = b.add_drive(1);
   ScriptedDrive& d2 = b.add_drive(2);
   ScriptedNode& imu = b.add_node(20);
+  imu.set_value<std::uint32_t>(0x1800, 1, tpdo_id(1, 20));  // the master reads the COB-IDs
+  imu.set_value<std::uint32_t>(0x1801, 1, tpdo_id(2, 20));
   std::uint16_t imu_counter = 0;
   imu.on_other = [&](const RxFrame& r, std::int64_t) {
     if (imu.nmt_state != NmtState::kOperational || !is_sync(r.frame)) return;

@@ -123,15 +123,17 @@ TEST(DriveAbortConnection, HeartbeatLostWithoutPowerStageOnlySendsEmcy) {
   EXPECT_EQ(b.rig.take(), Frames{kEmcyHeartbeat});
   EXPECT_EQ(b.drive.state(), DriveState::kSwitchOnDisabled) << "nothing to stop";
   EXPECT_EQ(b.drive.error_code(), 0);
-  EXPECT_EQ(b.rig.request("603#4001100000000000"), "583#4F01100000000000") << "no error";
+  // The warning is active: 0x1001 equals the EMCY's register (CiA 301).
+  EXPECT_EQ(b.rig.request("603#4001100000000000"), "583#4F01100011000000");
   // In fault too: the EMCY, no second fault.
   b.drive.inject_fault(0x2310);
   b.rig.run_for(5 * kMs);
   b.rig.take();
   b.rig.send("701#05");
   b.rig.run_for(150 * kMs);
-  // Register: the current error's 0x03 and the heartbeat's 0x11.
-  EXPECT_EQ(b.rig.take(), Frames{"083#3081130000000000"});
+  // The heartbeat came back (error reset, the over-current's 0x03 remains), then was lost
+  // again: register the current error's 0x03 and the heartbeat's 0x11.
+  EXPECT_EQ(b.rig.take(), (Frames{"083#0000030000000000", "083#3081130000000000"}));
   EXPECT_EQ(b.drive.state(), DriveState::kFault);
   EXPECT_EQ(b.drive.error_code(), 0x2310);
 }
@@ -186,7 +188,8 @@ TEST(DriveAbortConnection, Option2DisablesVoltageAndOption0OnlyReports) {
   enable_sdo(b);
   b.rig.send("701#05");
   b.rig.run_for(150 * kMs);
-  EXPECT_EQ(b.rig.take(), Frames{kEmcyHeartbeat});
+  // The heartbeat back ends the first loss (error reset), the second loss is a new error.
+  EXPECT_EQ(b.rig.take(), (Frames{"083#0000000000000000", kEmcyHeartbeat}));
   EXPECT_EQ(b.drive.state(), DriveState::kOperationEnabled);
 }
 

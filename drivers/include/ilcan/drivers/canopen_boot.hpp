@@ -7,8 +7,10 @@
 //       reset (0x6040 = 0x0000 then 0x0080, the rising edge of bit 7), poll 0x6041 until it
 //       leaves fault, 0x6040 = 0x0000; still in fault → BootError naming the node, statusword,
 //       error code and last EMCY
-//   (b) PDO mapping, per PDO: COB-ID | bit 31 (disable), mapping count 0, the entries, the
-//       count, transmission type, COB-ID (enable):
+//   (b) PDO mapping, per PDO (CiA 301 §7.5.2.35/36): COB-ID read; if valid, the same COB-ID
+//       with bit 31 set (disable: a valid PDO's CAN-ID may not change, not even in that write);
+//       mapping count 0, the entries, the count, transmission type, the new COB-ID (enable,
+//       bit 30 kept as the device has it):
 //         RPDO1 0x1400/0x1600 ← kDriveRpdo1Mapping, TPDO1 0x1800/0x1A00 ← kDriveTpdo1Mapping,
 //         TPDO2 0x1801/0x1A01 ← kDriveTpdo2Mapping (if velocity_tpdo);
 //       unused RPDO2..4 / TPDO2..4 are disabled (COB-ID read; bit 31 set when clear; objects the
@@ -18,14 +20,19 @@
 //       read back; abort connection option 0x6007 (I16), written and read back; RPDO1 deadline
 //       0x1400:05 (U16 [ms], when rpdo_timeout_ms != 0), written and read back — skipped when
 //       the drive has no such sub-index (abort 0x06090011 / 0x06020000: DriveBootInfo says so)
-//   (d) max torque 0x6072 (U16 [0.1 %]), following-error window 0x6065 (U32 [counts]),
+//   (d) max torque 0x6072 (U16 [0.1 %]), following-error window 0x6065 (U32 [counts];
+//       optional: skipped with a note in DriveBootInfo::notes when the drive answers 0x06020000
+//       or 0x06090011 — CST has no position demand to follow),
 //       quick-stop option 0x605A (I16), quick stop deceleration 0x6085 (U32 [counts/s^2]) and
 //       torque slope 0x6087 (U32 [0.1 % of rated per s]) when non-zero, each read back;
-//       optional interpolation period 0x60C2:01/02
+//       interpolation period 0x60C2:01/02 (optional too: skipped with a note)
 // A read-back that differs from what was written is a BootError naming the object, the value
 // written and the value read: a drive that silently clamps a safety setting is not booted.
-//   (e) modes of operation 0x6060 = 10 (CST), verified by reading 0x6061 (mismatch → BootError
-//       "node 3: mode of operation display 0x6061:00 is 8 after writing 10 ...")
+//   (e) modes of operation 0x6060 = 10 (CST), verified by reading 0x6061 until it shows 10 or
+//       mode_verify_timeout_ns passes (some drives take seconds; mismatch → BootError
+//       "node 3: mode of operation display 0x6061:00 is 8 ... within 50 ms ...")
+// Every SDO request that times out (a lost frame) is repeated up to sdo_retries times (uploads
+// and expedited downloads; SdoRunner::set_retries) before the boot fails.
 //   (f) read rated torque 0x6076 (U32 [mNm], must be > 0)
 // The node is left pre-operational with its power stage as it was (switch-on disabled after a
 // reset). The caller then starts it (runner.send_nmt(iface, NmtCommand::kStart, node), or NMT
@@ -48,6 +55,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "ilcan/drivers/canopen.hpp"
 #include "ilcan/drivers/emcy.hpp"
@@ -122,6 +130,7 @@ struct DriveBootConfig {
   std::uint32_t interpolation_period_us = 0;           //!< 0x60C2 [us]; 0 = not written
   bool disable_unused_pdos = true;                     //!< disable RPDO2..4 and unused TPDO2..4
   std::int64_t sdo_timeout_ns = kSdoDefaultTimeoutNs;  //!< per SDO request [ns]
+  int sdo_retries = 2;                                 //!< repeats of a timed-out SDO request
   std::int64_t boot_up_timeout_ns = 2'000'000'000;     //!< boot-up after a reset [ns]
   std::int64_t fault_reset_timeout_ns = 200'000'000;   //!< to leave fault after reset [ns]
   std::int64_t mode_verify_timeout_ns = 50'000'000;    //!< 0x6061 may lag 0x6060 [ns]
@@ -137,6 +146,10 @@ struct DriveBootInfo {
   std::uint16_t fault_error_code = 0;  //!< 0x603F before that reset (0: not readable)
   std::optional<Emcy> last_emcy;       //!< last EMCY from the node while booting
   bool rpdo_timeout_set = false;       //!< 0x1400:05 written and read back (the drive has it)
+  //! Optional objects skipped because the drive lacks them, one line each, e.g.
+  //! "node 3: 0x6065:00 following error window not written: the drive has no such object
+  //! (abort 0x06020000)".
+  std::vector<std::string> notes;
 };
 
 //! Boots one drive. @throws std::invalid_argument (bad config), SdoTransferError, BootError.
@@ -152,6 +165,7 @@ struct ImuBootConfig {
   std::uint8_t transmission_type = kTransmissionSync;  //!< of TPDO1, TPDO2
   bool disable_unused_pdos = true;                     //!< disable TPDO3..4 (and TPDO2 if unused)
   std::int64_t sdo_timeout_ns = kSdoDefaultTimeoutNs;  //!< per SDO request [ns]
+  int sdo_retries = 2;                                 //!< repeats of a timed-out SDO request
   std::int64_t boot_up_timeout_ns = 2'000'000'000;     //!< boot-up after a reset [ns]
   std::uint8_t master_node = 0;                        //!< master's heartbeat node; 0 = no 0x1016
   std::uint16_t consumer_ms = 0;                       //!< 0x1016:01 consumer time [ms]

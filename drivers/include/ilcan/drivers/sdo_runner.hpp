@@ -60,7 +60,8 @@ struct BusClock {
 //! An SDO transfer that did not complete; what() is SdoClient::describe().
 class SdoTransferError : public std::runtime_error {
  public:
-  explicit SdoTransferError(const SdoClient& c);
+  //! attempts > 1: the message says how many requests went unanswered.
+  explicit SdoTransferError(const SdoClient& c, int attempts = 1);
   [[nodiscard]] std::uint8_t node() const noexcept { return node_; }
   [[nodiscard]] std::size_t iface() const noexcept { return iface_; }
   [[nodiscard]] std::uint16_t index() const noexcept { return index_; }
@@ -103,6 +104,13 @@ class SdoRunner {
   SdoRunner(const SdoRunner&) = delete;
   SdoRunner& operator=(const SdoRunner&) = delete;
 
+  //! Retries after a timeout (no response): an upload, and a download of at most 4 bytes
+  //! (expedited), start over up to n more times; 0 = none (the default). A lost frame then
+  //! costs one timeout, not the boot. An abort by the device is never retried.
+  void set_retries(int n) noexcept { retries_ = n < 0 ? 0 : n; }
+  [[nodiscard]] int retries() const noexcept { return retries_; }
+  //! Transfers that timed out and were started again, since the runner began.
+  [[nodiscard]] std::uint64_t retried() const noexcept { return retried_; }
   //! Reads index:sub of node (at most max_bytes). @throws SdoTransferError.
   std::vector<std::uint8_t> upload(std::size_t iface, std::uint8_t node, std::uint16_t index,
                                    std::uint8_t sub, std::int64_t timeout_ns = kSdoDefaultTimeoutNs,
@@ -163,7 +171,10 @@ class SdoRunner {
 
  private:
   SdoClient& client(std::size_t iface, std::uint8_t node);
-  void run(SdoClient& c);
+  //! Runs the transfer to its end; its status (no throw).
+  SdoStatus run(SdoClient& c);
+  //! Throws SdoTransferError unless c is done.
+  void finish(const SdoClient& c, int attempts) const;
   //! Receives everything waiting; returns the first frame that satisfies match (if any).
   std::optional<RxFrame> pump(const std::function<bool(const RxFrame&)>* match);
   void check_size(std::size_t iface, std::uint8_t node, std::uint16_t index, std::uint8_t sub,
@@ -178,6 +189,8 @@ class SdoRunner {
   std::vector<std::pair<std::size_t, Emcy>> emcy_log_;
   std::uint64_t received_ = 0;
   bool last_size_indicated_ = true;  //!< the last upload's size was indicated by the device
+  int retries_ = 0;                  //!< see set_retries
+  std::uint64_t retried_ = 0;        //!< see retried
 };
 
 }  // namespace ilcan::drivers::canopen

@@ -20,6 +20,21 @@
 // dropped and a too long one used by its first bytes; each raises EMCY 0x8210 / 0x8220 once,
 // until a PDO of the right length arrives.
 //
+// EMCY (CiA 301 §7.2.7): the device keeps the set of active errors (at most kMaxActiveErrors).
+// raise_error(code) adds an error that is not active yet, sets 0x1001 to the union of the
+// active errors' register bits (emcy::register_for) and sends EMCY code with that register: the
+// register byte of every EMCY equals 0x1001 as read right after it. Raising an active error
+// again sends nothing (one EMCY per error event). clear_error(code) removes an active error,
+// recomputes 0x1001 and sends the error-reset EMCY 0x0000 with it (the remaining errors' bits).
+// An error raised outside pre-operational/operational is recorded (0x1001) without an EMCY.
+// Power-on and reset node clear every error; reset communication keeps them (the
+// application's errors did not go away) and restores 0x1001 from them. A too short/long RPDO raises 0x8210/0x8220; a PDO of the right length
+// clears it.
+//
+// PDO COB-ID (0x14xx/0x18xx sub 1): bits 0..29 of a valid PDO do not change (CiA 301
+// §7.5.2.35): a write that changes the CAN-ID of a valid PDO aborts 0x06090030, also when it
+// sets bit 31 in the same write — the master first writes the same id with bit 31 set.
+//
 // Heartbeat consumer (0x1016:01..n, U32 = node << 16 | time [ms], all 0 = off by default,
 // CiA 301 §7.2.8.3.2.2): an entry with a non-zero time monitors that node's heartbeat
 // (0x700 + node, any state byte). Monitoring starts with the first heartbeat received after the
@@ -103,6 +118,9 @@ struct DeviceConfig {
   std::int64_t sdo_timeout_ns = 1'000'000'000;   //!< stalled segmented transfer timeout [ns]
   std::array<PdoDefault, kPdoCount> rpdo{};      //!< RPDO1..4 defaults
   std::array<PdoDefault, kPdoCount> tpdo{};      //!< TPDO1..4 defaults
+  //! Vendor quirk: most entries a PDO mapping takes (1..8); a larger count (0x16xx/0x1Axx sub
+  //! 0) aborts 0x06040042, as drives with small PDO buffers do.
+  std::size_t max_mapped_objects = kMaxMapEntries;
 };
 
 //! Fault injection on the communication side, for tests of the master. Changed at any time.
@@ -110,6 +128,9 @@ struct CommFaults {
   bool mute = false;              //!< transmit nothing at all (still listens and reacts)
   bool sdo_silent = false;        //!< never answer an SDO request
   bool heartbeat_silent = false;  //!< send no heartbeats (the boot-up message still goes out)
+  //! Leaves this many SDO requests unanswered, then answers again (a lost frame; the master's
+  //! retry is what gets the transfer through). Counts down.
+  int sdo_drop = 0;
   //! TPDOn goes out with this many bytes (0..8, zero-filled or cut) instead of the mapped
   //! length; -1 = as mapped.
   std::array<int, kPdoCount> tpdo_length{-1, -1, -1, -1};
@@ -159,9 +180,13 @@ class DeviceApplication {
   virtual void after_sync(std::int64_t /*now_ns*/) noexcept {}
   //! A monitored node's heartbeat did not come within its 0x1016 time (reported once).
   virtual void heartbeat_lost(std::uint8_t /*node*/, std::int64_t /*now_ns*/) noexcept {}
+  //! The heartbeat of a node reported lost came again (monitoring resumed).
+  virtual void heartbeat_resumed(std::uint8_t /*node*/, std::int64_t /*now_ns*/) noexcept {}
   //! RPDO n (1..4) did not come within its deadline 0x1400+n-1:05 (reported once per expiry;
   //! in operational only). The device sends no EMCY itself: the application does (0x8250).
   virtual void rpdo_timeout(int /*n*/, std::int64_t /*now_ns*/) noexcept {}
+  //! RPDO n came again after rpdo_timeout(n).
+  virtual void rpdo_resumed(int /*n*/, std::int64_t /*now_ns*/) noexcept {}
   //! The NMT state changed (also on boot, to pre-operational: a boot passes through kBootUp
   //! without a call, after reset_application() for a reset node or power-on).
   virtual void nmt_changed(NmtState /*state*/, std::int64_t /*now_ns*/) noexcept {}
@@ -200,11 +225,17 @@ class CanopenDevice final : private SdoWriter {
   //! it waits in the receive batch, with every frame behind it.
   void set_sync_limit(std::uint64_t limit) noexcept { sync_limit_ = limit; }
 
-  //! Sends EMCY code with error register reg (pre-operational and operational only).
-  //! Returns false when not sent (state, mute, bus refused).
-  bool send_emcy(std::uint16_t code, std::uint8_t reg) noexcept;
-  //! Sets 0x1001.
-  void set_error_register(std::uint8_t reg) noexcept;
+  //! Most errors active at once (a further one is sent but not recorded).
+  static constexpr std::size_t kMaxActiveErrors = 8;
+  //! Raises error code (not 0): EMCY code with the new 0x1001, when the error was not active.
+  //! Returns true when an EMCY went out.
+  bool raise_error(std::uint16_t code) noexcept;
+  //! Clears error code: error-reset EMCY 0x0000 with the new 0x1001, when it was active.
+  //! Returns true when an EMCY went out.
+  bool clear_error(std::uint16_t code) noexcept;
+  //! True while code is active.
+  [[nodiscard]] bool error_active(std::uint16_t code) const noexcept;
+  //! 0x1001 (the union of the active errors' bits).
   [[nodiscard]] std::uint8_t error_register() const noexcept;
   //! Sends TPDO n (1..4) now if it is valid, event-driven (type 254/255) and the node is
   //! operational; false otherwise.
@@ -251,12 +282,14 @@ class CanopenDevice final : private SdoWriter {
     std::int64_t next_event_ns = kNever;  //!< TPDO 254/255: next event timer expiry [ns]
     std::uint16_t deadline_ms = 0;        //!< RPDO: sub 5 [ms], 0 = not monitored
     std::int64_t deadline_ns = kNever;    //!< RPDO: timeout when no RPDO by then [ns]; kNever: off
+    bool timed_out = false;               //!< RPDO: rpdo_timeout() reported, no RPDO since
   };
   //! One 0x1016 entry.
   struct Consumer {
     std::uint8_t node = 0;         //!< monitored node (0: entry unused)
     std::uint16_t ms = 0;          //!< consumer time [ms]
     bool active = false;           //!< a heartbeat was heard since (re)configuration
+    bool lost = false;             //!< heartbeat_lost() reported, no heartbeat since
     std::int64_t deadline_ns = 0;  //!< lost when no heartbeat by then [ns]
   };
   enum class BootKind : std::uint8_t { kPowerOn, kResetNode, kResetCommunication };
@@ -284,6 +317,8 @@ class CanopenDevice final : private SdoWriter {
   void reset_tpdo_timers() noexcept;
   void drain() noexcept;
   bool send(std::uint32_t id, const std::uint8_t* data, std::size_t len) noexcept;
+  bool send_emcy(std::uint16_t code) noexcept;
+  void update_error_register() noexcept;
 
   drivers::CanBus* bus_;
   DeviceConfig config_;
@@ -303,6 +338,8 @@ class CanopenDevice final : private SdoWriter {
   std::uint16_t heartbeat_ms_ = 0;
 
   ObjectId error_register_obj_ = kNoObject;
+  std::array<std::uint16_t, kMaxActiveErrors> errors_{};  //!< active error codes
+  std::size_t error_count_ = 0;                           //!< of them in use
   ObjectId heartbeat_obj_ = kNoObject;
   std::array<ObjectId, 8> consumer_obj_{};
   std::array<Consumer, 8> consumers_{};

@@ -77,6 +77,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ilcan/drivers/can_bus.hpp"
 #include "ilcan/sim/canopen_device.hpp"
@@ -113,6 +114,17 @@ struct DriveConfig {
   std::int64_t fault_reaction_ns = 1'000'000;  //!< fault reaction active lasts [ns]
   double standstill_rad_s = 0.05;              //!< a quick stop is done below this speed [rad/s]
   FirstOrderMotor::Params motor{};             //!< the built-in motor (no MotorModel given)
+
+  // Vendor quirks (tests of the master; the defaults are a well-behaved drive)
+  //! Optional objects the drive lacks (SDO: 0x06020000): any of 0x6007, 0x603F, 0x6065,
+  //! 0x6085, 0x6087, 0x608F, 0x60C2, 0x6502. Without 0x6007 the drive reacts as
+  //! abort_connection_option says; without 0x6087 a quick stop brakes at once.
+  std::vector<std::uint16_t> absent_objects;
+  //! A mode change (0x6060 written) takes effect and shows in 0x6061 this long after [ns];
+  //! 0 = at once. Until then the drive runs in its old mode (no CST torque).
+  std::int64_t mode_change_ns = 0;
+  //! Most entries one PDO mapping takes (1..8): a larger count aborts 0x06040042.
+  std::size_t max_mapped_objects = 8;
 };
 
 //! The default PDO mapping of the emulated drive (what many drives ship with).
@@ -165,8 +177,10 @@ class DriveEmulator final : private DeviceApplication {
   //! A drive fault now: EMCY code (e.g. 0x2310 over-current, 0x8611 following error), fault
   //! reaction, fault. Ignored in fault reaction active and fault.
   void inject_fault(std::uint16_t code) noexcept;
-  //! An EMCY (a warning) without a state change; error register from the code.
+  //! An error (a warning) without a state change: EMCY code with 0x1001, once per event.
   void raise_emcy(std::uint16_t code) noexcept;
+  //! The warning code ends: error-reset EMCY 0x0000 with the remaining errors in 0x1001.
+  void clear_emcy(std::uint16_t code) noexcept;
   //! Main (DC link) voltage. Losing it leaves operation enabled on its own: → switch on
   //! disabled (transition 7/9/10/12), statusword bit 4 clear and warning bit 7 set, EMCY 0x3220;
   //! switch on (3) is refused until it is back, then EMCY 0x0000 (if not in fault).
@@ -190,6 +204,12 @@ class DriveEmulator final : private DeviceApplication {
   bool before_tpdo(std::int64_t now_ns) noexcept override;
   void heartbeat_lost(std::uint8_t node, std::int64_t now_ns) noexcept override;
   void rpdo_timeout(int n, std::int64_t now_ns) noexcept override;
+  void heartbeat_resumed(std::uint8_t node, std::int64_t now_ns) noexcept override;
+  void rpdo_resumed(int n, std::int64_t now_ns) noexcept override;
+  //! The heartbeat or RPDO is back: the warning code clears (not a latched fault's).
+  void connection_back(std::uint16_t code) noexcept;
+  //! 0x603F (when the drive has it) and the latched fault code.
+  void set_error_code(std::uint16_t code) noexcept;
   void nmt_changed(NmtState state, std::int64_t now_ns) noexcept override;
   [[nodiscard]] std::int64_t app_wakeup_ns() const noexcept override;
 
@@ -238,6 +258,10 @@ class DriveEmulator final : private DeviceApplication {
   std::uint16_t boot_fault_code_ = 0;         //!< boot in fault with this EMCY (fault hook)
   bool boot_fault_pending_ = false;           //!< EMCY of the boot fault not sent yet
   bool sticky_fault_ = false;                 //!< fault reset refused (fault hook)
+  std::uint16_t fault_code_ = 0;              //!< latched fault code (0x603F) [code]
+  std::int8_t active_mode_ = 0;               //!< the mode the drive runs (0x6061)
+  bool mode_pending_ = false;                 //!< a slow mode change is under way
+  std::int64_t mode_due_ns_ = 0;              //!< it takes effect at [ns]
   //! The motor angle [rad] and speed [rad/s] the actual values were last computed from.
   double out_q_rad_ = std::numeric_limits<double>::quiet_NaN();
   double out_w_rad_s_ = std::numeric_limits<double>::quiet_NaN();

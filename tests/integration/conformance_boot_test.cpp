@@ -1,0 +1,195 @@
+// The master's boot (drivers/canopen_boot) against the strict drive emulator and its vendor
+// quirks (issue 16): the CiA 301 COB-ID sequence, a lost SDO frame (retry), absent optional
+// objects (skipped with a note), a slow 0x6061 (configurable wait), a maximum number of mapped
+// objects (a clear error naming the object and the abort), a drive that boots in fault.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "ilcan/drivers/canopen_boot.hpp"
+#include "ilcan/drivers/sdo_runner.hpp"
+#include "ilcan/drivers/sim_bus.hpp"
+#include "ilcan/sim/drive_emulator.hpp"
+
+using namespace ilcan;
+namespace co = drivers::canopen;
+
+namespace {
+
+drivers::SimPortConfig port_config(std::size_t bus) {
+  drivers::SimPortConfig c;
+  c.buses = {bus};
+  c.tx_capacity = 64;
+  return c;
+}
+
+struct Bench {
+  explicit Bench(const sim::DriveConfig& c)
+      : drive(net.attach(port_config(bus)), c),
+        runner(master, co::sim_clock(net, [this](std::int64_t t) { drive.step(t); })) {}
+  drivers::SimNetwork net{7};
+  std::size_t bus = net.add_bus({"sim0", {1'000'000, 0}, 0.0, 0.0});
+  drivers::SimPort& master = net.attach(port_config(bus));
+  sim::DriveEmulator drive;
+  co::SdoRunner runner;
+};
+
+sim::DriveConfig node3() {
+  sim::DriveConfig c;
+  c.node_id = 3;
+  return c;
+}
+
+co::DriveBootConfig boot3() {
+  co::DriveBootConfig c;
+  c.node = 3;
+  c.following_error_window = 20000;
+  c.interpolation_period_us = 1000;
+  c.velocity_tpdo = true;
+  return c;
+}
+
+std::uint32_t cob(Bench& b, std::uint16_t index) {
+  return b.runner.upload_value<std::uint32_t>(0, 3, index, 1);
+}
+
+TEST(ConformanceBoot, BootsTheStrictDrive) {
+  Bench b(node3());
+  const co::DriveBootInfo info = co::boot_drive(b.runner, boot3());
+  EXPECT_TRUE(info.notes.empty());
+  EXPECT_EQ(b.drive.mode_display(), 10);
+  EXPECT_EQ(cob(b, 0x1800), 0x183U);
+  EXPECT_EQ(cob(b, 0x1801), 0x283U) << "TPDO2 (velocity) made valid";
+  EXPECT_EQ(b.runner.upload_value<std::uint8_t>(0, 3, 0x1A00, 0), 3U);
+}
+
+TEST(ConformanceBoot, NewCobIdOfAValidPdoGoesInAfterTheInvalidWrite) {
+  // Fails on the master before issue 16: it wrote 0x80000190 to a PDO valid at 0x183.
+  Bench b(node3());
+  co::PdoConfig p{true, 1, co::kDriveTpdo1Mapping, co::kTransmissionSync, 0x190};
+  ASSERT_EQ(cob(b, 0x1800), 0x183U) << "valid at its default id";
+  co::configure_pdo(b.runner, 0, 3, p);
+  EXPECT_EQ(cob(b, 0x1800), 0x190U);
+  // And back, from a valid 0x190.
+  p.cob_id = 0;
+  co::configure_pdo(b.runner, 0, 3, p);
+  EXPECT_EQ(cob(b, 0x1800), 0x183U);
+}
+
+TEST(ConformanceBoot, LostSdoFrameIsRetried) {
+  Bench b(node3());
+  b.drive.comm_faults().sdo_drop = 1;  // the first request goes unanswered
+  EXPECT_NO_THROW(co::boot_drive(b.runner, boot3()));
+  EXPECT_EQ(b.runner.retried(), 1U);
+  // Without retries the same lost frame fails the boot, naming the object.
+  Bench c(node3());
+  c.drive.comm_faults().sdo_drop = 1;
+  co::DriveBootConfig cfg = boot3();
+  cfg.sdo_retries = 0;
+  try {
+    co::boot_drive(c.runner, cfg);
+    FAIL() << "no exception";
+  } catch (const co::SdoTransferError& e) {
+    EXPECT_STREQ(e.what(), "node 3: SDO upload 0x6041:00 timed out after 100 ms (no response)");
+  }
+  // A drive that never answers: every attempt counted in the message.
+  Bench d(node3());
+  d.drive.comm_faults().sdo_silent = true;
+  try {
+    co::boot_drive(d.runner, boot3());
+    FAIL() << "no exception";
+  } catch (const co::SdoTransferError& e) {
+    EXPECT_STREQ(e.what(),
+                 "node 3: SDO upload 0x6041:00 timed out after 100 ms (no response); 3 attempts");
+  }
+}
+
+TEST(ConformanceBoot, AbsentOptionalObjectsAreSkippedWithANote) {
+  sim::DriveConfig c = node3();
+  c.absent_objects = {0x6065, 0x60C2};
+  Bench b(c);
+  const co::DriveBootInfo info = co::boot_drive(b.runner, boot3());
+  ASSERT_EQ(info.notes.size(), 2U);
+  EXPECT_EQ(info.notes[0],
+            "node 3: 0x6065:00 following error window not written: the drive has no such object "
+            "(abort 0x06020000)");
+  EXPECT_EQ(info.notes[1],
+            "node 3: 0x60C2:01 interpolation period value not written: the drive has no such "
+            "object (abort 0x06020000)");
+  EXPECT_EQ(b.drive.mode_display(), 10) << "the boot went on";
+}
+
+TEST(ConformanceBoot, AbsentSafetyObjectIsAnError) {
+  sim::DriveConfig c = node3();
+  c.absent_objects = {0x6087};
+  Bench b(c);
+  co::DriveBootConfig cfg = boot3();
+  cfg.torque_slope = 5000;  // asked for: not optional
+  try {
+    co::boot_drive(b.runner, cfg);
+    FAIL() << "no exception";
+  } catch (const co::SdoTransferError& e) {
+    EXPECT_EQ(e.index(), 0x6087);
+    EXPECT_NE(std::string(e.what()).find("0x6087:00"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0x06020000"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ConformanceBoot, SlowModeChangeNeedsItsTimeout) {
+  sim::DriveConfig c = node3();
+  c.mode_change_ns = 1'500'000'000;  // 1.5 s
+  {
+    Bench b(c);
+    try {
+      co::boot_drive(b.runner, boot3());  // default: 50 ms
+      FAIL() << "no exception";
+    } catch (const co::BootError& e) {
+      EXPECT_NE(std::string(e.what()).find("0x6061:00 is 0 after writing 10 to 0x6060:00 and "
+                                           "waiting 50 ms (mode_verify_timeout_ns)"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  Bench b(c);
+  co::DriveBootConfig cfg = boot3();
+  cfg.mode_verify_timeout_ns = 3'000'000'000;
+  const std::int64_t t0 = b.net.now_ns();
+  const co::DriveBootInfo info = co::boot_drive(b.runner, cfg);
+  EXPECT_EQ(info.mode_display, 10);
+  EXPECT_GE(b.net.now_ns() - t0, 1'500'000'000);
+  EXPECT_LT(b.net.now_ns() - t0, 1'600'000'000) << "polled, not waited out";
+}
+
+TEST(ConformanceBoot, TooManyMappedObjectsNamesTheObject) {
+  sim::DriveConfig c = node3();
+  c.max_mapped_objects = 2;
+  c.default_pdo_mapping = false;
+  Bench b(c);
+  try {
+    co::boot_drive(b.runner, boot3());
+    FAIL() << "no exception";
+  } catch (const co::SdoTransferError& e) {
+    EXPECT_EQ(e.index(), 0x1A00);  // TPDO1 takes 3 entries: the count write is refused
+    EXPECT_EQ(e.subindex(), 0);
+    EXPECT_EQ(e.abort_code(), 0x06040042U);
+    EXPECT_NE(std::string(e.what()).find("node 3: SDO download 0x1A00:00 aborted by the device: "
+                                         "0x06040042"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(ConformanceBoot, DriveBootingInFaultIsReset) {
+  Bench b(node3());
+  b.drive.set_boot_fault(0x5000);
+  co::DriveBootConfig cfg = boot3();
+  cfg.reset = co::BootReset::kResetNode;
+  const co::DriveBootInfo info = co::boot_drive(b.runner, cfg);
+  EXPECT_TRUE(info.fault_was_reset);
+  EXPECT_EQ(info.fault_error_code, 0x5000);
+  ASSERT_TRUE(info.last_emcy.has_value());
+  EXPECT_EQ(info.last_emcy->code, 0x0000) << "the error reset came after the fault's EMCY";
+  EXPECT_EQ(b.drive.state(), sim::DriveState::kSwitchOnDisabled);
+}
+
+}  // namespace
