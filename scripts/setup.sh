@@ -16,6 +16,8 @@ packages=(
   # scripts, cross-checks and plots (Debian's /usr/bin/python3)
   python3 python3-can python3-matplotlib python3-numpy python3-scipy python3-canmatrix
   python3-yaml rt-tests
+  # the independent CANopen stack of the conformance tests (node-canopen, below)
+  nodejs
 )
 
 missing=()
@@ -34,4 +36,30 @@ if ((${#missing[@]})); then
   "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 else
   echo "setup: all ${#packages[@]} packages present"
+fi
+
+# npm: Debian's package, unless the nodejs present brings its own (NodeSource's does, and
+# conflicts with Debian's npm).
+if ! command -v npm >/dev/null; then
+  echo "setup: installing npm"
+  sudo_cmd=()
+  [[ $(id -u) -eq 0 ]] || sudo_cmd=(sudo)
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends \
+    npm >/dev/null
+fi
+
+# node-canopen (npm `canopen`, an independent CiA 301 stack) for tests/conformance: installed
+# exactly as tests/conformance/package-lock.json pins it, into a cache outside the repository
+# (ILCAN_NODE_CACHE, default ${XDG_CACHE_HOME:-$HOME/.cache}/ilcan-node); the tests look there.
+# Install scripts are not run: the one native add-on (node-crc, for SDO block CRCs) is unused.
+src_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+node_cache=${ILCAN_NODE_CACHE:-${XDG_CACHE_HOME:-${HOME:-/tmp}/.cache}/ilcan-node}
+lock=$src_dir/tests/conformance/package-lock.json
+if [[ -d $node_cache/node_modules/canopen ]] && cmp -s "$lock" "$node_cache/package-lock.json"; then
+  echo "setup: node-canopen present in $node_cache"
+else
+  echo "setup: installing node-canopen into $node_cache"
+  mkdir -p "$node_cache"
+  cp "$src_dir/tests/conformance/package.json" "$lock" "$node_cache/"
+  (cd "$node_cache" && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error)
 fi

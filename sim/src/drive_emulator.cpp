@@ -20,6 +20,8 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr std::uint16_t kAbortConnectionOption = 0x6007;  //!< I16 0..3
 constexpr std::uint16_t kQuickStopDeceleration = 0x6085;  //!< U32 [counts/s^2]
 constexpr std::uint16_t kTorqueSlope = 0x6087;            //!< U32 [0.1 % of rated per s]
+constexpr std::uint16_t kUserLabel = 0x2000;              //!< VISIBLE_STRING rw
+constexpr std::size_t kUserLabelBytes = 32;               //!< its capacity [bytes]
 //! Objects a drive may lack (DriveConfig::absent_objects).
 constexpr std::uint16_t kOptionalObjects[] = {kAbortConnectionOption, co::kErrorCode,
                                               co::kFollowingErrorWindow, kQuickStopDeceleration,
@@ -171,6 +173,10 @@ DriveEmulator::DriveEmulator(drivers::CanBus& bus, const DriveConfig& config, Mo
   od.add(ObjectSpec(co::kInterpolationPeriod, 2, T::kInteger8, A::kReadWrite,
                     "interpolation period exponent")
              .init(-3));
+  // A label the integrator may write (drives keep such names; 0x1008 is const): the one object
+  // a master can download by segmented SDO.
+  od.add(ObjectSpec(kUserLabel, 0, T::kVisibleString, A::kReadWrite, "user label")
+             .init_text("", kUserLabelBytes));
   od.add(ObjectSpec(0x6502, 0, T::kUnsigned32, A::kConst, "supported drive modes")
              .init(kSupportedModesCst));
   active_mode_ = c.initial_mode;

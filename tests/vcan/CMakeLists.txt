@@ -156,3 +156,14 @@ if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
             $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
     BUSES 3 FD_BUSES 0 TIMEOUT 600)
 endif()
+
+if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan::sim)
+  # CANopen conformance against an independent stack (issue 16): node-canopen (npm `canopen`,
+  # installed by scripts/setup.sh outside the repository) bridged to vcan by
+  # tests/conformance/can_bridge.py, as the master of `ilcan sim`'s drive and IMU: NMT,
+  # heartbeat, SDO expedited/segmented, abort codes, PDO rules, EMCY, TPDO contents.
+  ilcan_add_vcan_test(NAME vcan_conformance_master
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tests/conformance/master_vs_sim_vcan.sh
+            $<TARGET_FILE:ilcan> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 300 LABELS conformance)
+endif()

@@ -62,7 +62,8 @@
 // The following-error window 0x6065 is kept but not monitored (CST has no position demand);
 // inject_fault(0x8611) stands in for a following error.
 // Also there: 0x6502 supported modes (CST), 0x608F encoder resolution (counts_per_rev / 1 rev),
-// 0x60C2 interpolation period (stored, not used).
+// 0x60C2 interpolation period (stored, not used), 0x2000 user label (VISIBLE_STRING rw, at
+// most 32 bytes: written and read by segmented SDO).
 //
 // The actual values and the statusword are refreshed whenever an input changes: a write through
 // SDO or RPDO, a fault hook, a 402 transition, a motor that moved since they were last written
