@@ -438,6 +438,8 @@ int run(const Options& o, Configured& c) {
     const auto infos = rt::boot_devices(runner, cfg, {}, c.boot);
     std::size_t deadlines = 0;
     for (const auto& i : infos) deadlines += i.rpdo_timeout_set ? 1 : 0;
+    for (const auto& i : infos)  // optional objects a drive lacks (canopen_boot.hpp)
+      for (const auto& n : i.notes) std::printf("activate: note: %s\n", n.c_str());
     std::printf("activate: boot ok (%zu drive(s) in CST, heartbeat %u ms, master heartbeat "
                 "consumed by every device, RPDO deadline on %zu of %zu drives, NMT started), "
                 "%" PRIu64 " frames received\n",

@@ -28,6 +28,9 @@ co::DriveBootConfig drive_boot_config(const config::RobotConfig& cfg, std::size_
   b.heartbeat_ms = o.heartbeat_ms;
   b.velocity_tpdo = o.velocity_tpdo;
   b.interpolation_period_us = cfg.control_period_us;
+  // Slow motion (a guest under emulation, a node written in a script language) answers SDO
+  // slower too: a late answer after a timed-out request would be taken for the retry's.
+  b.sdo_timeout_ns = co::kSdoDefaultTimeoutNs * std::max(1U, o.time_scale);
   if (o.watch_master) {
     b.master_node = cfg.master.node;
     b.consumer_ms = master_consumer_ms(cfg, o);
@@ -88,6 +91,7 @@ std::vector<co::DriveBootInfo> boot_devices(co::SdoRunner& runner, const config:
     b.node = cfg.imu->node;
     b.reset = o.reset;
     b.heartbeat_ms = o.heartbeat_ms;
+    b.sdo_timeout_ns = co::kSdoDefaultTimeoutNs * std::max(1U, o.time_scale);  // as the drives'
     if (o.watch_master) {
       b.master_node = cfg.master.node;
       b.consumer_ms = master_consumer_ms(cfg, o);

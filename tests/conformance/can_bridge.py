@@ -10,12 +10,15 @@ as "TX IFACE ID#HEX" is sent on that interface. Any other line of the child's is
 stdout (the test's output). Exit status: the child's; 125 when the bridge itself failed.
 Raw sockets from Python's standard library (AF_CAN): nothing else to install.
 """
+import errno
 import os
+import signal
 import socket
 import struct
 import subprocess
 import sys
 import threading
+import time
 
 CAN_FRAME = "=IB3x8s"  # struct can_frame
 EFF_FLAG, RTR_FLAG, ERR_FLAG = 0x80000000, 0x40000000, 0x20000000
@@ -40,6 +43,9 @@ def main():
         socks[name] = s
     child = subprocess.Popen(sys.argv[3:], stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
     lock = threading.Lock()
+    # A stop for us is a stop for the child (it prints its summary and exits).
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda s, _f: child.send_signal(s))
 
     def reader(name, s):
         while True:
@@ -69,11 +75,20 @@ def main():
             _, name, frame = line.split(" ", 2)
             ident, _, hexdata = frame.partition("#")
             data = bytes.fromhex(hexdata)
-            socks[name].send(struct.pack(CAN_FRAME, int(ident, 16), len(data), data.ljust(8, b"\0")))
+            raw = struct.pack(CAN_FRAME, int(ident, 16), len(data), data.ljust(8, b"\0"))
         except (KeyError, ValueError) as e:
             print(f"can_bridge: bad TX line '{line}': {e}", flush=True)
-        except OSError as e:  # a full queue: the frame is lost, as on a real bus under load
-            print(f"can_bridge: send failed on {line}: {e}", flush=True)
+            continue
+        # A full socket queue (ENOBUFS): the frame waits, as in a CAN controller's queue.
+        for attempt in range(200):
+            try:
+                socks[name].send(raw)
+                break
+            except OSError as e:
+                if e.errno != errno.ENOBUFS or attempt == 199:
+                    print(f"can_bridge: send failed on {line}: {e}", flush=True)
+                    break
+                time.sleep(0.001)
     rc = child.wait()
     os._exit(rc if rc >= 0 else 128 - rc)
 

@@ -167,3 +167,13 @@ if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan::sim)
             $<TARGET_FILE:ilcan> ${PROJECT_SOURCE_DIR}
     BUSES 3 FD_BUSES 0 TIMEOUT 300 LABELS conformance)
 endif()
+
+if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt)
+  # ilcan-rt against node-canopen devices built from EDS files (tests/conformance/eds/): the
+  # boot every SDO of which the devices accept, checked against CiA 301's PDO rules by the
+  # devices; a full run completes, a minimal drive stops the boot naming the missing object.
+  ilcan_add_vcan_test(NAME vcan_conformance_rt
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tests/conformance/rt_vs_node_vcan.sh
+            $<TARGET_FILE:ilcan> $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 400 LABELS conformance)
+endif()

@@ -24,7 +24,8 @@ struct BootOptions {
   bool velocity_tpdo = false;        //!< also map TPDO2 = velocity actual
   //! Wall time per control period, in control periods (ilcan-rt --time-scale): the devices
   //! judge the master's heartbeat and the RPDO deadline on their own clocks, so the consumer
-  //! time (cfg.master.consumer_ms) and the deadline (cfg.master.rpdo_timeout_ms) are scaled.
+  //! time (cfg.master.consumer_ms) and the deadline (cfg.master.rpdo_timeout_ms) are scaled;
+  //! so is the SDO timeout of the boot (a slow-motion node answers slower too).
   std::uint32_t time_scale = 1;
   bool watch_master = true;          //!< configure 0x1016/0x6007/0x1400:05 from cfg.master
 };
