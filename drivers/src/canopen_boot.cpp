@@ -8,6 +8,8 @@
 namespace ilcan::drivers::canopen {
 namespace {
 
+constexpr std::uint32_t kProfileCia402 = 402;  //!< 0x1000 bits 0..15 of a CiA 402 device
+
 constexpr bool in_fault(std::uint16_t sw) noexcept {
   const DriveState s = decode_statusword(sw);
   return s == DriveState::kFault || s == DriveState::kFaultReactionActive;
@@ -245,6 +247,14 @@ DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
 
   // (a) pre-operational
   enter_pre_operational(runner, c.iface, c.node, c.reset, c.boot_up_timeout_ns);
+
+  // (h) a CiA 402 device: 0x1000 bits 0..15 = 402 (a node of another profile, a wrong node id)
+  const auto device_type = runner.upload_value<std::uint32_t>(c.iface, c.node, kDeviceType, 0, to);
+  if ((device_type & 0xFFFFU) != kProfileCia402)
+    throw BootError(c.iface, c.node,
+                    who + ": device type 0x1000:00 is " + detail::hex(device_type, 8) +
+                        " (profile " + std::to_string(device_type & 0xFFFFU) +
+                        "); expected profile 402 (CiA 402 drive) in bits 0..15");
 
   // (g) a drive in fault: one reset attempt
   std::uint16_t sw = runner.upload_value<std::uint16_t>(c.iface, c.node, kStatusword, 0, to);

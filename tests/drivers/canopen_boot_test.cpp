@@ -47,6 +47,7 @@ struct ScriptedDrive {
   ScriptedDrive(SimNetwork& net, std::size_t bus, std::uint8_t node_id)
       : node(net, bus, node_id), id(node_id) {
     auto& n = node;
+    n.set_value<std::uint32_t>(kDeviceType, 0, 0x00020192);  // CiA 402 servo drive
     n.set_value<std::uint16_t>(kStatusword, 0, dev.sw);
     n.set_value<std::uint16_t>(kControlword, 0, 0);
     n.set_value<std::uint16_t>(kErrorCode, 0, 0);
@@ -346,6 +347,21 @@ TEST(BootDrive, DeviceAbortOnALimitNamesTheObject) {
   }
 }
 
+TEST(BootDrive, DeviceOfAnotherProfileIsRefused) {
+  Bench b;
+  ScriptedDrive& d = b.add_drive(3);
+  d.node.set_value<std::uint32_t>(kDeviceType, 0, 0x00000191);  // CiA 401 I/O module
+  try {
+    boot_drive(b.runner, drive_config(3));
+    FAIL() << "no exception";
+  } catch (const BootError& e) {
+    EXPECT_STREQ(e.what(),
+                 "node 3: device type 0x1000:00 is 0x00000191 (profile 401); expected profile 402 "
+                 "(CiA 402 drive) in bits 0..15");
+  }
+  EXPECT_TRUE(d.node.writes.empty()) << "nothing written to a device that is not a drive";
+}
+
 TEST(BootDrive, SilentDriveTimesOut) {
   Bench b;
   ScriptedDrive& d = b.add_drive(3);
@@ -356,7 +372,7 @@ TEST(BootDrive, SilentDriveTimesOut) {
   } catch (const SdoTransferError& e) {
     // Two retries (DriveBootConfig::sdo_retries), then the error.
     EXPECT_STREQ(e.what(),
-                 "node 3: SDO upload 0x6041:00 timed out after 100 ms (no response); 3 attempts");
+                 "node 3: SDO upload 0x1000:00 timed out after 100 ms (no response); 3 attempts");
   }
 }
 

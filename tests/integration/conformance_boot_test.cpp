@@ -90,7 +90,7 @@ TEST(ConformanceBoot, LostSdoFrameIsRetried) {
     co::boot_drive(c.runner, cfg);
     FAIL() << "no exception";
   } catch (const co::SdoTransferError& e) {
-    EXPECT_STREQ(e.what(), "node 3: SDO upload 0x6041:00 timed out after 100 ms (no response)");
+    EXPECT_STREQ(e.what(), "node 3: SDO upload 0x1000:00 timed out after 100 ms (no response)");
   }
   // A drive that never answers: every attempt counted in the message.
   Bench d(node3());
@@ -100,7 +100,7 @@ TEST(ConformanceBoot, LostSdoFrameIsRetried) {
     FAIL() << "no exception";
   } catch (const co::SdoTransferError& e) {
     EXPECT_STREQ(e.what(),
-                 "node 3: SDO upload 0x6041:00 timed out after 100 ms (no response); 3 attempts");
+                 "node 3: SDO upload 0x1000:00 timed out after 100 ms (no response); 3 attempts");
   }
 }
 

@@ -3,6 +3,8 @@
 // boot_drive(runner, config), in this order (every write is an expedited SDO download):
 //   (a) NMT enter pre-operational (000#80nn), or reset communication / reset node and wait for
 //       the boot-up message 7nn#00
+//   (h) read device type 0x1000: bits 0..15 must be 402 (CiA 402), else BootError naming the
+//       node, the value read and the profile expected
 //   (g) read statusword 0x6041; in fault (or fault reaction): read error code 0x603F, one fault
 //       reset (0x6040 = 0x0000 then 0x0080, the rising edge of bit 7), poll 0x6041 until it
 //       leaves fault, 0x6040 = 0x0000; still in fault → BootError naming the node, statusword,
