@@ -103,9 +103,10 @@ std::vector<co::DriveBootInfo> boot_devices(co::SdoRunner& runner, const config:
                                cfg.imu->bus + "): " + e.what());
     }
   }
-  // Everything booted: start all nodes on every bus.
-  for (std::size_t b = 0; b < cfg.buses.size(); ++b)
-    runner.send_nmt(bus_iface.empty() ? b : bus_iface.at(b), co::NmtCommand::kStart, 0);
+  // Everything booted: start each configured node, not all (a broadcast would start nodes on
+  // the bus that are not ours, e.g. another controller's devices or a tool node).
+  for (const auto& jc : cfg.joints) runner.send_nmt(iface(jc.bus), co::NmtCommand::kStart, jc.node);
+  if (cfg.imu) runner.send_nmt(iface(cfg.imu->bus), co::NmtCommand::kStart, cfg.imu->node);
   return infos;
 }
 

@@ -193,3 +193,33 @@ TEST(ConformanceBoot, DriveBootingInFaultIsReset) {
 }
 
 }  // namespace
+
+// rt::boot_devices starts the configured nodes one by one: a foreign node on the bus (here a
+// drive with node id 9 that is not in the configuration) stays pre-operational.
+#include "ilcan/config/robot_config.hpp"
+#include "ilcan/rt/device_boot.hpp"
+#include "ilcan/sim/device_rig.hpp"
+
+namespace {
+
+TEST(ConformanceBoot, NmtStartPerConfiguredNodeNotBroadcast) {
+  const config::RobotConfig cfg =
+      config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
+  sim::DeviceRig rig(cfg);
+  sim::DriveConfig fc;
+  fc.node_id = 9;
+  sim::DriveEmulator foreign(rig.network().attach(port_config(0)), fc);
+  co::SdoRunner runner(rig.controller(), co::sim_clock(rig.network(), [&](std::int64_t t) {
+                         rig.step_devices();
+                         foreign.step(t);
+                       }));
+  rt::boot_devices(runner, cfg);
+  runner.wait(5'000'000);
+  for (std::size_t j = 0; j < rig.drive_count(); ++j)
+    EXPECT_EQ(rig.drive(j).nmt_state(), sim::NmtState::kOperational) << "joint " << j;
+  ASSERT_NE(rig.imu(), nullptr);
+  EXPECT_EQ(rig.imu()->nmt_state(), sim::NmtState::kOperational);
+  EXPECT_EQ(foreign.nmt_state(), sim::NmtState::kPreOperational) << "not ours: not started";
+}
+
+}  // namespace

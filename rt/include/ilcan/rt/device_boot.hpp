@@ -41,7 +41,8 @@ struct BootOptions {
 [[nodiscard]] drivers::canopen::DriveBootConfig drive_boot_config(
     const config::RobotConfig& cfg, std::size_t j, std::size_t iface, const BootOptions& o = {});
 
-//! Boots every drive and the IMU, then NMT-starts them all. bus_iface maps configured bus b to
+//! Boots every drive and the IMU, then NMT-starts each of them by node id (000#01nn, not a
+//! broadcast: nodes on the bus that are not configured stay as they are). bus_iface maps configured bus b to
 //! the runner's interface (identity when empty). Returns what each drive reported.
 //! @throws std::runtime_error "joint j3 (node 3 on can0): <what the boot said>" — nothing is
 //! started or enabled when any device fails.
