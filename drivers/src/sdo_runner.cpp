@@ -146,6 +146,7 @@ std::vector<std::uint8_t> SdoRunner::upload(std::size_t iface, std::uint8_t node
     ++retried_;
   }
   finish(c, attempt);
+  if (attempt > 1) wait(timeout_ns);  // a late answer to a timed-out request: dropped here
   last_size_indicated_ = c.size_indicated();
   out.resize(c.size());
   return out;
@@ -167,6 +168,7 @@ void SdoRunner::download(std::size_t iface, std::uint8_t node, std::uint16_t ind
     ++retried_;
   }
   finish(c, attempt);
+  if (attempt > 1) wait(timeout_ns);  // a late answer to a timed-out request: dropped here
 }
 
 void SdoRunner::check_size(std::size_t iface, std::uint8_t node, std::uint16_t index,

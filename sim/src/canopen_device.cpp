@@ -224,7 +224,7 @@ void CanopenDevice::step(std::int64_t now_ns) noexcept {
 std::int64_t CanopenDevice::next_wakeup_ns() const noexcept {
   if (!powered_) return kNever;
   if (!booted_) return now_;
-  std::int64_t t = std::min(sdo_.deadline_ns(), app_->app_wakeup_ns());
+  std::int64_t t = std::min({sdo_.deadline_ns(), app_->app_wakeup_ns(), late_sdo_ns_});
   if (heartbeat_ms() > 0) t = std::min(t, heartbeat_next_ns_);  // silent too: keeps the phase
   for (const Consumer& c : consumers_)
     if (c.active && c.deadline_ns < kNever) t = std::min(t, c.deadline_ns + 1);
@@ -408,8 +408,14 @@ void CanopenDevice::on_sdo(const CanFrame& f) noexcept {
     return;
   }
   SdoPayload r{};
-  if (sdo_.on_request(std::span<const std::uint8_t, 8>(f.data.data(), 8), now_, r))
-    send(co::sdo_tx_id(config_.node_id), r.data(), r.size());
+  if (!sdo_.on_request(std::span<const std::uint8_t, 8>(f.data.data(), 8), now_, r)) return;
+  if (faults_.sdo_late > 0 && late_sdo_ns_ == kNever) {
+    --faults_.sdo_late;
+    late_sdo_ = r;
+    late_sdo_ns_ = now_ + faults_.sdo_late_ns;
+    return;
+  }
+  send(co::sdo_tx_id(config_.node_id), r.data(), r.size());
 }
 
 void CanopenDevice::on_heartbeat(std::uint8_t node) noexcept {
@@ -503,6 +509,10 @@ bool CanopenDevice::request_tpdo(int n) noexcept {
 void CanopenDevice::run_timers() noexcept {
   SdoPayload r{};
   if (sdo_.on_timer(now_, r)) send(co::sdo_tx_id(config_.node_id), r.data(), r.size());
+  if (late_sdo_ns_ != kNever && now_ >= late_sdo_ns_) {
+    late_sdo_ns_ = kNever;
+    send(co::sdo_tx_id(config_.node_id), late_sdo_.data(), late_sdo_.size());
+  }
 
   const std::uint16_t ms = heartbeat_ms();
   if (ms > 0 && now_ >= heartbeat_next_ns_) {

@@ -10,8 +10,8 @@
 #      object it lacks (0x6085:00, abort 0x06020000; the optional 0x1400:05 and 0x6065 before
 #      it were skipped).
 # In the VM the controller runs in slow motion (--simulation --time-scale K, ILCAN_VCAN_TIME_SCALE,
-# default 40), as in rt_sim_vcan.sh, with a feedback timeout of 20 cycles and 500 ms heartbeats
-# (node-canopen's heartbeat timer slips by 100s of ms there).
+# default 40), as in rt_sim_vcan.sh, with a feedback timeout of 20 cycles and 1 s heartbeats
+# (node-canopen's heartbeat timer slipped by 1.5 s there once, on a loaded host).
 #
 #   scripts/vcan-vm.sh --buses 3 --fd-buses 0 -- bash tests/conformance/rt_vs_node_vcan.sh \
 #       build/apps/ilcan build/apps/ilcan-rt .                      (ctest: vcan_conformance_rt)
@@ -50,7 +50,7 @@ if [[ ${ILCAN_VCAN_RUNNER:-} == vm ]]; then
   # node-canopen in an emulated guest answers a SYNC several cycles late at times (JavaScript
   # and the Python bridge on emulated CPUs): the feedback timeout is raised, this test is
   # about the protocol, rt_sim_vcan.sh about the timing.
-  rt_args+=(--simulation --time-scale "$time_scale" --feedback-timeout 20 --heartbeat-ms 500)
+  rt_args+=(--simulation --time-scale "$time_scale" --feedback-timeout 20 --heartbeat-ms 1000)
 fi
 
 # A hold table at the start posture; each drive reports the table's first motor reference.

@@ -104,6 +104,22 @@ TEST(ConformanceBoot, LostSdoFrameIsRetried) {
   }
 }
 
+TEST(ConformanceBoot, LateSdoAnswerAfterARetryIsDropped) {
+  // The first answer comes 150 ms late (timeout 100 ms): the retry is answered at once; the
+  // late answer must not be taken for a later upload's (it was, in the VM against
+  // node-canopen: "response for 0x1403:01 expected, found 0x1402:01", the boot aborted).
+  Bench b(node3());
+  b.runner.set_retries(2);
+  b.drive.comm_faults().sdo_late = 1;
+  b.drive.comm_faults().sdo_late_ns = 150'000'000;
+  EXPECT_EQ(b.runner.upload_value<std::uint32_t>(0, 3, 0x1000, 0), 0x00020192U);
+  EXPECT_EQ(b.runner.retried(), 1U);
+  // Uploads back to back for 100 ms: one is in flight when the late answer comes.
+  const std::int64_t end = b.net.now_ns() + 100'000'000;
+  while (b.net.now_ns() < end)
+    ASSERT_NO_THROW((void)b.runner.upload_value<std::uint16_t>(0, 3, 0x6041, 0));
+}
+
 TEST(ConformanceBoot, AbsentOptionalObjectsAreSkippedWithANote) {
   sim::DriveConfig c = node3();
   c.absent_objects = {0x6065, 0x60C2};

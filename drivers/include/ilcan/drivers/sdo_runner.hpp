@@ -106,7 +106,10 @@ class SdoRunner {
 
   //! Retries after a timeout (no response): an upload, and a download of at most 4 bytes
   //! (expedited), start over up to n more times; 0 = none (the default). A lost frame then
-  //! costs one timeout, not the boot. An abort by the device is never retried.
+  //! costs one timeout, not the boot. An abort by the device is never retried. After a transfer
+  //! that needed a retry the runner lets one more timeout pass, receiving: a late answer to
+  //! the timed-out request is dropped there instead of being taken for the next transfer's
+  //! (which then aborted: "response for 0x1403:01 expected, found 0x1402:01").
   void set_retries(int n) noexcept { retries_ = n < 0 ? 0 : n; }
   [[nodiscard]] int retries() const noexcept { return retries_; }
   //! Transfers that timed out and were started again, since the runner began.

@@ -131,6 +131,10 @@ struct CommFaults {
   //! Leaves this many SDO requests unanswered, then answers again (a lost frame; the master's
   //! retry is what gets the transfer through). Counts down.
   int sdo_drop = 0;
+  //! Answers this many SDO requests sdo_late_ns late (one at a time: a request that comes while
+  //! an answer is held back is answered at once), then on time again. Counts down.
+  int sdo_late = 0;
+  std::int64_t sdo_late_ns = 0;  //!< [ns]
   //! TPDOn goes out with this many bytes (0..8, zero-filled or cut) instead of the mapped
   //! length; -1 = as mapped.
   std::array<int, kPdoCount> tpdo_length{-1, -1, -1, -1};
@@ -345,6 +349,8 @@ class CanopenDevice final : private SdoWriter {
   std::array<Consumer, 8> consumers_{};
   std::array<Pdo, kPdoCount> rpdo_{};
   std::array<Pdo, kPdoCount> tpdo_{};
+  SdoPayload late_sdo_{};                  //!< an SDO answer held back (CommFaults::sdo_late)
+  std::int64_t late_sdo_ns_ = kNever;      //!< when it goes out [ns]; kNever: none held
   std::array<drivers::RxFrame, 16> rx_{};  //!< receive batch
   std::size_t rx_next_ = 0;                //!< first frame of rx_ not handled yet
   std::size_t rx_count_ = 0;               //!< frames in rx_
