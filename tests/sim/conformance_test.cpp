@@ -154,6 +154,15 @@ TEST(StrictEmcy, MainVoltageBackClearsOnlyTheUnderVoltage) {
   EXPECT_EQ(b.rig.take(), Frames{"083#0000030000000000"}) << "the fault's bits remain";
 }
 
+TEST(StrictSdo, UserLabelTakesASegmentedDownload) {
+  DriveBench b;
+  EXPECT_EQ(b.rig.request("603#2100200005000000"), "583#6000200000000000");  // 5 bytes coming
+  EXPECT_EQ(b.rig.request("603#056C6162656C0000"), "583#2000000000000000");  // "label", last
+  EXPECT_EQ(b.rig.request("603#4000200000000000"), "583#4100200005000000");  // segmented up
+  EXPECT_EQ(b.rig.request("603#6000000000000000"), "583#056C6162656C0000");
+  EXPECT_EQ(b.rig.request("603#2100200021000000"), "583#8000200012000706") << "33 > 32 bytes";
+}
+
 TEST(DriveQuirks, AbsentOptionalObjects) {
   DriveConfig c = node3();
   c.absent_objects = {0x60C2, 0x6065, 0x6087, 0x6007};
