@@ -32,9 +32,12 @@
 // DriveConfig::quick_stop_deceleration): stored and read back only. A CST drive stops on torque
 // (0x6072 shaped by 0x6087); the emulator has no velocity ramp for 0x6085 to bound.
 //
-// Fault: EMCY <code> with error register for the code, 0x603F = code, then fault reaction
+// Errors and EMCY as canopen_device.hpp says (0x1001 = the active errors; one EMCY per error;
+// the error-reset EMCY when one clears: a heartbeat or RPDO back, main voltage back).
+// Fault: EMCY <code> (0x1001 with the code's bits), 0x603F = code, then fault reaction
 // active (coast) for fault_reaction_ns, then fault. Fault reset (rising edge of controlword
-// bit 7) → switch on disabled, 0x603F = 0, 0x1001 = 0, EMCY 0x0000.
+// bit 7) → switch on disabled, 0x603F = 0, the fault's error cleared: EMCY 0x0000 with the
+// remaining errors in 0x1001 (0 when none).
 //
 // Abort connection (0x6007, I16 rw 0..3, default DriveConfig::abort_connection_option = 1):
 // the drive stops itself when it loses its master, on any of
@@ -184,7 +187,7 @@ class DriveEmulator final : private DeviceApplication {
   void clear_emcy(std::uint16_t code) noexcept;
   //! Main (DC link) voltage. Losing it leaves operation enabled on its own: → switch on
   //! disabled (transition 7/9/10/12), statusword bit 4 clear and warning bit 7 set, EMCY 0x3220;
-  //! switch on (3) is refused until it is back, then EMCY 0x0000 (if not in fault).
+  //! switch on (3) is refused until it is back, then EMCY 0x0000 (0x1001: the errors left).
   void set_main_voltage(bool present) noexcept;
   //! 0x6061 reports this mode instead of the real one; nullopt: the truth again.
   void report_mode(std::optional<std::int8_t> mode) noexcept;
