@@ -156,3 +156,24 @@ if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt AND TARGET ilcan::sim)
             $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
     BUSES 3 FD_BUSES 0 TIMEOUT 600)
 endif()
+
+if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan::sim)
+  # CANopen conformance against an independent stack (issue 16): node-canopen (npm `canopen`,
+  # installed by scripts/setup.sh outside the repository) bridged to vcan by
+  # tests/conformance/can_bridge.py, as the master of `ilcan sim`'s drive and IMU: NMT,
+  # heartbeat, SDO expedited/segmented, abort codes, PDO rules, EMCY, TPDO contents.
+  ilcan_add_vcan_test(NAME vcan_conformance_master
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tests/conformance/master_vs_sim_vcan.sh
+            $<TARGET_FILE:ilcan> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 300 LABELS conformance)
+endif()
+
+if(ILCAN_BUILD_TESTS AND TARGET ilcan AND TARGET ilcan-rt)
+  # ilcan-rt against node-canopen devices built from EDS files (tests/conformance/eds/): the
+  # boot every SDO of which the devices accept, checked against CiA 301's PDO rules by the
+  # devices; a full run completes, a minimal drive stops the boot naming the missing object.
+  ilcan_add_vcan_test(NAME vcan_conformance_rt
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tests/conformance/rt_vs_node_vcan.sh
+            $<TARGET_FILE:ilcan> $<TARGET_FILE:ilcan-rt> ${PROJECT_SOURCE_DIR}
+    BUSES 3 FD_BUSES 0 TIMEOUT 400 LABELS conformance)
+endif()

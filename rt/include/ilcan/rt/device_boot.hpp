@@ -24,7 +24,8 @@ struct BootOptions {
   bool velocity_tpdo = false;        //!< also map TPDO2 = velocity actual
   //! Wall time per control period, in control periods (ilcan-rt --time-scale): the devices
   //! judge the master's heartbeat and the RPDO deadline on their own clocks, so the consumer
-  //! time (cfg.master.consumer_ms) and the deadline (cfg.master.rpdo_timeout_ms) are scaled.
+  //! time (cfg.master.consumer_ms) and the deadline (cfg.master.rpdo_timeout_ms) are scaled;
+  //! so is the SDO timeout of the boot (a slow-motion node answers slower too).
   std::uint32_t time_scale = 1;
   bool watch_master = true;          //!< configure 0x1016/0x6007/0x1400:05 from cfg.master
 };
@@ -40,7 +41,8 @@ struct BootOptions {
 [[nodiscard]] drivers::canopen::DriveBootConfig drive_boot_config(
     const config::RobotConfig& cfg, std::size_t j, std::size_t iface, const BootOptions& o = {});
 
-//! Boots every drive and the IMU, then NMT-starts them all. bus_iface maps configured bus b to
+//! Boots every drive and the IMU, then NMT-starts each of them by node id (000#01nn, not a
+//! broadcast: nodes on the bus that are not configured stay as they are). bus_iface maps configured bus b to
 //! the runner's interface (identity when empty). Returns what each drive reported.
 //! @throws std::runtime_error "joint j3 (node 3 on can0): <what the boot said>" — nothing is
 //! started or enabled when any device fails.

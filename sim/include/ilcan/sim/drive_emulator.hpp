@@ -32,9 +32,12 @@
 // DriveConfig::quick_stop_deceleration): stored and read back only. A CST drive stops on torque
 // (0x6072 shaped by 0x6087); the emulator has no velocity ramp for 0x6085 to bound.
 //
-// Fault: EMCY <code> with error register for the code, 0x603F = code, then fault reaction
+// Errors and EMCY as canopen_device.hpp says (0x1001 = the active errors; one EMCY per error;
+// the error-reset EMCY when one clears: a heartbeat or RPDO back, main voltage back).
+// Fault: EMCY <code> (0x1001 with the code's bits), 0x603F = code, then fault reaction
 // active (coast) for fault_reaction_ns, then fault. Fault reset (rising edge of controlword
-// bit 7) → switch on disabled, 0x603F = 0, 0x1001 = 0, EMCY 0x0000.
+// bit 7) → switch on disabled, 0x603F = 0, the fault's error cleared: EMCY 0x0000 with the
+// remaining errors in 0x1001 (0 when none).
 //
 // Abort connection (0x6007, I16 rw 0..3, default DriveConfig::abort_connection_option = 1):
 // the drive stops itself when it loses its master, on any of
@@ -62,7 +65,8 @@
 // The following-error window 0x6065 is kept but not monitored (CST has no position demand);
 // inject_fault(0x8611) stands in for a following error.
 // Also there: 0x6502 supported modes (CST), 0x608F encoder resolution (counts_per_rev / 1 rev),
-// 0x60C2 interpolation period (stored, not used).
+// 0x60C2 interpolation period (stored, not used), 0x2000 user label (VISIBLE_STRING rw, at
+// most 32 bytes: written and read by segmented SDO).
 //
 // The actual values and the statusword are refreshed whenever an input changes: a write through
 // SDO or RPDO, a fault hook, a 402 transition, a motor that moved since they were last written
@@ -77,6 +81,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ilcan/drivers/can_bus.hpp"
 #include "ilcan/sim/canopen_device.hpp"
@@ -113,6 +118,17 @@ struct DriveConfig {
   std::int64_t fault_reaction_ns = 1'000'000;  //!< fault reaction active lasts [ns]
   double standstill_rad_s = 0.05;              //!< a quick stop is done below this speed [rad/s]
   FirstOrderMotor::Params motor{};             //!< the built-in motor (no MotorModel given)
+
+  // Vendor quirks (tests of the master; the defaults are a well-behaved drive)
+  //! Optional objects the drive lacks (SDO: 0x06020000): any of 0x6007, 0x603F, 0x6065,
+  //! 0x6085, 0x6087, 0x608F, 0x60C2, 0x6502. Without 0x6007 the drive reacts as
+  //! abort_connection_option says; without 0x6087 a quick stop brakes at once.
+  std::vector<std::uint16_t> absent_objects;
+  //! A mode change (0x6060 written) takes effect and shows in 0x6061 this long after [ns];
+  //! 0 = at once. Until then the drive runs in its old mode (no CST torque).
+  std::int64_t mode_change_ns = 0;
+  //! Most entries one PDO mapping takes (1..8): a larger count aborts 0x06040042.
+  std::size_t max_mapped_objects = 8;
 };
 
 //! The default PDO mapping of the emulated drive (what many drives ship with).
@@ -165,11 +181,13 @@ class DriveEmulator final : private DeviceApplication {
   //! A drive fault now: EMCY code (e.g. 0x2310 over-current, 0x8611 following error), fault
   //! reaction, fault. Ignored in fault reaction active and fault.
   void inject_fault(std::uint16_t code) noexcept;
-  //! An EMCY (a warning) without a state change; error register from the code.
+  //! An error (a warning) without a state change: EMCY code with 0x1001, once per event.
   void raise_emcy(std::uint16_t code) noexcept;
+  //! The warning code ends: error-reset EMCY 0x0000 with the remaining errors in 0x1001.
+  void clear_emcy(std::uint16_t code) noexcept;
   //! Main (DC link) voltage. Losing it leaves operation enabled on its own: → switch on
   //! disabled (transition 7/9/10/12), statusword bit 4 clear and warning bit 7 set, EMCY 0x3220;
-  //! switch on (3) is refused until it is back, then EMCY 0x0000 (if not in fault).
+  //! switch on (3) is refused until it is back, then EMCY 0x0000 (0x1001: the errors left).
   void set_main_voltage(bool present) noexcept;
   //! 0x6061 reports this mode instead of the real one; nullopt: the truth again.
   void report_mode(std::optional<std::int8_t> mode) noexcept;
@@ -190,6 +208,12 @@ class DriveEmulator final : private DeviceApplication {
   bool before_tpdo(std::int64_t now_ns) noexcept override;
   void heartbeat_lost(std::uint8_t node, std::int64_t now_ns) noexcept override;
   void rpdo_timeout(int n, std::int64_t now_ns) noexcept override;
+  void heartbeat_resumed(std::uint8_t node, std::int64_t now_ns) noexcept override;
+  void rpdo_resumed(int n, std::int64_t now_ns) noexcept override;
+  //! The heartbeat or RPDO is back: the warning code clears (not a latched fault's).
+  void connection_back(std::uint16_t code) noexcept;
+  //! 0x603F (when the drive has it) and the latched fault code.
+  void set_error_code(std::uint16_t code) noexcept;
   void nmt_changed(NmtState state, std::int64_t now_ns) noexcept override;
   [[nodiscard]] std::int64_t app_wakeup_ns() const noexcept override;
 
@@ -238,6 +262,10 @@ class DriveEmulator final : private DeviceApplication {
   std::uint16_t boot_fault_code_ = 0;         //!< boot in fault with this EMCY (fault hook)
   bool boot_fault_pending_ = false;           //!< EMCY of the boot fault not sent yet
   bool sticky_fault_ = false;                 //!< fault reset refused (fault hook)
+  std::uint16_t fault_code_ = 0;              //!< latched fault code (0x603F) [code]
+  std::int8_t active_mode_ = 0;               //!< the mode the drive runs (0x6061)
+  bool mode_pending_ = false;                 //!< a slow mode change is under way
+  std::int64_t mode_due_ns_ = 0;              //!< it takes effect at [ns]
   //! The motor angle [rad] and speed [rad/s] the actual values were last computed from.
   double out_q_rad_ = std::numeric_limits<double>::quiet_NaN();
   double out_w_rad_s_ = std::numeric_limits<double>::quiet_NaN();
