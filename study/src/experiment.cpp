@@ -413,23 +413,17 @@ std::string results_json(const ExperimentResult& r) {
     }
     s << "\n    ]}";
   }
-  s << "
-  ],
-  \"identification\": ";
+  s << "\n  ],\n  \"identification\": ";
   if (r.identified)
     s << "{\"run_tcp_rms_mm\": " << json_number(r.identification_tcp_rms_mm)
       << ", \"tool_mass_kg\": " << json_number(r.identified_payload_kg)
       << ", \"tool_mass_sigma_kg\": " << json_number(r.identified_payload_sigma_kg) << "}";
   else
     s << "null";
-  s << ",
-  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
+  s << ",\n  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
     << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm);
-  if (!r.estimator_json.empty()) s << ",
-    \"estimator\": " << r.estimator_json;
-  s << "}
-}
-";
+  if (!r.estimator_json.empty()) s << ",\n    \"estimator\": " << r.estimator_json;
+  s << "}\n}\n";
   return s.str();
 }
 
