@@ -7,3 +7,11 @@ if(ILCAN_TSAN)
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
 endif()
+# The fuzz build instruments every module library for libFuzzer's coverage and with ASan and
+# UBSan, so the fuzzers see into the code they drive (not only their harness); only the
+# harnesses link the fuzzer's main (tests/fuzz).
+if(ILCAN_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()

@@ -54,7 +54,8 @@ const char* model_name(KkfModel m) {
 
 }  // namespace
 
-std::string estimator_report_json(const EstimatorResult& r, const EstimatorOptions& o) {
+std::string estimator_report_json(const EstimatorResult& r, const EstimatorOptions& o,
+                                  bool with_timing) {
   std::string s = "{";
   key(s, "kkf_model");
   s += '"';
@@ -104,9 +105,11 @@ std::string estimator_report_json(const EstimatorResult& r, const EstimatorOptio
   key(s, "idk_damped_samples");
   num(s, static_cast<double>(r.damped_samples));
   s += ", ";
-  key(s, "time_ms");
-  num(s, 1e3 * r.total_s);
-  s += ", ";
+  if (with_timing) {  // wall time: not in results.json, which the same seed reproduces exactly
+    key(s, "time_ms");
+    num(s, 1e3 * r.total_s);
+    s += ", ";
+  }
   key(s, "joints");
   s += '[';
   for (std::size_t i = 0; i < r.fit.size(); ++i) {

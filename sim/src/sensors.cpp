@@ -94,7 +94,11 @@ void write_tracker_csv(const std::string& path, const std::vector<TrackerSample>
 }
 
 std::vector<TrackerSample> read_tracker_csv(const std::string& path) {
-  std::istringstream in(io::read_file(path, io::kMaxDataFile, "tracker CSV"));
+  return parse_tracker_csv(io::read_file(path, io::kMaxDataFile, "tracker CSV"), path);
+}
+
+std::vector<TrackerSample> parse_tracker_csv(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   std::string line;
   const auto strip_cr = [](std::string& l) {
     if (!l.empty() && l.back() == '\r') l.pop_back();

@@ -83,7 +83,8 @@ void record_and_learn(const config::RobotConfig& cfg, const model::RobotModel& r
   rs.imu_rms_mps2 = ra.errors.imu_rms_mps2;
   rs.kkf_tcp_rms_mm = ra.errors.kkf_tcp_rms_mm;
   rs.motor_tcp_rms_mm = ra.errors.motor_tcp_rms_mm;
-  rs.estimator_json = estimation::estimator_report_json(ra.estimate, estimation::EstimatorOptions{});
+  rs.estimator_json =
+      estimation::estimator_report_json(ra.estimate, estimation::EstimatorOptions{}, false);
   if (k >= iterations) return;
   ilc::LearnResult lr = ilc::learn_step(cfg, robot, traj, tables, state, setting, ra.measured, lo);
   double gu = 0, gr = 0;

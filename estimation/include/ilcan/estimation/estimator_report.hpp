@@ -12,8 +12,10 @@
 
 namespace ilcan::estimation {
 
-//! One JSON object (no trailing newline), keys as in the file comment.
+//! One JSON object (no trailing newline), keys as in the file comment; with_timing false leaves
+//! out the wall time (time_ms), so that the same input gives the same text.
 [[nodiscard]] std::string estimator_report_json(const EstimatorResult& result,
-                                                const EstimatorOptions& options);
+                                                const EstimatorOptions& options,
+                                                bool with_timing = true);
 
 }  // namespace ilcan::estimation

@@ -113,5 +113,8 @@ void write_tracker_csv(const std::string& path, const std::vector<TrackerSample>
 
 //! Reads a tracker CSV written by write_tracker_csv. @throws std::runtime_error with path:line.
 [[nodiscard]] std::vector<TrackerSample> read_tracker_csv(const std::string& path);
+//! The same for CSV text; `source` names it in messages.
+[[nodiscard]] std::vector<TrackerSample> parse_tracker_csv(const std::string& text,
+                                                           const std::string& source);
 
 }  // namespace ilcan::sim
