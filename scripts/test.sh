@@ -135,11 +135,11 @@ cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DILCAN_TSAN
 cmake --build build-tsan -j "$jobs" --target ilcan_rt_tests
 TSAN_OPTIONS=halt_on_error=1 ctest_run build-tsan -L tsan --output-on-failure
 
-step "fuzz build (clang, libFuzzer): short runs (label fuzz)"
+step "fuzz build (clang, libFuzzer, module libraries instrumented): 30 s per target (label fuzz)"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DILCAN_FUZZ=ON -DILCAN_BUILD_TESTS=OFF -DILCAN_BUILD_BENCHMARKS=OFF -DILCAN_BUILD_APPS=OFF \
   >/dev/null
-cmake --build build-fuzz -j "$jobs"
-ctest_run build-fuzz -L fuzz --output-on-failure
+cmake --build build-fuzz -j "$jobs" --target ilcan_fuzzers
+ctest_run build-fuzz -L fuzz -j "$jobs" --output-on-failure
 
 report_done "all tests passed in $(($(date +%s) - t0)) s"

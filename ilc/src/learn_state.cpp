@@ -40,8 +40,10 @@ T get(const YAML::Node& n, const char* key, const std::string& where) {
 void only_keys(const YAML::Node& n, const std::set<std::string>& keys, const std::string& where) {
   std::map<std::string, int> seen;
   for (const auto& kv : n) {
-    const std::string k = kv.first.as<std::string>();
     const int line = kv.first.Mark().line + 1;
+    if (!kv.first.IsScalar())  // `[1]: x` or `{a: b}: x` (found by ilcan_learn_state_fuzz)
+      throw LearnStateError(where + ":" + std::to_string(line) + ": expected a key name");
+    const std::string k = kv.first.Scalar();
     if (!keys.count(k))
       throw LearnStateError(where + ":" + std::to_string(line) + ": unknown key '" + k + "'");
     if (const auto [it, fresh] = seen.emplace(k, line); !fresh) {

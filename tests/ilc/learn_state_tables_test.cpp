@@ -145,6 +145,14 @@ TEST(LearnStateInTables, AKeyGivenTwiceIsAnError) {
     EXPECT_NE(std::string(e.what()).find("key 'iteration' given twice"), std::string::npos)
         << e.what();
   }
+  // A key that is no name: yaml-cpp's conversion threw past the parser (ilcan_learn_state_fuzz).
+  try {
+    (void)parse_learn_state(text + "[1]: 2\n", "s.yaml");
+    FAIL() << "expected LearnStateError";
+  } catch (const LearnStateError& e) {
+    EXPECT_NE(std::string(e.what()).find("s.yaml:12: expected a key name"), std::string::npos)
+        << e.what();
+  }
   const std::string line = format_learn_state_line(initial_learn_state(Setting::kHybridLoad));
   std::string dup = line;
   dup.replace(dup.find("{gamma_u: "), 10, "{gamma_u: 0.5, gamma_u: ");  // in joint 1's flow map
