@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds and runs every ilcan test: unit and property tests, vcan tests against a real
 # Linux kernel (natively, or inside a QEMU VM where this kernel has no SocketCAN), the unit
-# tests again under AddressSanitizer + UndefinedBehaviorSanitizer, a short libFuzzer run,
+# tests again under AddressSanitizer + UndefinedBehaviorSanitizer, libFuzzer runs of every parser,
 # and an outside CMake project built against the installed tree (find_package(ilcan)).
 #
 # Usage: scripts/test.sh [--quick]   (--quick: main build and its tests only)
