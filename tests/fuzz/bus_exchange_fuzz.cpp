@@ -11,18 +11,8 @@
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/rt/bus_exchange.hpp"
 
-namespace {
-
-const ilcan::config::RobotConfig& config() {
-  static const auto cfg =
-      ilcan::config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
-  return cfg;
-}
-
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto& cfg = config();
+  const auto& cfg = ilcan::fuzz::default_config();
   ilcan::fuzz::Input in(data, size);
   ilcan::fuzz::ScriptBus bus(cfg.buses.size());
   ilcan::rt::BusExchange x(cfg, bus, {}, 50);

@@ -12,16 +12,6 @@
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/estimation/trace_samples.hpp"
 
-namespace {
-
-const ilcan::config::RobotConfig& config() {
-  static const auto cfg =
-      ilcan::config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
-  return cfg;
-}
-
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   ilcan::fuzz::Input in(data, size);
   ilcan::estimation::TraceOptions opts;
@@ -32,7 +22,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const ilcan::drivers::CandumpLog log =
       ilcan::drivers::parse_candump(in.rest(), "fuzz.log", ro);
   try {
-    const ilcan::estimation::TraceSamples s = ilcan::estimation::decode_trace(config(), log, opts);
+    const ilcan::estimation::TraceSamples s = ilcan::estimation::decode_trace(ilcan::fuzz::default_config(), log, opts);
     (void)s;
   } catch (const ilcan::estimation::TraceError&) {
   } catch (const std::invalid_argument&) {

@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/can_bus.hpp"
 #include "ilcan/drivers/can_frame.hpp"
 
@@ -89,6 +90,13 @@ class ScriptBus final : public drivers::CanBus {
   std::size_t sent_ = 0;
   drivers::BusCounters counters_{};
 };
+
+//! The shipped config/default.yaml, loaded once (ILCAN_SOURCE_DIR: the harness's definition).
+inline const config::RobotConfig& default_config() {
+  static const auto cfg =
+      config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
+  return cfg;
+}
 
 //! A broken contract: print and abort (libFuzzer keeps the input).
 [[noreturn]] inline void broken(const char* target, const std::string& what) {

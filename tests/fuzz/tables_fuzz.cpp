@@ -11,16 +11,6 @@
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/control/tables.hpp"
 
-namespace {
-
-const ilcan::config::RobotConfig& config() {
-  static const auto cfg =
-      ilcan::config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
-  return cfg;
-}
-
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   ilcan::control::Tables t;
@@ -37,7 +27,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (double v : *col)
       if (!std::isfinite(v)) ilcan::fuzz::broken("tables", "a non-finite number was accepted");
   try {
-    ilcan::control::check_tables(t, config());
+    ilcan::control::check_tables(t, ilcan::fuzz::default_config());
   } catch (const ilcan::control::TablesError&) {
   }
   const ilcan::control::Tables again = ilcan::control::parse_tables(text, "fuzz.csv");
