@@ -1,6 +1,11 @@
 # Sanitizer builds apply to every target of the tree.
+# ASan + UBSan at -O1 with line tables (-g1), whatever the build type's -O and -g: -O1 is what
+# ASan's documentation recommends, and the reports still name file:line. Against -O2 -g it
+# compiles in about half the time (kinematic_kalman.cpp 52.7 → 24.6 s of CPU, objects 4.7×
+# smaller), the largest single cost of scripts/test.sh.
 if(ILCAN_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+                      -O1 -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(ILCAN_TSAN)
