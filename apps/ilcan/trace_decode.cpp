@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "trace_buses.hpp"
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/emcy.hpp"
@@ -24,39 +25,13 @@ struct DecodeOptions {
   std::string out;
 };
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> v;
-  std::string cur;
-  for (char c : s) {
-    if (c == ',') {
-      v.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  if (!cur.empty()) v.push_back(cur);
-  return v;
-}
-
 void run_decode(const DecodeOptions& o) {
   const config::RobotConfig cfg = config::load_robot_config(o.config);
-  const rt::FrameDirectory dir(cfg);
+  const rt::FrameDirectory dir = rt::make_frame_directory(cfg);
   const drivers::CandumpLog log = drivers::read_trace_file(o.file);
   // Trace interface → configured bus: --bus names them in configuration order, else by name.
-  std::vector<std::string> names;
-  if (!o.bus_map.empty()) {
-    names = split(o.bus_map);
-    if (names.size() != cfg.buses.size())
-      throw UserError("--bus names " + std::to_string(names.size()) + " interface(s), " +
-                      o.config + " has " + std::to_string(cfg.buses.size()) + " bus(es)");
-  } else {
-    for (const auto& b : cfg.buses) names.push_back(b.interface);
-  }
-  std::vector<std::size_t> bus_of(log.interfaces.size(), cfg.buses.size());
-  for (std::size_t i = 0; i < log.interfaces.size(); ++i)
-    for (std::size_t b = 0; b < names.size(); ++b)
-      if (log.interfaces[i] == names[b]) bus_of[i] = b;
+  const std::vector<std::string> names = trace_bus_names(cfg, o.bus_map, o.config);
+  const std::vector<std::size_t> bus_of = drivers::buses_of_interfaces(log.interfaces, names);
 
   std::FILE* out = o.out.empty() ? stdout : std::fopen(o.out.c_str(), "w");
   if (out == nullptr) throw UserError(o.out + ": cannot open for writing");
@@ -155,6 +130,9 @@ void run_decode(const DecodeOptions& o) {
       case rt::FrameRole::kSdoResponse:
         break;  // no signals worth a row (SDO is a protocol, not a signal)
       case rt::FrameRole::kUnknown:
+      case rt::FrameRole::kMasterHeartbeat:
+      case rt::FrameRole::kDeviceOther:
+      case rt::FrameRole::kForeignNode:
         ok = false;
         break;
     }

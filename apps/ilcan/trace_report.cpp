@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "trace_buses.hpp"
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/bus_load.hpp"
 #include "ilcan/drivers/canopen.hpp"
@@ -121,21 +122,6 @@ void print_events(std::FILE* out, const char* indent, const std::vector<Event>& 
   }
 }
 
-std::vector<std::string> split_names(const std::string& s) {
-  std::vector<std::string> v;
-  std::string cur;
-  for (char c : s) {
-    if (c == ',') {
-      v.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  if (!cur.empty()) v.push_back(cur);
-  return v;
-}
-
 std::string_view condition_text(drivers::BusCondition c) {
   switch (c) {
     case drivers::BusCondition::kBusOff:
@@ -238,7 +224,7 @@ void write_outputs(const ReportOptions& o, const std::vector<BusStats>& buses,
 
 void run_report(const ReportOptions& o) {
   const config::RobotConfig cfg = config::load_robot_config(o.config);
-  const rt::FrameDirectory dir(cfg);
+  const rt::FrameDirectory dir = rt::make_frame_directory(cfg);
   drivers::ReadOptions ro;
   ro.skip_bad = o.skip_bad;
   drivers::TraceFormat format = drivers::TraceFormat::kCandump;
@@ -247,19 +233,8 @@ void run_report(const ReportOptions& o) {
     std::fprintf(stderr, "ilcan: %s: skipped %zu malformed line(s)\n", o.file.c_str(),
                  log.bad_lines);
 
-  std::vector<std::string> names;
-  if (!o.bus_map.empty()) {
-    names = split_names(o.bus_map);
-    if (names.size() != cfg.buses.size())
-      throw UserError("--bus names " + std::to_string(names.size()) + " interface(s), " + o.config +
-                      " has " + std::to_string(cfg.buses.size()) + " bus(es)");
-  } else {
-    for (const auto& b : cfg.buses) names.push_back(b.interface);
-  }
-  std::vector<std::size_t> bus_of(log.interfaces.size(), cfg.buses.size());
-  for (std::size_t i = 0; i < log.interfaces.size(); ++i)
-    for (std::size_t b = 0; b < names.size(); ++b)
-      if (log.interfaces[i] == names[b]) bus_of[i] = b;
+  const std::vector<std::string> names = trace_bus_names(cfg, o.bus_map, o.config);
+  const std::vector<std::size_t> bus_of = drivers::buses_of_interfaces(log.interfaces, names);
 
   std::vector<BusStats> buses(cfg.buses.size());
   for (std::size_t b = 0; b < buses.size(); ++b) {
@@ -436,7 +411,10 @@ void run_report(const ReportOptions& o) {
         }
         break;
       }
-      case rt::FrameRole::kUnknown: {
+      case rt::FrameRole::kUnknown:
+      case rt::FrameRole::kMasterHeartbeat:
+      case rt::FrameRole::kDeviceOther:
+      case rt::FrameRole::kForeignNode: {
         std::uint8_t node = 0;
         co::NmtState st{};
         if (co::decode_heartbeat(f, node, st)) {

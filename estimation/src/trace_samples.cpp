@@ -1,6 +1,7 @@
-// Trace → samples (see trace_samples.hpp for the frame → sample rule). Two passes over the
-// entries: the first collects the SYNCs of every bus and matches them to the clock bus's, the
-// second places every PDO in its sample through a per-bus table of the 2048 11-bit ids.
+// Trace → samples (see trace_samples.hpp for the frame → sample rule), in four steps:
+// classify (interfaces → buses; nodes → devices through the drivers' frame directory, the one
+// frame vocabulary), place on the SYNC grid (pass 1 collects the SYNCs of every bus and matches
+// them to the clock bus's, pass 2 places every PDO in its sample), defects, velocities.
 #include "ilcan/estimation/trace_samples.hpp"
 
 #include <sys/stat.h>
@@ -16,6 +17,7 @@
 #include <numbers>
 
 #include "ilcan/drivers/canopen.hpp"
+#include "ilcan/drivers/frame_directory.hpp"
 #include "ilcan/drivers/pdo.hpp"
 
 namespace ilcan::estimation {
@@ -26,24 +28,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kDevices = model::kJoints + 1;  // joints, then the IMU
-
-//! What an 11-bit id means on one bus.
-enum class Role : std::uint8_t {
-  kOther,        //!< NMT, EMCY, heartbeat, SDO, other PDOs of configured nodes: not sampled
-  kSync,         //!< 0x080
-  kRpdo1,        //!< drive RPDO1 (controller → drive)
-  kTpdo1,        //!< drive TPDO1
-  kTpdo2,        //!< drive TPDO2
-  kImu1,         //!< IMU TPDO1 (accelerometer)
-  kImu2,         //!< IMU TPDO2 (gyroscope)
-  kUnknownNode,  //!< a CANopen node id the configuration does not have
-  kWrongBus,     //!< a configured node on a bus it is not configured on
-};
-
-struct Slot {
-  Role role = Role::kOther;
-  std::uint8_t dev = 0;  //!< joint index, or kImuRow
-};
 
 // Per-sample presence bits (which frames were placed).
 constexpr std::uint8_t kHaveTpdo1 = 0x01;
@@ -152,193 +136,38 @@ std::vector<std::size_t> entry_lines(std::string_view text, std::size_t expected
   return lines;
 }
 
-TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::CandumpLog& log,
-                          const TraceOptions& opts, std::span<const std::size_t> lines) {
-  constexpr int kJ = model::kJoints;
-  if (cfg.joints.size() != static_cast<std::size_t>(kJ))
-    throw std::invalid_argument("decode_trace: the sample grid has " + std::to_string(kJ) +
-                                " joints, configuration " + cfg.source + " has " +
-                                std::to_string(cfg.joints.size()));
-  if (cfg.buses.empty())
-    throw std::invalid_argument("decode_trace: configuration " + cfg.source + " has no bus");
-  if (!opts.bus_interfaces.empty() && opts.bus_interfaces.size() != cfg.buses.size())
-    throw std::invalid_argument("decode_trace: " + std::to_string(opts.bus_interfaces.size()) +
-                                " interface name(s) given for the " +
-                                std::to_string(cfg.buses.size()) + " bus(es) of " + cfg.source);
-  const std::span<const drivers::LogEntry> entries(log.entries);
-  if (!lines.empty() && lines.size() != entries.size())
-    throw std::invalid_argument("decode_trace: " + std::to_string(lines.size()) +
-                                " line numbers for " + std::to_string(entries.size()) + " entries");
-  auto line_of = [&](std::size_t e) -> std::size_t { return lines.empty() ? 0 : lines[e]; };
-  auto at = [&](std::size_t e) {
-    return where_text(line_of(e), e) + " (t = " + time_text(entries[e].t_ns()) + " s)";
-  };
-  const std::size_t nb = cfg.buses.size();
-  if (opts.time_scale < 1)
-    throw std::invalid_argument("decode_trace: time scale " + std::to_string(opts.time_scale) +
-                                ", expected >= 1");
-  // The wall-clock SYNC period (slow motion: time_scale control periods); the samples are
-  // still one control period T apart.
-  const std::int64_t period_ns =
-      static_cast<std::int64_t>(opts.time_scale) * cfg.control_period_us * 1000;
-  const double T = static_cast<double>(cfg.control_period_us) * 1e-6;
+namespace {
 
+// decode_trace in its steps: classify (interfaces → buses, nodes → devices: the drivers'
+// frame directory), place on the SYNC grid (the SYNCs, then every PDO in its sample), defects
+// (what is missing, late or wrong), velocities (unwrapped positions, TPDO2 or differences).
+
+constexpr int kJ = model::kJoints;
+
+//! One decode: the inputs, how interfaces and nodes map to buses and devices, and the
+//! samples being built.
+struct Decode {
+  const config::RobotConfig& cfg;
+  const TraceOptions& opts;
+  std::span<const drivers::LogEntry> entries;
+  std::span<const std::size_t> lines;
+  std::size_t nb = 0;                     //!< configured buses
+  std::int64_t period_ns = 0;             //!< wall-clock SYNC period (time_scale · T)
+  std::vector<std::string> names;         //!< trace interface of each bus
+  std::vector<std::size_t> bus_of_iface;  //!< log interface → bus (nb: none)
+  std::vector<std::size_t> dev_bus;       //!< device row → bus
+  std::size_t clock = 0;                  //!< the clock bus
   TraceSamples s;
-  s.period_s = T;
-  TraceReport& r = s.report;
-  r.entries = entries.size();
-  r.has_imu = cfg.imu.has_value();
 
-  // --- interfaces → configured buses -------------------------------------------------------
-  std::vector<std::string> names;
-  for (std::size_t b = 0; b < nb; ++b)
-    names.push_back(opts.bus_interfaces.empty() ? cfg.buses[b].interface : opts.bus_interfaces[b]);
-  std::vector<std::size_t> bus_of_iface(log.interfaces.size(), nb);
-  std::vector<bool> bus_found(nb, false);
-  for (std::size_t i = 0; i < log.interfaces.size(); ++i)
-    for (std::size_t b = 0; b < nb; ++b)
-      if (log.interfaces[i] == names[b]) {
-        bus_of_iface[i] = b;
-        bus_found[b] = true;
-      }
-  {
-    std::vector<std::string> missing;
-    for (std::size_t b = 0; b < nb; ++b)
-      if (!bus_found[b]) missing.push_back("'" + names[b] + "' (bus " + cfg.buses[b].name + ")");
-    if (!missing.empty()) {
-      const bool none = missing.size() == nb;
-      throw TraceError(
-          std::string("trace: ") +
-          (none ? "none of the interfaces of configuration " : "interface(s) of configuration ") +
-          cfg.source + " " + join(missing) + (none ? " is" : " not") + " in the trace, which has " +
-          join(log.interfaces) +
-          (none ? " — a trace of another robot, or name the trace interface of "
-                  "each configured bus (TraceOptions::bus_interfaces, --bus "
-                  "vcan0,vcan1,...)"
-                : ""));
-    }
+  [[nodiscard]] std::size_t line_of(std::size_t e) const { return lines.empty() ? 0 : lines[e]; }
+  [[nodiscard]] std::string at(std::size_t e) const {
+    return where_text(line_of(e), e) + " (t = " + time_text(entries[e].t_ns()) + " s)";
   }
-  r.buses.resize(nb);
-  for (std::size_t b = 0; b < nb; ++b) {
-    r.buses[b].name = cfg.buses[b].name;
-    r.buses[b].interface = names[b];
-  }
-
-  // --- devices and the id tables --------------------------------------------------------------
-  std::vector<std::size_t> dev_bus(kDevices, nb);
-  for (int d = 0; d < kJ; ++d) {
-    const auto& jc = cfg.joints[static_cast<std::size_t>(d)];
-    DeviceCounts& dc = r.devices[static_cast<std::size_t>(d)];
-    dc.name = jc.name;
-    dc.node = jc.node;
-    dc.bus = jc.bus;
-    dev_bus[static_cast<std::size_t>(d)] = cfg.bus_index(jc.bus);
-  }
-  r.devices[kImuRow].name = "IMU";
-  if (cfg.imu) {
-    r.devices[kImuRow].node = cfg.imu->node;
-    r.devices[kImuRow].bus = cfg.imu->bus;
-    dev_bus[kImuRow] = cfg.bus_index(cfg.imu->bus);
-  }
-  for (std::size_t d = 0; d < dev_bus.size(); ++d)
-    if ((d < static_cast<std::size_t>(kJ) || cfg.imu) && dev_bus[d] >= nb)
-      throw std::invalid_argument("decode_trace: " + device_text(r, static_cast<int>(d)) +
-                                  ": bus not in configuration " + cfg.source);
-  // node → device on each bus, and anywhere
-  std::vector<std::array<int, 128>> dev_of_node(nb);
-  for (auto& a : dev_of_node) a.fill(-1);
-  std::array<int, 128> any_dev{};
-  any_dev.fill(-1);
-  for (int d = 0; d < kDevices; ++d) {
-    if (d == kImuRow && !cfg.imu) continue;
-    const std::uint8_t n = r.devices[static_cast<std::size_t>(d)].node;
-    dev_of_node[dev_bus[static_cast<std::size_t>(d)]][n & 0x7F] = d;
-    any_dev[n & 0x7F] = d;
-  }
-  std::vector<std::array<Slot, 2048>> table(nb);
-  for (std::size_t b = 0; b < nb; ++b) {
-    auto& t = table[b];
-    t[co::kSyncId] = {Role::kSync, 0};
-    for (std::uint32_t id = 0x081; id < 0x780; ++id) {
-      const std::uint32_t fn = id & 0x780U;
-      const std::uint32_t n = id & 0x7FU;
-      if (n == 0) continue;
-      const bool node_range = fn == 0x080 || (fn >= 0x180 && fn <= 0x680) || fn == 0x700;
-      if (!node_range) continue;
-      const int d = dev_of_node[b][n];
-      if (d < 0) {
-        t[id] = {any_dev[n] < 0 ? Role::kUnknownNode : Role::kWrongBus,
-                 static_cast<std::uint8_t>(std::max(any_dev[n], 0))};
-        continue;
-      }
-      const auto dev = static_cast<std::uint8_t>(d);
-      Role role = Role::kOther;
-      if (d == kImuRow) {
-        if (id == co::tpdo_id(1, static_cast<std::uint8_t>(n))) role = Role::kImu1;
-        if (id == co::tpdo_id(2, static_cast<std::uint8_t>(n))) role = Role::kImu2;
-      } else {
-        if (id == co::tpdo_id(1, static_cast<std::uint8_t>(n))) role = Role::kTpdo1;
-        if (id == co::tpdo_id(2, static_cast<std::uint8_t>(n))) role = Role::kTpdo2;
-        if (id == co::rpdo_id(1, static_cast<std::uint8_t>(n))) role = Role::kRpdo1;
-      }
-      t[id] = {role, dev};
-    }
-    // The master's own heartbeat (ilcan-rt sends it from its loop; the drives consume it).
-    t[0x700U + (cfg.master.node & 0x7FU)] = {Role::kOther, 0};
-  }
-  auto unknown_error = [&](std::size_t e, std::size_t b, const Slot& sl) {
-    const drivers::CanFrame& f = entries[e].frame;
-    const unsigned n = f.id & 0x7FU;
-    std::vector<std::string> here;
-    for (int d = 0; d < kDevices; ++d)
-      if (dev_bus[static_cast<std::size_t>(d)] == b && (d < kJ || cfg.imu))
-        here.push_back(std::to_string(r.devices[static_cast<std::size_t>(d)].node));
-    std::string what = at(e) + ": frame " + hex_id(f.id) + " on " + cfg.buses[b].name + " ('" +
-                       names[b] + "') is from node " + std::to_string(n) + ", which ";
-    if (sl.role == Role::kWrongBus)
-      what += "configuration " + cfg.source + " puts on bus " + r.devices[sl.dev].bus + " (" +
-              device_text(r, sl.dev) + ")";
-    else
-      what += "configuration " + cfg.source + " does not have";
-    what += "; nodes on " + cfg.buses[b].name + ": " + join(here) +
-            " (wrong node id or a trace of another robot; TraceOptions::allow_unknown_nodes "
-            "counts such frames instead)";
-    throw TraceError("trace: " + what);
-  };
-
-  // --- pass 1: SYNCs per bus ------------------------------------------------------------------
-  std::vector<std::vector<std::uint32_t>> syncs(nb);  // entry indices
-  for (std::size_t e = 0; e < entries.size(); ++e) {
-    const drivers::LogEntry& le = entries[e];
-    if (le.kind == drivers::LogEntry::Kind::kDropCount) {
-      ++r.dropcount_lines;
-      r.dropped_frames += le.dropped;
-      continue;
-    }
-    const std::size_t b = le.iface < bus_of_iface.size() ? bus_of_iface[le.iface] : nb;
-    if (b >= nb) continue;
-    const drivers::CanFrame& f = le.frame;
-    if (f.id == co::kSyncId && !f.extended() && !f.error() && !f.remote())
-      syncs[b].push_back(static_cast<std::uint32_t>(e));
-  }
-  std::size_t clock = cfg.bus_index(cfg.joints[0].bus);
-  if (clock >= nb) clock = 0;
-  if (syncs[clock].empty())
-    throw TraceError("trace: no SYNC (" + hex_id(co::kSyncId) + ") on " + cfg.buses[clock].name +
-                     " ('" + names[clock] + "'), the cycle clock, in " +
-                     std::to_string(entries.size()) +
-                     " entries — not a capture of the cyclic exchange");
-  std::size_t m = syncs[clock].size();
-  s.t_ns.resize(m);
-  s.sync_line.resize(m);
-  for (std::size_t j = 0; j < m; ++j) {
-    s.t_ns[j] = entries[syncs[clock][j]].t_ns();
-    s.sync_line[j] = line_of(syncs[clock][j]);
-  }
-  s.defects.setZero(kDefectRows, static_cast<Eigen::Index>(m));
-
-  auto push_issue = [&](std::size_t j, int row, std::uint16_t defect, std::size_t e,
-                        std::int64_t value = 0) {
+  //! Device row d is configured (the IMU row only with an IMU).
+  [[nodiscard]] bool configured(int d) const { return d != kImuRow || cfg.imu.has_value(); }
+  void push_issue(std::size_t j, int row, std::uint16_t defect, std::size_t e,
+                  std::int64_t value = 0) {
+    TraceReport& r = s.report;
     ++r.issues_total;
     if (r.issues.size() >= opts.max_issues) return;
     TraceIssue i;
@@ -351,31 +180,203 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     i.id = entries[e].frame.id;
     i.value = value;
     r.issues.push_back(i);
-  };
-  auto flag = [&](std::size_t j, int row, std::uint16_t defect) {
+  }
+  void flag(std::size_t j, int row, std::uint16_t defect) {
     s.defects(row, static_cast<Eigen::Index>(j)) |= defect;
-  };
+  }
+};
+
+//! The SYNC grid: which SYNC of which bus is which sample.
+struct SyncGrid {
+  std::vector<std::vector<std::uint32_t>> syncs;          //!< per bus: entries of its SYNCs
+  std::vector<std::vector<std::int64_t>> sample_of_sync;  //!< per bus: SYNC k → sample or -1
+  std::vector<std::vector<bool>> hit;  //!< per bus but the clock: sample j has its SYNC
+};
+
+//! What placing the PDOs leaves for the defect and velocity steps.
+struct Placed {
+  Eigen::Matrix<std::int32_t, kJ, Eigen::Dynamic> pos;       //!< raw TPDO1 positions
+  Eigen::Matrix<std::int32_t, kJ, Eigen::Dynamic> vel;       //!< raw TPDO2 velocities
+  Eigen::Matrix<std::uint8_t, kDevices, Eigen::Dynamic> have;  //!< kHave* bits
+  std::vector<std::uint16_t> gyro_counter;                   //!< IMU TPDO2 counter
+};
+
+void check_arguments(const config::RobotConfig& cfg, const drivers::CandumpLog& log,
+                     const TraceOptions& opts, std::span<const std::size_t> lines) {
+  if (cfg.joints.size() != static_cast<std::size_t>(kJ))
+    throw std::invalid_argument("decode_trace: the sample grid has " + std::to_string(kJ) +
+                                " joints, configuration " + cfg.source + " has " +
+                                std::to_string(cfg.joints.size()));
+  if (cfg.buses.empty())
+    throw std::invalid_argument("decode_trace: configuration " + cfg.source + " has no bus");
+  if (!opts.bus_interfaces.empty() && opts.bus_interfaces.size() != cfg.buses.size())
+    throw std::invalid_argument("decode_trace: " + std::to_string(opts.bus_interfaces.size()) +
+                                " interface name(s) given for the " +
+                                std::to_string(cfg.buses.size()) + " bus(es) of " + cfg.source);
+  if (!lines.empty() && lines.size() != log.entries.size())
+    throw std::invalid_argument("decode_trace: " + std::to_string(lines.size()) +
+                                " line numbers for " + std::to_string(log.entries.size()) +
+                                " entries");
+  if (opts.time_scale < 1)
+    throw std::invalid_argument("decode_trace: time scale " + std::to_string(opts.time_scale) +
+                                ", expected >= 1");
+}
+
+// --- classify -------------------------------------------------------------------------------
+
+//! Trace interfaces → configured buses; every configured bus must be in the trace.
+void map_interfaces(Decode& d, const drivers::CandumpLog& log) {
+  const auto& cfg = d.cfg;
+  for (std::size_t b = 0; b < d.nb; ++b)
+    d.names.push_back(d.opts.bus_interfaces.empty() ? cfg.buses[b].interface
+                                                    : d.opts.bus_interfaces[b]);
+  d.bus_of_iface = drivers::buses_of_interfaces(log.interfaces, d.names);
+  std::vector<std::string> missing;
+  for (std::size_t b = 0; b < d.nb; ++b)
+    if (std::find(log.interfaces.begin(), log.interfaces.end(), d.names[b]) ==
+        log.interfaces.end())
+      missing.push_back("'" + d.names[b] + "' (bus " + cfg.buses[b].name + ")");
+  if (!missing.empty()) {
+    const bool none = missing.size() == d.nb;
+    throw TraceError(
+        std::string("trace: ") +
+        (none ? "none of the interfaces of configuration " : "interface(s) of configuration ") +
+        cfg.source + " " + join(missing) + (none ? " is" : " not") + " in the trace, which has " +
+        join(log.interfaces) +
+        (none ? " — a trace of another robot, or name the trace interface of "
+                "each configured bus (TraceOptions::bus_interfaces, --bus "
+                "vcan0,vcan1,...)"
+              : ""));
+  }
+  TraceReport& r = d.s.report;
+  r.buses.resize(d.nb);
+  for (std::size_t b = 0; b < d.nb; ++b) {
+    r.buses[b].name = cfg.buses[b].name;
+    r.buses[b].interface = d.names[b];
+  }
+}
+
+//! The devices (report rows, their buses) and the frame directory of their nodes.
+drivers::FrameDirectory classify_devices(Decode& d) {
+  const auto& cfg = d.cfg;
+  TraceReport& r = d.s.report;
+  d.dev_bus.assign(kDevices, d.nb);
+  for (int k = 0; k < kJ; ++k) {
+    const auto& jc = cfg.joints[static_cast<std::size_t>(k)];
+    DeviceCounts& dc = r.devices[static_cast<std::size_t>(k)];
+    dc.name = jc.name;
+    dc.node = jc.node;
+    dc.bus = jc.bus;
+    d.dev_bus[static_cast<std::size_t>(k)] = cfg.bus_index(jc.bus);
+  }
+  r.devices[kImuRow].name = "IMU";
+  if (cfg.imu) {
+    r.devices[kImuRow].node = cfg.imu->node;
+    r.devices[kImuRow].bus = cfg.imu->bus;
+    d.dev_bus[kImuRow] = cfg.bus_index(cfg.imu->bus);
+  }
+  std::vector<drivers::DeviceNode> nodes;
+  for (int k = 0; k < kDevices; ++k) {
+    if (!d.configured(k)) continue;
+    const std::size_t b = d.dev_bus[static_cast<std::size_t>(k)];
+    if (b >= d.nb)
+      throw std::invalid_argument("decode_trace: " + device_text(r, k) +
+                                  ": bus not in configuration " + cfg.source);
+    const auto n = static_cast<std::uint8_t>(r.devices[static_cast<std::size_t>(k)].node & 0x7F);
+    // Node 0 has no COB-IDs: such a device is never heard, which the feedback check names.
+    if (n != 0)
+      nodes.push_back({b, n, k == kImuRow ? drivers::kImuDevice : static_cast<std::uint8_t>(k)});
+  }
+  return drivers::FrameDirectory(d.nb, nodes, static_cast<std::uint8_t>(cfg.master.node & 0x7F));
+}
+
+//! Report row of a directory device.
+int row_of(std::uint8_t device) { return device == drivers::kImuDevice ? kImuRow : device; }
+
+[[noreturn]] void unknown_node_error(const Decode& d, std::size_t e, std::size_t b,
+                                     const drivers::FrameKey& k) {
+  const auto& cfg = d.cfg;
+  const TraceReport& r = d.s.report;
+  const drivers::CanFrame& f = d.entries[e].frame;
+  const unsigned n = f.id & 0x7FU;
+  std::vector<std::string> here;
+  for (int k2 = 0; k2 < kDevices; ++k2)
+    if (d.dev_bus[static_cast<std::size_t>(k2)] == b && d.configured(k2))
+      here.push_back(std::to_string(r.devices[static_cast<std::size_t>(k2)].node));
+  std::string what = d.at(e) + ": frame " + hex_id(f.id) + " on " + cfg.buses[b].name + " ('" +
+                     d.names[b] + "') is from node " + std::to_string(n) + ", which ";
+  if (k.device != drivers::kNoDevice) {
+    const int row = row_of(k.device);
+    what += "configuration " + cfg.source + " puts on bus " +
+            r.devices[static_cast<std::size_t>(row)].bus + " (" + device_text(r, row) + ")";
+  } else {
+    what += "configuration " + cfg.source + " does not have";
+  }
+  what += "; nodes on " + cfg.buses[b].name + ": " + join(here) +
+          " (wrong node id or a trace of another robot; TraceOptions::allow_unknown_nodes "
+          "counts such frames instead)";
+  throw TraceError("trace: " + what);
+}
+
+// --- place on the SYNC grid -----------------------------------------------------------------
+
+//! The SYNCs of every bus; the clock bus's make the samples; the others' join the nearest.
+SyncGrid sync_grid(Decode& d) {
+  TraceSamples& s = d.s;
+  TraceReport& r = s.report;
+  const std::size_t nb = d.nb;
+  SyncGrid g;
+  g.syncs.resize(nb);
+  for (std::size_t e = 0; e < d.entries.size(); ++e) {
+    const drivers::LogEntry& le = d.entries[e];
+    if (le.kind == drivers::LogEntry::Kind::kDropCount) {
+      ++r.dropcount_lines;
+      r.dropped_frames += le.dropped;
+      continue;
+    }
+    const std::size_t b = le.iface < d.bus_of_iface.size() ? d.bus_of_iface[le.iface] : nb;
+    if (b >= nb) continue;
+    const drivers::CanFrame& f = le.frame;
+    if (f.id == co::kSyncId && !f.extended() && !f.error() && !f.remote())
+      g.syncs[b].push_back(static_cast<std::uint32_t>(e));
+  }
+  d.clock = d.cfg.bus_index(d.cfg.joints[0].bus);
+  if (d.clock >= nb) d.clock = 0;
+  const std::size_t clock = d.clock;
+  if (g.syncs[clock].empty())
+    throw TraceError("trace: no SYNC (" + hex_id(co::kSyncId) + ") on " +
+                     d.cfg.buses[clock].name + " ('" + d.names[clock] + "'), the cycle clock, in " +
+                     std::to_string(d.entries.size()) +
+                     " entries — not a capture of the cyclic exchange");
+  const std::size_t m = g.syncs[clock].size();
+  s.t_ns.resize(m);
+  s.sync_line.resize(m);
+  for (std::size_t j = 0; j < m; ++j) {
+    s.t_ns[j] = d.entries[g.syncs[clock][j]].t_ns();
+    s.sync_line[j] = d.line_of(g.syncs[clock][j]);
+  }
+  s.defects.setZero(kDefectRows, static_cast<Eigen::Index>(m));
 
   // bus SYNC k → sample (or -1), nearest clock SYNC within half a period
-  std::vector<std::vector<std::int64_t>> sample_of_sync(nb);
-  std::vector<std::vector<bool>> sync_hit(nb);  // sample has a SYNC of bus b (not the clock)
+  g.sample_of_sync.resize(nb);
+  g.hit.resize(nb);
   for (std::size_t b = 0; b < nb; ++b) {
-    auto& map = sample_of_sync[b];
-    map.assign(syncs[b].size(), -1);
-    r.buses[b].syncs = syncs[b].size();
+    auto& map = g.sample_of_sync[b];
+    map.assign(g.syncs[b].size(), -1);
+    r.buses[b].syncs = g.syncs[b].size();
     if (b == clock) {
       for (std::size_t k = 0; k < m; ++k) map[k] = static_cast<std::int64_t>(k);
       continue;
     }
     std::vector<bool> hit(m, false);
     std::size_t j = 0;
-    for (std::size_t k = 0; k < syncs[b].size(); ++k) {
-      const std::int64_t t = entries[syncs[b][k]].t_ns();
+    for (std::size_t k = 0; k < g.syncs[b].size(); ++k) {
+      const std::int64_t t = d.entries[g.syncs[b][k]].t_ns();
       while (j + 1 < m && std::llabs(s.t_ns[j + 1] - t) <= std::llabs(s.t_ns[j] - t)) ++j;
       const std::int64_t skew = std::llabs(s.t_ns[j] - t);
       // skew ≤ period/2, written without 2·skew: the stamps may be near the end of int64 ns
       // (a SYNC stamped 9223372037 s or later saturates), where 2·skew overflowed.
-      const bool near = skew <= period_ns / 2;
+      const bool near = skew <= d.period_ns / 2;
       if (near && !hit[j]) {
         map[k] = static_cast<std::int64_t>(j);
         hit[j] = true;
@@ -385,14 +386,24 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
         // from every clock SYNC has no sample.
         if (near) map[k] = static_cast<std::int64_t>(j);
         ++r.buses[b].stray_syncs;
-        flag(j, kClockRow, kStraySync);
-        push_issue(j, kClockRow, kStraySync, syncs[b][k]);
+        d.flag(j, kClockRow, kStraySync);
+        d.push_issue(j, kClockRow, kStraySync, g.syncs[b][k]);
       }
     }
-    sync_hit[b] = std::move(hit);
+    g.hit[b] = std::move(hit);
   }
+  return g;
+}
 
-  // --- pass 2: place the PDOs -----------------------------------------------------------------
+//! Every PDO into its sample: feedback into the sample of the last SYNC of its bus before it,
+//! a command into the sample of the first SYNC after it; duplicates and malformed PDOs flagged.
+Placed place_frames(Decode& d, const drivers::FrameDirectory& dir, const SyncGrid& g) {
+  using drivers::FrameRole;
+  TraceSamples& s = d.s;
+  TraceReport& r = s.report;
+  const auto& cfg = d.cfg;
+  const std::size_t nb = d.nb;
+  const std::size_t m = s.samples();
   const auto mi = static_cast<Eigen::Index>(m);
   s.q_m.setConstant(kJ, mi, kNaN);
   s.qd_m.setConstant(kJ, mi, kNaN);
@@ -403,23 +414,23 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
   s.f_S.setConstant(3, mi, kNaN);
   s.w_S.setConstant(3, mi, kNaN);
   s.imu_counter.assign(m, 0);
-  std::vector<std::uint16_t> gyro_counter(m, 0);
-  Eigen::Matrix<std::int32_t, kJ, Eigen::Dynamic> pos(kJ, mi);
-  Eigen::Matrix<std::int32_t, kJ, Eigen::Dynamic> vel(kJ, mi);
-  Eigen::Matrix<std::uint8_t, kDevices, Eigen::Dynamic> have =
-      Eigen::Matrix<std::uint8_t, kDevices, Eigen::Dynamic>::Zero(kDevices, mi);
+  Placed p;
+  p.gyro_counter.assign(m, 0);
+  p.pos.resize(kJ, mi);
+  p.vel.resize(kJ, mi);
+  p.have = Eigen::Matrix<std::uint8_t, kDevices, Eigen::Dynamic>::Zero(kDevices, mi);
   std::array<double, kJ> torque_scale{};  // [Nm per 0.1 %]
-  for (int d = 0; d < kJ; ++d)
-    torque_scale[static_cast<std::size_t>(d)] =
-        1e-3 * cfg.joints[static_cast<std::size_t>(d)].rated_torque_Nm;
+  for (int k = 0; k < kJ; ++k)
+    torque_scale[static_cast<std::size_t>(k)] =
+        1e-3 * cfg.joints[static_cast<std::size_t>(k)].rated_torque_Nm;
   const double a_lsb = cfg.imu ? cfg.imu->accel_lsb_mps2 : 0.0;
   const double g_lsb = cfg.imu ? cfg.imu->gyro_lsb_rad_s : 0.0;
 
   std::vector<std::size_t> seen(nb, 0);  // SYNCs of each bus so far
-  for (std::size_t e = 0; e < entries.size(); ++e) {
-    const drivers::LogEntry& le = entries[e];
+  for (std::size_t e = 0; e < d.entries.size(); ++e) {
+    const drivers::LogEntry& le = d.entries[e];
     if (le.kind != drivers::LogEntry::Kind::kFrame) continue;
-    const std::size_t b = le.iface < bus_of_iface.size() ? bus_of_iface[le.iface] : nb;
+    const std::size_t b = le.iface < d.bus_of_iface.size() ? d.bus_of_iface[le.iface] : nb;
     if (b >= nb) {
       ++r.foreign_frames;
       continue;
@@ -435,29 +446,32 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
       ++r.other_frames;
       continue;
     }
-    const Slot sl = table[b][f.id];
-    switch (sl.role) {
-      case Role::kSync:
+    const drivers::FrameKey key = dir.lookup(b, f.id, false);
+    switch (key.role) {
+      case FrameRole::kSync:
         ++seen[b];
         continue;
-      case Role::kOther:
-        ++r.other_frames;
-        continue;
-      case Role::kUnknownNode:
-      case Role::kWrongBus:
-        if (!opts.allow_unknown_nodes) unknown_error(e, b, sl);
+      case FrameRole::kForeignNode:
+        if (!d.opts.allow_unknown_nodes) unknown_node_error(d, e, b, key);
         ++r.unknown_frames;
         continue;
-      default:
+      case FrameRole::kDriveRpdo1:
+      case FrameRole::kDriveTpdo1:
+      case FrameRole::kDriveTpdo2:
+      case FrameRole::kImuAccel:
+      case FrameRole::kImuGyro:
         break;
+      default:  // NMT, EMCY, heartbeats, SDO, other COB-IDs of a device: not sampled
+        ++r.other_frames;
+        continue;
     }
     // Feedback: the sample of the last SYNC before it; command: of the first SYNC after it.
-    const bool command = sl.role == Role::kRpdo1;
+    const bool command = key.role == FrameRole::kDriveRpdo1;
     std::int64_t js = -1;
     if (command) {
-      if (seen[b] < sample_of_sync[b].size()) js = sample_of_sync[b][seen[b]];
+      if (seen[b] < g.sample_of_sync[b].size()) js = g.sample_of_sync[b][seen[b]];
     } else if (seen[b] > 0) {
-      js = sample_of_sync[b][seen[b] - 1];
+      js = g.sample_of_sync[b][seen[b] - 1];
     }
     if (js < 0) {
       ++r.unplaced_frames;
@@ -465,264 +479,320 @@ TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::Candump
     }
     const auto j = static_cast<std::size_t>(js);
     const auto ji = static_cast<Eigen::Index>(j);
-    const int d = sl.dev;
-    DeviceCounts& dc = r.devices[static_cast<std::size_t>(d)];
-    std::uint8_t& h = have(d, ji);
-    const std::uint8_t bit = command                                               ? kHaveRpdo1
-                             : (sl.role == Role::kTpdo2 || sl.role == Role::kImu2) ? kHaveTpdo2
-                                                                                   : kHaveTpdo1;
+    const int dv = row_of(key.device);
+    DeviceCounts& dc = r.devices[static_cast<std::size_t>(dv)];
+    std::uint8_t& h = p.have(dv, ji);
+    const bool second = key.role == FrameRole::kDriveTpdo2 || key.role == FrameRole::kImuGyro;
+    const std::uint8_t bit = command ? kHaveRpdo1 : second ? kHaveTpdo2 : kHaveTpdo1;
     auto malformed = [&] {
       ++dc.malformed;
-      flag(j, d, kMalformed);
-      push_issue(j, d, kMalformed, e, f.len);
+      d.flag(j, dv, kMalformed);
+      d.push_issue(j, dv, kMalformed, e, f.len);
     };
     if ((h & bit) != 0) {
       ++dc.duplicated;
-      flag(j, d, kDuplicate);
-      push_issue(j, d, kDuplicate, e);
+      d.flag(j, dv, kDuplicate);
+      d.push_issue(j, dv, kDuplicate, e);
       if (!command) continue;  // feedback: the first is kept; command: the drive takes the last
     }
-    switch (sl.role) {
-      case Role::kRpdo1: {
-        co::DriveRpdo1 p;
-        if (co::decode_drive_rpdo1(f, p) != co::PdoStatus::kOk) {
+    switch (key.role) {
+      case FrameRole::kDriveRpdo1: {
+        co::DriveRpdo1 v;
+        if (co::decode_drive_rpdo1(f, v) != co::PdoStatus::kOk) {
           malformed();
           continue;
         }
-        s.controlword(d, ji) = p.controlword;
-        s.tau_cmd(d, ji) = p.target_torque * torque_scale[static_cast<std::size_t>(d)];
+        s.controlword(dv, ji) = v.controlword;
+        s.tau_cmd(dv, ji) = v.target_torque * torque_scale[static_cast<std::size_t>(dv)];
         if ((h & bit) == 0) ++dc.command_frames;
         break;
       }
-      case Role::kTpdo1: {
-        co::DriveTpdo1 p;
-        if (co::decode_drive_tpdo1(f, p) != co::PdoStatus::kOk) {
+      case FrameRole::kDriveTpdo1: {
+        co::DriveTpdo1 v;
+        if (co::decode_drive_tpdo1(f, v) != co::PdoStatus::kOk) {
           malformed();
           continue;
         }
-        s.statusword(d, ji) = p.statusword;
-        pos(d, ji) = p.position;
-        s.tau_act(d, ji) = p.torque * torque_scale[static_cast<std::size_t>(d)];
+        s.statusword(dv, ji) = v.statusword;
+        p.pos(dv, ji) = v.position;
+        s.tau_act(dv, ji) = v.torque * torque_scale[static_cast<std::size_t>(dv)];
         ++dc.feedback_frames;
         break;
       }
-      case Role::kTpdo2: {
-        co::DriveTpdo2 p;
-        if (co::decode_drive_tpdo2(f, p) != co::PdoStatus::kOk) {
+      case FrameRole::kDriveTpdo2: {
+        co::DriveTpdo2 v;
+        if (co::decode_drive_tpdo2(f, v) != co::PdoStatus::kOk) {
           malformed();
           continue;
         }
-        vel(d, ji) = p.velocity;
+        p.vel(dv, ji) = v.velocity;
         ++dc.velocity_frames;
         break;
       }
-      case Role::kImu1:
-      case Role::kImu2: {
-        co::ImuTpdo p;
-        if (co::decode_imu_tpdo(f, p) != co::PdoStatus::kOk) {
+      default: {  // the IMU's TPDO1 (accelerometer) or TPDO2 (gyroscope)
+        co::ImuTpdo v;
+        if (co::decode_imu_tpdo(f, v) != co::PdoStatus::kOk) {
           malformed();
           continue;
         }
-        const bool acc = sl.role == Role::kImu1;
+        const bool acc = key.role == FrameRole::kImuAccel;
         model::PointSeries& out = acc ? s.f_S : s.w_S;
         const double lsb = acc ? a_lsb : g_lsb;
-        for (Eigen::Index i = 0; i < 3; ++i) out(i, ji) = p.xyz[static_cast<std::size_t>(i)] * lsb;
-        (acc ? s.imu_counter : gyro_counter)[j] = p.counter;
+        for (Eigen::Index i = 0; i < 3; ++i) out(i, ji) = v.xyz[static_cast<std::size_t>(i)] * lsb;
+        (acc ? s.imu_counter : p.gyro_counter)[j] = v.counter;
         ++(acc ? dc.feedback_frames : dc.velocity_frames);
         break;
       }
-      default:
-        break;
     }
     h |= bit;
   }
+  return p;
+}
 
-  // --- structure: every configured device spoke -------------------------------------------
-  {
-    std::vector<std::string> silent;
-    for (int d = 0; d < kDevices; ++d) {
-      if (d == kImuRow && !cfg.imu) continue;
-      const DeviceCounts& dc = r.devices[static_cast<std::size_t>(d)];
-      if (dc.feedback_frames == 0)
-        silent.push_back(device_text(r, d) + ": no TPDO1 (" + hex_id(co::tpdo_id(1, dc.node)) +
-                         ")");
-    }
-    if (!silent.empty())
-      throw TraceError("trace: configured device(s) never sent their feedback in " +
-                       std::to_string(m) + " SYNC cycle(s) of the trace: " + join(silent) +
-                       " — wrong node id, missing IMU frames, or a trace of another robot "
-                       "configuration than " +
-                       cfg.source);
+// --- defects --------------------------------------------------------------------------------
+
+//! Every configured device sent its feedback at least once (else: not this robot's trace).
+void require_feedback(Decode& d) {
+  TraceReport& r = d.s.report;
+  std::vector<std::string> silent;
+  for (int k = 0; k < kDevices; ++k) {
+    if (!d.configured(k)) continue;
+    const DeviceCounts& dc = r.devices[static_cast<std::size_t>(k)];
+    if (dc.feedback_frames == 0)
+      silent.push_back(device_text(r, k) + ": no TPDO1 (" + hex_id(co::tpdo_id(1, dc.node)) + ")");
   }
-  for (int d = 0; d < kDevices; ++d)
-    r.devices[static_cast<std::size_t>(d)].has_velocity_tpdo =
-        r.devices[static_cast<std::size_t>(d)].velocity_frames > 0;
+  if (!silent.empty())
+    throw TraceError("trace: configured device(s) never sent their feedback in " +
+                     std::to_string(d.s.samples()) + " SYNC cycle(s) of the trace: " +
+                     join(silent) +
+                     " — wrong node id, missing IMU frames, or a trace of another robot "
+                     "configuration than " +
+                     d.cfg.source);
+  for (auto& dc : r.devices) dc.has_velocity_tpdo = dc.velocity_frames > 0;
+}
 
-  // --- a trace that ends mid-cycle ------------------------------------------------------------
-  if (m >= 1) {
-    const auto last = static_cast<Eigen::Index>(m - 1);
-    constexpr std::uint8_t kFeedback = kHaveTpdo1 | kHaveTpdo2;
-    bool partial = false;
-    std::string lacking;
-    for (int d = 0; d < kDevices; ++d) {
-      if (d == kImuRow && !cfg.imu) continue;
-      // Expected: what the cycle before had (a device silent then is not expected now).
-      const std::uint8_t expect =
-          m >= 2
-              ? static_cast<std::uint8_t>(have(d, last - 1) & kFeedback)
-              : static_cast<std::uint8_t>(
-                    kHaveTpdo1 |
-                    (r.devices[static_cast<std::size_t>(d)].velocity_frames > 0 ? kHaveTpdo2 : 0));
-      if ((have(d, last) & expect) != expect) {
-        partial = true;
-        lacking += (lacking.empty() ? "" : ", ") + device_text(r, d);
-      }
-    }
-    if (partial) {
-      if (!opts.drop_partial_last_cycle)
-        throw TraceError("trace ends mid-cycle: sample " + std::to_string(m - 1) +
-                         " (t = " + time_text(s.t_ns[m - 1]) + " s, " +
-                         where_text(s.sync_line[m - 1], syncs[clock][m - 1]) +
-                         ", the last SYNC) has no feedback from " + lacking +
-                         " before the trace ends at " + at(entries.size() - 1) +
-                         " — a truncated capture");
-      r.dropped_partial_last_cycle = true;
-      --m;
-      s.t_ns.resize(m);
-      s.sync_line.resize(m);
-      s.imu_counter.resize(m);
-      const auto nm = static_cast<Eigen::Index>(m);
-      s.q_m.conservativeResize(Eigen::NoChange, nm);
-      s.qd_m.conservativeResize(Eigen::NoChange, nm);
-      s.tau_cmd.conservativeResize(Eigen::NoChange, nm);
-      s.tau_act.conservativeResize(Eigen::NoChange, nm);
-      s.statusword.conservativeResize(Eigen::NoChange, nm);
-      s.controlword.conservativeResize(Eigen::NoChange, nm);
-      s.f_S.conservativeResize(Eigen::NoChange, nm);
-      s.w_S.conservativeResize(Eigen::NoChange, nm);
-      s.defects.conservativeResize(Eigen::NoChange, nm);
-      // Issues already raised for that cycle (stray / missing SYNCs) go with it.
-      std::erase_if(r.issues, [&](const TraceIssue& i) { return i.sample >= m; });
-      if (m == 0) throw TraceError("trace: no complete SYNC cycle (the only one ends mid-cycle)");
+//! A trace that ends mid-cycle: its last cycle lacks feedback the cycle before had; dropped
+//! (or refused, TraceOptions::drop_partial_last_cycle).
+void drop_partial_last_cycle(Decode& d, const Placed& p, const SyncGrid& g) {
+  TraceSamples& s = d.s;
+  TraceReport& r = s.report;
+  std::size_t m = s.samples();
+  const auto last = static_cast<Eigen::Index>(m - 1);
+  constexpr std::uint8_t kFeedback = kHaveTpdo1 | kHaveTpdo2;
+  bool partial = false;
+  std::string lacking;
+  for (int k = 0; k < kDevices; ++k) {
+    if (!d.configured(k)) continue;
+    // Expected: what the cycle before had (a device silent then is not expected now).
+    const std::uint8_t expect =
+        m >= 2 ? static_cast<std::uint8_t>(p.have(k, last - 1) & kFeedback)
+               : static_cast<std::uint8_t>(
+                     kHaveTpdo1 |
+                     (r.devices[static_cast<std::size_t>(k)].velocity_frames > 0 ? kHaveTpdo2 : 0));
+    if ((p.have(k, last) & expect) != expect) {
+      partial = true;
+      lacking += (lacking.empty() ? "" : ", ") + device_text(r, k);
     }
   }
-  r.samples = m;
+  if (!partial) return;
+  if (!d.opts.drop_partial_last_cycle)
+    throw TraceError("trace ends mid-cycle: sample " + std::to_string(m - 1) +
+                     " (t = " + time_text(s.t_ns[m - 1]) + " s, " +
+                     where_text(s.sync_line[m - 1], g.syncs[d.clock][m - 1]) +
+                     ", the last SYNC) has no feedback from " + lacking +
+                     " before the trace ends at " + d.at(d.entries.size() - 1) +
+                     " — a truncated capture");
+  r.dropped_partial_last_cycle = true;
+  --m;
+  s.t_ns.resize(m);
+  s.sync_line.resize(m);
+  s.imu_counter.resize(m);
   const auto nm = static_cast<Eigen::Index>(m);
-  for (std::size_t b = 0; b < nb; ++b) {
-    if (b == clock) continue;
+  s.q_m.conservativeResize(Eigen::NoChange, nm);
+  s.qd_m.conservativeResize(Eigen::NoChange, nm);
+  s.tau_cmd.conservativeResize(Eigen::NoChange, nm);
+  s.tau_act.conservativeResize(Eigen::NoChange, nm);
+  s.statusword.conservativeResize(Eigen::NoChange, nm);
+  s.controlword.conservativeResize(Eigen::NoChange, nm);
+  s.f_S.conservativeResize(Eigen::NoChange, nm);
+  s.w_S.conservativeResize(Eigen::NoChange, nm);
+  s.defects.conservativeResize(Eigen::NoChange, nm);
+  // Issues already raised for that cycle (stray / missing SYNCs) go with it.
+  std::erase_if(r.issues, [&](const TraceIssue& i) { return i.sample >= m; });
+  if (m == 0) throw TraceError("trace: no complete SYNC cycle (the only one ends mid-cycle)");
+}
+
+//! Samples without a SYNC on a bus other than the clock.
+void flag_missing_syncs(Decode& d, const SyncGrid& g) {
+  const std::size_t m = d.s.samples();
+  for (std::size_t b = 0; b < d.nb; ++b) {
+    if (b == d.clock) continue;
     for (std::size_t j = 0; j < m; ++j)
-      if (!sync_hit[b][j]) {
-        ++r.buses[b].missing_syncs;
-        flag(j, kClockRow, kMissingSync);
-        push_issue(j, kClockRow, kMissingSync, syncs[clock][j]);
+      if (!g.hit[b][j]) {
+        ++d.s.report.buses[b].missing_syncs;
+        d.flag(j, kClockRow, kMissingSync);
+        d.push_issue(j, kClockRow, kMissingSync, g.syncs[d.clock][j]);
       }
   }
+}
 
-  // --- missing frames, values, counters -------------------------------------------------------
-  for (int d = 0; d < kDevices; ++d) {
-    if (d == kImuRow && !cfg.imu) continue;
-    DeviceCounts& dc = r.devices[static_cast<std::size_t>(d)];
+//! Samples without a device's TPDO1, TPDO2 (when it sends one) or RPDO1 (drives).
+void flag_missing_frames(Decode& d, const Placed& p, const SyncGrid& g) {
+  const auto nm = static_cast<Eigen::Index>(d.s.samples());
+  for (int k = 0; k < kDevices; ++k) {
+    if (!d.configured(k)) continue;
+    DeviceCounts& dc = d.s.report.devices[static_cast<std::size_t>(k)];
     for (Eigen::Index j = 0; j < nm; ++j) {
-      const std::uint8_t h = have(d, j);
+      const std::uint8_t h = p.have(k, j);
       const auto ju = static_cast<std::size_t>(j);
-      const bool bad = (s.defects(d, j) & kMalformed) != 0;
-      const std::size_t sync_e = syncs[clock][ju];
+      const bool bad = (d.s.defects(k, j) & kMalformed) != 0;
+      const std::size_t sync_e = g.syncs[d.clock][ju];
       if (!(h & kHaveTpdo1) && !bad) {
         ++dc.missing_feedback;
-        flag(ju, d, kMissingFeedback);
-        push_issue(ju, d, kMissingFeedback, sync_e);
+        d.flag(ju, k, kMissingFeedback);
+        d.push_issue(ju, k, kMissingFeedback, sync_e);
       }
       if (dc.has_velocity_tpdo && !(h & kHaveTpdo2) && !bad) {
         ++dc.missing_velocity;
-        flag(ju, d, kMissingVelocity);
-        push_issue(ju, d, kMissingVelocity, sync_e);
+        d.flag(ju, k, kMissingVelocity);
+        d.push_issue(ju, k, kMissingVelocity, sync_e);
       }
-      if (d < kJ && !(h & kHaveRpdo1) && !bad) {
+      if (k < kJ && !(h & kHaveRpdo1) && !bad) {
         ++dc.missing_command;
-        flag(ju, d, kMissingCommand);
-        push_issue(ju, d, kMissingCommand, sync_e);
+        d.flag(ju, k, kMissingCommand);
+        d.push_issue(ju, k, kMissingCommand, sync_e);
       }
     }
   }
-  // Positions: unwrap the I32 counter (modular differences), counts → rad.
-  for (int d = 0; d < kJ; ++d) {
-    const auto& jc = cfg.joints[static_cast<std::size_t>(d)];
+}
+
+//! IMU sample counter: +1 per sample present (a gap of k samples must advance it by k), and
+//! TPDO1 and TPDO2 of one sample with the same counter.
+void check_imu_counter(Decode& d, const Placed& p, const SyncGrid& g) {
+  if (!d.cfg.imu) return;
+  TraceSamples& s = d.s;
+  DeviceCounts& dc = s.report.devices[kImuRow];
+  const auto nm = static_cast<Eigen::Index>(s.samples());
+  std::int64_t prev = -1;
+  for (Eigen::Index j = 0; j < nm; ++j) {
+    const auto ju = static_cast<std::size_t>(j);
+    const std::uint8_t h = p.have(kImuRow, j);
+    if ((h & kHaveTpdo1) && (h & kHaveTpdo2) && s.imu_counter[ju] != p.gyro_counter[ju]) {
+      ++dc.counter_jumps;
+      d.flag(ju, kImuRow, kCounterJump);
+      d.push_issue(ju, kImuRow, kCounterJump, g.syncs[d.clock][ju], 0);
+    }
+    if (!(h & kHaveTpdo1)) continue;
+    if (prev >= 0) {
+      const auto dist = static_cast<std::uint16_t>(j - prev);
+      const auto step = static_cast<std::uint16_t>(s.imu_counter[ju] -
+                                                   s.imu_counter[static_cast<std::size_t>(prev)]);
+      if (step != dist) {
+        ++dc.counter_jumps;
+        const auto skipped = static_cast<std::uint16_t>(step - dist);
+        dc.counter_skipped += skipped;
+        d.flag(ju, kImuRow, kCounterJump);
+        d.push_issue(ju, kImuRow, kCounterJump, g.syncs[d.clock][ju], skipped);
+      }
+    }
+    prev = j;
+  }
+}
+
+//! SYNC period of the clock bus: min/max, and periods off by more than the tolerance.
+void check_period(Decode& d, const SyncGrid& g) {
+  TraceSamples& s = d.s;
+  TraceReport& r = s.report;
+  const auto tol_ns =
+      static_cast<std::int64_t>(d.opts.period_tolerance * static_cast<double>(d.period_ns));
+  for (std::size_t j = 1; j < s.samples(); ++j) {
+    const std::int64_t dt = s.t_ns[j] - s.t_ns[j - 1];
+    if (j == 1 || dt < r.period_min_ns) r.period_min_ns = dt;
+    if (j == 1 || dt > r.period_max_ns) r.period_max_ns = dt;
+    // Slow motion: the wall period is not judged (TraceOptions::time_scale).
+    if (d.opts.time_scale == 1 && std::llabs(dt - d.period_ns) > tol_ns) {
+      ++r.period_off;
+      d.flag(j, kClockRow, kPeriodOff);
+      d.push_issue(j, kClockRow, kPeriodOff, g.syncs[d.clock][j], dt);
+    }
+  }
+}
+
+// --- velocities -----------------------------------------------------------------------------
+
+//! Positions: the I32 counter unwrapped (modular differences), counts → rad; velocities from
+//! the drive's TPDO2 when it sends one, else the difference of positions.
+void positions_and_velocities(Decode& d, const Placed& p) {
+  TraceSamples& s = d.s;
+  const auto nm = static_cast<Eigen::Index>(s.samples());
+  s.qd_from_tpdo.resize(kJ);
+  for (int k = 0; k < kJ; ++k) {
+    const auto& jc = d.cfg.joints[static_cast<std::size_t>(k)];
     const double rad_per_count = 2.0 * std::numbers::pi / static_cast<double>(jc.encoder_counts);
     bool started = false;
     std::int64_t unwrapped = 0;
     std::int32_t last = 0;
     for (Eigen::Index j = 0; j < nm; ++j) {
-      if (!(have(d, j) & kHaveTpdo1)) continue;
-      const std::int32_t p = pos(d, j);
+      if (!(p.have(k, j) & kHaveTpdo1)) continue;
+      const std::int32_t q = p.pos(k, j);
       if (!started) {
-        unwrapped = p;
+        unwrapped = q;
         started = true;
       } else {
-        unwrapped += static_cast<std::int32_t>(static_cast<std::uint32_t>(p) -
+        unwrapped += static_cast<std::int32_t>(static_cast<std::uint32_t>(q) -
                                                static_cast<std::uint32_t>(last));
       }
-      last = p;
-      s.q_m(d, j) = static_cast<double>(unwrapped) * rad_per_count;
+      last = q;
+      s.q_m(k, j) = static_cast<double>(unwrapped) * rad_per_count;
     }
-    if (r.devices[static_cast<std::size_t>(d)].has_velocity_tpdo) {
+    const bool tpdo2 = s.report.devices[static_cast<std::size_t>(k)].has_velocity_tpdo;
+    if (tpdo2) {
       for (Eigen::Index j = 0; j < nm; ++j)
-        if (have(d, j) & kHaveTpdo2) s.qd_m(d, j) = vel(d, j) * rad_per_count;
+        if (p.have(k, j) & kHaveTpdo2) s.qd_m(k, j) = p.vel(k, j) * rad_per_count;
     } else {
-      difference_velocity(s.q_m, d, T, s.qd_m);
+      difference_velocity(s.q_m, k, s.period_s, s.qd_m);
     }
+    s.qd_from_tpdo[static_cast<std::size_t>(k)] = tpdo2;
   }
-  s.qd_from_tpdo.resize(kJ);
-  for (int d = 0; d < kJ; ++d)
-    s.qd_from_tpdo[static_cast<std::size_t>(d)] =
-        r.devices[static_cast<std::size_t>(d)].has_velocity_tpdo;
-  // IMU sample counter: +1 per sample present (a gap of k samples must advance it by k).
-  if (cfg.imu) {
-    DeviceCounts& dc = r.devices[kImuRow];
-    std::int64_t prev = -1;
-    for (Eigen::Index j = 0; j < nm; ++j) {
-      const auto ju = static_cast<std::size_t>(j);
-      const std::uint8_t h = have(kImuRow, j);
-      if ((h & kHaveTpdo1) && (h & kHaveTpdo2) && s.imu_counter[ju] != gyro_counter[ju]) {
-        ++dc.counter_jumps;
-        flag(ju, kImuRow, kCounterJump);
-        push_issue(ju, kImuRow, kCounterJump, syncs[clock][ju], 0);
-      }
-      if (!(h & kHaveTpdo1)) continue;
-      if (prev >= 0) {
-        const auto dist = static_cast<std::uint16_t>(j - prev);
-        const auto step = static_cast<std::uint16_t>(s.imu_counter[ju] -
-                                                     s.imu_counter[static_cast<std::size_t>(prev)]);
-        if (step != dist) {
-          ++dc.counter_jumps;
-          const auto skipped = static_cast<std::uint16_t>(step - dist);
-          dc.counter_skipped += skipped;
-          flag(ju, kImuRow, kCounterJump);
-          push_issue(ju, kImuRow, kCounterJump, syncs[clock][ju], skipped);
-        }
-      }
-      prev = j;
-    }
-  }
-  // SYNC period of the clock bus.
-  const auto tol_ns =
-      static_cast<std::int64_t>(opts.period_tolerance * static_cast<double>(period_ns));
-  for (std::size_t j = 1; j < m; ++j) {
-    const std::int64_t dt = s.t_ns[j] - s.t_ns[j - 1];
-    if (j == 1 || dt < r.period_min_ns) r.period_min_ns = dt;
-    if (j == 1 || dt > r.period_max_ns) r.period_max_ns = dt;
-    // Slow motion: the wall period is not judged (TraceOptions::time_scale).
-    if (opts.time_scale == 1 && std::llabs(dt - period_ns) > tol_ns) {
-      ++r.period_off;
-      flag(j, kClockRow, kPeriodOff);
-      push_issue(j, kClockRow, kPeriodOff, syncs[clock][j], dt);
-    }
-  }
-  for (Eigen::Index j = 0; j < nm; ++j)
-    if (defective_col(s.defects, j)) ++r.defective_samples;
+}
+
+}  // namespace
+
+TraceSamples decode_trace(const config::RobotConfig& cfg, const drivers::CandumpLog& log,
+                          const TraceOptions& opts, std::span<const std::size_t> lines) {
+  check_arguments(cfg, log, opts, lines);
+  Decode d{.cfg = cfg, .opts = opts, .entries = log.entries, .lines = lines};
+  d.nb = cfg.buses.size();
+  // The wall-clock SYNC period (slow motion: time_scale control periods); the samples are
+  // still one control period T apart.
+  d.period_ns = static_cast<std::int64_t>(opts.time_scale) * cfg.control_period_us * 1000;
+  d.s.period_s = static_cast<double>(cfg.control_period_us) * 1e-6;
+  TraceReport& r = d.s.report;
+  r.entries = log.entries.size();
+  r.has_imu = cfg.imu.has_value();
+
+  // classify
+  map_interfaces(d, log);
+  const drivers::FrameDirectory dir = classify_devices(d);
+  // place on the SYNC grid
+  const SyncGrid grid = sync_grid(d);
+  const Placed placed = place_frames(d, dir, grid);
+  // defects
+  require_feedback(d);
+  drop_partial_last_cycle(d, placed, grid);
+  r.samples = d.s.samples();
+  flag_missing_syncs(d, grid);
+  flag_missing_frames(d, placed, grid);
+  check_imu_counter(d, placed, grid);
+  check_period(d, grid);
+  for (Eigen::Index j = 0; j < static_cast<Eigen::Index>(r.samples); ++j)
+    if (defective_col(d.s.defects, j)) ++r.defective_samples;
   // Issues were raised in several passes: order them by sample.
   std::stable_sort(r.issues.begin(), r.issues.end(),
                    [](const TraceIssue& a, const TraceIssue& b) { return a.sample < b.sample; });
-  return s;
+  // velocities
+  positions_and_velocities(d, placed);
+  return std::move(d.s);
 }
 
 TraceSamples read_trace(const config::RobotConfig& cfg, const std::string& path,

@@ -15,7 +15,7 @@ namespace co = drivers::canopen;
 
 BusExchange::BusExchange(const config::RobotConfig& cfg, drivers::CanBus& bus,
                          std::vector<std::size_t> bus_iface, std::uint32_t heartbeat_timeout_ms)
-    : bus_(bus), directory_(cfg), heartbeats_(cfg.joints.size() + 1) {
+    : bus_(bus), directory_(make_frame_directory(cfg)), heartbeats_(cfg.joints.size() + 1) {
   if (cfg.joints.size() > kMaxJoints)
     throw std::invalid_argument("bus exchange: at most " + std::to_string(kMaxJoints) +
                                 " joints on the real-time path, " + cfg.source + " has " +
@@ -159,6 +159,9 @@ void BusExchange::on_frame(const drivers::RxFrame& rx, std::size_t b) noexcept {
     case FrameRole::kSdoResponse:
       return;  // configure-time traffic: nothing to do here
     case FrameRole::kUnknown:
+    case FrameRole::kMasterHeartbeat:
+    case FrameRole::kDeviceOther:
+    case FrameRole::kForeignNode:
       if (master_node_ != 0 && f.id == co::heartbeat_id(master_node_) && !f.extended()) {
         if (!rx.tx_echo)  // someone else sends with our node id
           push({BusEventKind::kForeignFrame, kNoDevice, bus8, f.id,
