@@ -1,7 +1,12 @@
 // ilcan trace decode --config C FILE — every frame of a trace as named signals in physical
 // units (the same names as config/ilcan.dbc), one CSV row per signal.
+#include <array>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "commands.hpp"
@@ -18,6 +23,9 @@ namespace {
 
 namespace co = drivers::canopen;
 
+constexpr std::array<std::uint32_t, 9> kPow10 = {1, 10, 100, 1000, 10000, 100000, 1000000,
+                                                  10000000, 100000000};
+
 struct DecodeOptions {
   std::string config;
   std::string file;
@@ -25,120 +33,213 @@ struct DecodeOptions {
   std::string out;
 };
 
+//! The CSV through one large buffer: rows are formatted by hand (std::to_chars, which is
+//! printf's %.10g for doubles), not by fprintf, which cost 9 in 10 of the time.
+class CsvOut {
+ public:
+  CsvOut(std::FILE* f, std::string name) : f_(f), name_(std::move(name)), buf_(kSize) {}
+  //! Room for n more bytes.
+  char* room(std::size_t n) {
+    if (used_ + n > buf_.size()) flush();
+    return buf_.data() + used_;
+  }
+  void done(const char* end) { used_ = static_cast<std::size_t>(end - buf_.data()); }
+  void flush() {
+    if (used_ > 0 && std::fwrite(buf_.data(), 1, used_, f_) != used_)
+      throw UserError(name_ + ": write failed");
+    used_ = 0;
+  }
+
+ private:
+  static constexpr std::size_t kSize = std::size_t{1} << 20U;
+  std::FILE* f_;
+  std::string name_;
+  std::vector<char> buf_;
+  std::size_t used_ = 0;
+};
+
+char* put(char* o, std::string_view s) {
+  std::memcpy(o, s.data(), s.size());
+  return o + s.size();
+}
+
+//! printf's %03X.
+char* put_hex_id(char* o, std::uint32_t id) {
+  constexpr std::string_view kDigits = "0123456789ABCDEF";
+  int n = 3;
+  while (n < 8 && (id >> (4 * n)) != 0) ++n;
+  for (int i = n - 1; i >= 0; --i) *o++ = kDigits[(id >> (4 * i)) & 0xFU];
+  return o;
+}
+
+//! %.10g of v: integers (every signal but torques and the IMU's) exactly, others to_chars.
+char* put_value(char* o, double v) {
+  if (v == std::trunc(v) && std::fabs(v) < 1e10 && !(v == 0 && std::signbit(v)))
+    return std::to_chars(o, o + 32, static_cast<long long>(v)).ptr;
+  return std::to_chars(o, o + 32, v, std::chars_format::general, 10).ptr;
+}
+
+//! One frame's rows: "time,iface,id,message," once, then "signal,value" per signal.
+class Rows {
+ public:
+  Rows(CsvOut& out, std::string_view head, std::string_view msg)
+      : out_(out), head_(head), msg_(msg) {}
+  void row(std::string_view signal, double v) {
+    char* o = out_.room(head_.size() + msg_.size() + signal.size() + 40);
+    o = put(o, head_);
+    o = put(o, msg_);
+    *o++ = ',';
+    o = put(o, signal);
+    *o++ = ',';
+    o = put_value(o, v);
+    *o++ = '\n';
+    out_.done(o);
+  }
+
+ private:
+  CsvOut& out_;
+  std::string_view head_;
+  std::string_view msg_;
+};
+
+//! Message names with the device suffix ("TPDO1_J1", "Heartbeat_IMU"), per device.
+struct MessageNames {
+  explicit MessageNames(const config::RobotConfig& cfg) {
+    for (const auto& j : cfg.joints) {
+      std::string n = j.name;
+      for (char& c : n) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      suffix.push_back("_" + n);
+    }
+    suffix.emplace_back("_IMU");
+    suffix.emplace_back();  // kNoDevice
+    for (const char* m : {"TPDO1", "RPDO1", "TPDO2", "Heartbeat", "EMCY"}) {
+      auto& v = names.emplace_back();
+      for (const auto& s : suffix) v.push_back(m + s);
+    }
+  }
+  //! kind: 0 TPDO1, 1 RPDO1, 2 TPDO2, 3 Heartbeat, 4 EMCY.
+  [[nodiscard]] std::string_view get(int kind, std::uint8_t device, std::size_t joints) const {
+    const std::size_t i = device == rt::kImuDevice ? joints : device < joints ? device : joints + 1;
+    return names[static_cast<std::size_t>(kind)][i];
+  }
+  std::vector<std::string> suffix;
+  std::vector<std::vector<std::string>> names;
+};
+
 void run_decode(const DecodeOptions& o) {
   const config::RobotConfig cfg = config::load_robot_config(o.config);
   const rt::FrameDirectory dir = rt::make_frame_directory(cfg);
-  const drivers::CandumpLog log = drivers::read_trace_file(o.file);
   // Trace interface → configured bus: --bus names them in configuration order, else by name.
   const std::vector<std::string> names = trace_bus_names(cfg, o.bus_map, o.config);
-  const std::vector<std::size_t> bus_of = drivers::buses_of_interfaces(log.interfaces, names);
+  const MessageNames messages(cfg);
+  const std::size_t nj = cfg.joints.size();
 
-  std::FILE* out = o.out.empty() ? stdout : std::fopen(o.out.c_str(), "w");
-  if (out == nullptr) throw UserError(o.out + ": cannot open for writing");
-  std::fprintf(out, "time_s,iface,id,message,signal,value\n");
-  std::size_t undecoded = 0;
-  std::size_t line = 0;
-  for (const auto& e : log.entries) {
-    ++line;
-    if (e.kind != drivers::LogEntry::Kind::kFrame || e.frame.error()) continue;
-    const std::size_t b = bus_of[e.iface];
-    const rt::FrameKey k = dir.lookup(b, e.frame.id, e.frame.extended());
-    const std::string dev = k.device == rt::kImuDevice ? "IMU"
-                            : k.device < cfg.joints.size()
-                                ? [&] {
-                                    std::string n = cfg.joints[k.device].name;
-                                    for (char& c : n) c = static_cast<char>(std::toupper(c));
-                                    return n;
-                                  }()
-                                : "";
-    char t[32];  // exact: seconds and nanoseconds as logged
-    std::snprintf(t, sizeof t, "%llu.%09u", static_cast<unsigned long long>(e.sec), e.nsec);
-    auto row = [&](const char* msg, const char* sig, double v) {
-      std::fprintf(out, "%s,%s,0x%03X,%s%s%s,%s,%.10g\n", t, log.interfaces[e.iface].c_str(),
-                   e.frame.id, msg, dev.empty() ? "" : "_", dev.c_str(), sig, v);
-    };
-    const drivers::CanFrame& f = e.frame;  // FD buses carry the same layouts
-    bool ok = true;
-    switch (k.role) {
-      case rt::FrameRole::kDriveTpdo1: {
-        co::DriveTpdo1 p;
-        ok = co::decode_drive_tpdo1(f, p) == co::PdoStatus::kOk;
-        if (ok) {
-          row("TPDO1", "Statusword", p.statusword);
-          row("TPDO1", "PositionActual", p.position);
-          row("TPDO1", "TorqueActual", p.torque * 0.1);
-        }
-        break;
-      }
-      case rt::FrameRole::kDriveRpdo1: {
-        co::DriveRpdo1 p;
-        ok = co::decode_drive_rpdo1(f, p) == co::PdoStatus::kOk;
-        if (ok) {
-          row("RPDO1", "Controlword", p.controlword);
-          row("RPDO1", "TargetTorque", p.target_torque * 0.1);
-        }
-        break;
-      }
-      case rt::FrameRole::kDriveTpdo2: {
-        co::DriveTpdo2 p;
-        ok = co::decode_drive_tpdo2(f, p) == co::PdoStatus::kOk;
-        if (ok) row("TPDO2", "VelocityActual", p.velocity);
-        break;
-      }
-      case rt::FrameRole::kImuAccel:
-      case rt::FrameRole::kImuGyro: {
-        const bool acc = k.role == rt::FrameRole::kImuAccel;
-        co::ImuTpdo p;
-        ok = co::decode_imu_tpdo(f, p) == co::PdoStatus::kOk;
-        if (ok) {
-          const double lsb = acc ? cfg.imu->accel_lsb_mps2 : cfg.imu->gyro_lsb_rad_s;
-          const char* names3[2][3] = {{"GyrX", "GyrY", "GyrZ"}, {"AccX", "AccY", "AccZ"}};
-          const char* msg = acc ? "IMU_Accel" : "IMU_Gyro";
-          std::fprintf(out, "%s,%s,0x%03X,%s,%s,%.10g\n", t, log.interfaces[e.iface].c_str(),
-                       e.frame.id, msg, names3[acc][0], p.xyz[0] * lsb);
-          std::fprintf(out, "%s,%s,0x%03X,%s,%s,%.10g\n", t, log.interfaces[e.iface].c_str(),
-                       e.frame.id, msg, names3[acc][1], p.xyz[1] * lsb);
-          std::fprintf(out, "%s,%s,0x%03X,%s,%s,%.10g\n", t, log.interfaces[e.iface].c_str(),
-                       e.frame.id, msg, names3[acc][2], p.xyz[2] * lsb);
-          std::fprintf(out, "%s,%s,0x%03X,%s,%s,%u\n", t, log.interfaces[e.iface].c_str(),
-                       e.frame.id, msg, "Counter", p.counter);
-        }
-        break;
-      }
-      case rt::FrameRole::kHeartbeat:
-        ok = f.len == 1;
-        if (ok) row("Heartbeat", "NmtState", f.data[0] & 0x7F);
-        break;
-      case rt::FrameRole::kEmcy:
-        ok = f.len == 8;
-        if (ok) {
-          row("EMCY", "ErrorCode", f.data[0] | (f.data[1] << 8));
-          row("EMCY", "ErrorRegister", f.data[2]);
-        }
-        break;
-      case rt::FrameRole::kNmt:
-        ok = f.len == 2;
-        if (ok) {
-          std::fprintf(out, "%s,%s,0x000,NMT,Command,%u\n", t, log.interfaces[e.iface].c_str(),
-                       f.data[0]);
-          std::fprintf(out, "%s,%s,0x000,NMT,Node,%u\n", t, log.interfaces[e.iface].c_str(),
-                       f.data[1]);
-        }
-        break;
-      case rt::FrameRole::kSync:
-      case rt::FrameRole::kSdoRequest:
-      case rt::FrameRole::kSdoResponse:
-        break;  // no signals worth a row (SDO is a protocol, not a signal)
-      case rt::FrameRole::kUnknown:
-      case rt::FrameRole::kMasterHeartbeat:
-      case rt::FrameRole::kDeviceOther:
-      case rt::FrameRole::kForeignNode:
-        ok = false;
-        break;
-    }
-    if (!ok) ++undecoded;
+  std::FILE* file = o.out.empty() ? stdout : std::fopen(o.out.c_str(), "w");
+  if (file == nullptr) throw UserError(o.out + ": cannot open for writing");
+  CsvOut out(file, o.out.empty() ? "standard output" : o.out);
+  {
+    char* p = out.room(64);
+    out.done(put(p, "time_s,iface,id,message,signal,value\n"));
   }
-  if (out != stdout && std::fclose(out) != 0) throw UserError(o.out + ": write failed");
+  std::size_t undecoded = 0;
+  std::vector<std::size_t> bus_of;
+  const auto batch = [&](const drivers::CandumpLog& log) {
+    if (bus_of.size() != log.interfaces.size())
+      bus_of = drivers::buses_of_interfaces(log.interfaces, names);
+    std::array<char, 256> head{};  // "time,iface,0xIII,"
+    for (const auto& e : log.entries) {
+      if (e.kind != drivers::LogEntry::Kind::kFrame || e.frame.error()) continue;
+      const drivers::CanFrame& f = e.frame;  // FD buses carry the same layouts
+      const rt::FrameKey k = dir.lookup(bus_of[e.iface], f.id, f.extended());
+      if (k.role == rt::FrameRole::kSync || k.role == rt::FrameRole::kSdoRequest ||
+          k.role == rt::FrameRole::kSdoResponse)
+        continue;  // no signals worth a row (SDO is a protocol, not a signal)
+      // exact: seconds and nanoseconds as logged
+      char* h = std::to_chars(head.data(), head.data() + 24, e.sec).ptr;
+      *h++ = '.';
+      for (std::size_t i = 0; i < 9; ++i) h[8 - i] = static_cast<char>('0' + (e.nsec / kPow10[i]) % 10);
+      h += 9;
+      *h++ = ',';
+      h = put(h, log.interfaces[e.iface].substr(0, 160));
+      h = put(h, ",0x");
+      h = put_hex_id(h, f.id & 0x1FFFFFFFU);
+      *h++ = ',';
+      const std::string_view hd(head.data(), static_cast<std::size_t>(h - head.data()));
+      bool ok = true;
+      switch (k.role) {
+        case rt::FrameRole::kDriveTpdo1: {
+          co::DriveTpdo1 p;
+          ok = co::decode_drive_tpdo1(f, p) == co::PdoStatus::kOk;
+          if (ok) {
+            Rows r(out, hd, messages.get(0, k.device, nj));
+            r.row("Statusword", p.statusword);
+            r.row("PositionActual", p.position);
+            r.row("TorqueActual", p.torque * 0.1);
+          }
+          break;
+        }
+        case rt::FrameRole::kDriveRpdo1: {
+          co::DriveRpdo1 p;
+          ok = co::decode_drive_rpdo1(f, p) == co::PdoStatus::kOk;
+          if (ok) {
+            Rows r(out, hd, messages.get(1, k.device, nj));
+            r.row("Controlword", p.controlword);
+            r.row("TargetTorque", p.target_torque * 0.1);
+          }
+          break;
+        }
+        case rt::FrameRole::kDriveTpdo2: {
+          co::DriveTpdo2 p;
+          ok = co::decode_drive_tpdo2(f, p) == co::PdoStatus::kOk;
+          if (ok) Rows(out, hd, messages.get(2, k.device, nj)).row("VelocityActual", p.velocity);
+          break;
+        }
+        case rt::FrameRole::kImuAccel:
+        case rt::FrameRole::kImuGyro: {
+          const bool acc = k.role == rt::FrameRole::kImuAccel;
+          co::ImuTpdo p;
+          ok = co::decode_imu_tpdo(f, p) == co::PdoStatus::kOk;
+          if (ok) {
+            const double lsb = acc ? cfg.imu->accel_lsb_mps2 : cfg.imu->gyro_lsb_rad_s;
+            static constexpr std::string_view kAxes[2][3] = {{"GyrX", "GyrY", "GyrZ"},
+                                                             {"AccX", "AccY", "AccZ"}};
+            Rows r(out, hd, acc ? "IMU_Accel" : "IMU_Gyro");
+            for (std::size_t i = 0; i < 3; ++i) r.row(kAxes[acc][i], p.xyz[i] * lsb);
+            r.row("Counter", p.counter);
+          }
+          break;
+        }
+        case rt::FrameRole::kHeartbeat:
+          ok = f.len == 1;
+          if (ok) Rows(out, hd, messages.get(3, k.device, nj)).row("NmtState", f.data[0] & 0x7F);
+          break;
+        case rt::FrameRole::kEmcy:
+          ok = f.len == 8;
+          if (ok) {
+            Rows r(out, hd, messages.get(4, k.device, nj));
+            r.row("ErrorCode", f.data[0] | (f.data[1] << 8));
+            r.row("ErrorRegister", f.data[2]);
+          }
+          break;
+        case rt::FrameRole::kNmt:
+          ok = f.len == 2;
+          if (ok) {
+            Rows r(out, hd, "NMT");
+            r.row("Command", f.data[0]);
+            r.row("Node", f.data[1]);
+          }
+          break;
+        default:  // unknown, another COB-ID of a device, a foreign node, the master's heartbeat
+          ok = false;
+          break;
+      }
+      if (!ok) ++undecoded;
+    }
+  };
+  drivers::stream_trace_file(o.file, batch);
+  out.flush();
+  if (file != stdout && std::fclose(file) != 0) throw UserError(o.out + ": write failed");
+  if (file == stdout && std::fflush(stdout) != 0) throw UserError("standard output: write failed");
   if (undecoded > 0)
     std::fprintf(stderr, "ilcan: %s: %zu frame(s) not part of %s or of the wrong length\n",
                  o.file.c_str(), undecoded, o.config.c_str());

@@ -379,10 +379,32 @@ class Parser {
     return end;
   }
 
+  // Streaming: entries before this index are final (a DROPCOUNT line waits for the
+  // timestamp of the next frame line).
+  [[nodiscard]] std::size_t final_entries() const noexcept {
+    return pending_drop_ == kNoPending ? log_.entries.size() : pending_drop_;
+  }
+
+  // Streaming: the first n entries were handed on; they leave log_.entries.
+  void forget(std::size_t n) {
+    if (last_frame_ != kNoPending && last_frame_ < n) {
+      last_frame_copy_ = log_.entries[last_frame_];
+      forgot_last_frame_ = true;
+      last_frame_ = kNoPending;
+    } else if (last_frame_ != kNoPending) {
+      last_frame_ -= n;
+    }
+    if (pending_drop_ != kNoPending) pending_drop_ -= n;
+    log_.entries.erase(log_.entries.begin(),
+                       log_.entries.begin() + static_cast<std::ptrdiff_t>(n));
+  }
+
   // After the last line: DROPCOUNT lines at the end take the last frame's timestamp.
   void finish() {
     if (pending_drop_ == kNoPending) return;
-    const LogEntry last = last_frame_ != kNoPending ? log_.entries[last_frame_] : LogEntry{};
+    const LogEntry last = last_frame_ != kNoPending ? log_.entries[last_frame_]
+                          : forgot_last_frame_      ? last_frame_copy_
+                                                    : LogEntry{};
     for (std::size_t i = pending_drop_; i < log_.entries.size(); ++i) stamp(log_.entries[i], last);
     pending_drop_ = kNoPending;
   }
@@ -646,6 +668,8 @@ class Parser {
   std::vector<std::size_t> short_len_;             // their lengths
   std::size_t pending_drop_ = kNoPending;  // first DROPCOUNT entry still without a timestamp
   std::size_t last_frame_ = kNoPending;    // entry of the last frame line
+  LogEntry last_frame_copy_;               // that entry, once forget() dropped it
+  bool forgot_last_frame_ = false;
 };
 
 // Closes on scope exit.
@@ -712,7 +736,13 @@ bool parse_frame(std::string_view text, CanFrame& out) noexcept {
   return q != nullptr && q == buf.data() + text.size();
 }
 
-CandumpLog read_candump_file(const std::string& path, ReadOptions opts) {
+namespace {
+
+// Reads path in chunks into one reused buffer and parses them. Whole: the entries accumulate
+// (sized from the file's first chunk); streaming (on_batch set): each chunk's final entries go
+// to on_batch and leave the log, so memory stays at one chunk's entries.
+void read_chunks(const std::string& path, ReadOptions opts, CandumpLog& log,
+                 const EntrySink* on_batch) {
   // Read in chunks into one reused buffer rather than mmap: mapping a page-cache file costs
   // page-table work per 4 KiB (measured 2x slower than read() here), and a chunk that stays
   // in the cache is parsed faster. Works for pipes and character devices too.
@@ -721,13 +751,26 @@ CandumpLog read_candump_file(const std::string& path, ReadOptions opts) {
   if (file.fd < 0) throw_errno("open", path, errno);
   struct stat st {};
   if (::fstat(file.fd, &st) != 0) throw_errno("stat", path, errno);
-  CandumpLog log;
   ::posix_fadvise(file.fd, 0, 0, POSIX_FADV_SEQUENTIAL);
   Parser parser(log, path, opts);
   const std::unique_ptr<char[]> buf(new char[kChunk + kLookahead]);
   std::size_t have = 0;  // bytes in buf not yet parsed
   bool eof = false;
   bool first = true;
+  const auto hand_on = [&](std::size_t n) {
+    if (n == 0) return;
+    if (n == log.entries.size()) {
+      (*on_batch)(log);
+      parser.forget(n);
+      return;
+    }
+    std::vector<LogEntry> rest(log.entries.begin() + static_cast<std::ptrdiff_t>(n),
+                               log.entries.end());
+    log.entries.resize(n);
+    (*on_batch)(log);
+    parser.forget(n);
+    log.entries = std::move(rest);
+  };
   while (!eof) {
     while (have < kChunk + kLookahead) {  // fill the buffer
       const ssize_t got = ::read(file.fd, buf.get() + have, kChunk + kLookahead - have);
@@ -742,7 +785,9 @@ CandumpLog read_candump_file(const std::string& path, ReadOptions opts) {
       have += static_cast<std::size_t>(got);
     }
     if (first) {  // size the entries from the first chunk (a pipe: from it alone)
-      const auto size = S_ISREG(st.st_mode) ? static_cast<std::size_t>(st.st_size) : have;
+      const auto size = on_batch != nullptr ? have
+                        : S_ISREG(st.st_mode) ? static_cast<std::size_t>(st.st_size)
+                                              : have;
       reserve_entries(log, std::max(size, have), std::string_view(buf.get(), have));
       first = false;
     }
@@ -750,8 +795,24 @@ CandumpLog read_candump_file(const std::string& path, ReadOptions opts) {
     const char* const stop = parser.block(buf.get(), end, eof);
     have = static_cast<std::size_t>(end - stop);
     std::memmove(buf.get(), stop, have);
+    if (on_batch != nullptr) hand_on(parser.final_entries());
   }
   parser.finish();
+  if (on_batch != nullptr) hand_on(log.entries.size());
+}
+
+}  // namespace
+
+CandumpLog read_candump_file(const std::string& path, ReadOptions opts) {
+  CandumpLog log;
+  read_chunks(path, opts, log, nullptr);
+  return log;
+}
+
+CandumpLog stream_candump_file(const std::string& path, const EntrySink& on_batch,
+                               ReadOptions opts) {
+  CandumpLog log;
+  read_chunks(path, opts, log, &on_batch);
   return log;
 }
 

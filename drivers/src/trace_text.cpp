@@ -270,22 +270,28 @@ CandumpLog read_asc_file(const std::string& path, ReadOptions opts);
 CandumpLog read_trc_file(const std::string& path, ReadOptions opts);
 }  // namespace detail
 
-CandumpLog read_trace_file(const std::string& path, ReadOptions opts, TraceFormat* format) {
+namespace {
+
+TraceFormat format_of(const std::string& path) {
   std::string head;
-  {
-    detail::Fd file;
-    file.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (file.fd < 0) detail::throw_errno("open", path, errno);
-    struct stat st {};
-    if (::fstat(file.fd, &st) != 0) detail::throw_errno("stat", path, errno);
-    if (S_ISREG(st.st_mode)) {  // a pipe cannot be read twice: its name decides
-      head.resize(4096);
-      const ssize_t got = ::pread(file.fd, head.data(), head.size(), 0);
-      if (got < 0) detail::throw_errno("read", path, errno);
-      head.resize(static_cast<std::size_t>(got));
-    }
+  detail::Fd file;
+  file.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (file.fd < 0) detail::throw_errno("open", path, errno);
+  struct stat st {};
+  if (::fstat(file.fd, &st) != 0) detail::throw_errno("stat", path, errno);
+  if (S_ISREG(st.st_mode)) {  // a pipe cannot be read twice: its name decides
+    head.resize(4096);
+    const ssize_t got = ::pread(file.fd, head.data(), head.size(), 0);
+    if (got < 0) detail::throw_errno("read", path, errno);
+    head.resize(static_cast<std::size_t>(got));
   }
-  const TraceFormat f = detect_trace_format(path, head);
+  return detect_trace_format(path, head);
+}
+
+}  // namespace
+
+CandumpLog read_trace_file(const std::string& path, ReadOptions opts, TraceFormat* format) {
+  const TraceFormat f = format_of(path);
   if (format != nullptr) *format = f;
   switch (f) {
     case TraceFormat::kAsc:
@@ -296,6 +302,19 @@ CandumpLog read_trace_file(const std::string& path, ReadOptions opts, TraceForma
       break;
   }
   return read_candump_file(path, opts);
+}
+
+CandumpLog stream_trace_file(const std::string& path, const EntrySink& on_batch,
+                             ReadOptions opts, TraceFormat* format) {
+  const TraceFormat f = format_of(path);
+  if (format != nullptr) *format = f;
+  if (f == TraceFormat::kCandump) return stream_candump_file(path, on_batch, opts);
+  CandumpLog log = f == TraceFormat::kAsc ? detail::read_asc_file(path, opts)
+                                          : detail::read_trc_file(path, opts);
+  on_batch(log);
+  log.entries.clear();
+  log.entries.shrink_to_fit();
+  return log;
 }
 
 }  // namespace ilcan::drivers

@@ -21,6 +21,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -117,6 +118,18 @@ struct ReadOptions {
 //! @throws std::runtime_error naming the path and errno when it cannot be read, CandumpError
 //! on a malformed line unless opts.skip_bad.
 [[nodiscard]] CandumpLog read_candump_file(const std::string& path, ReadOptions opts = {});
+
+//! Receives a streamed log batch by batch: log.entries holds this batch only (in file order;
+//! every entry comes once, DROPCOUNT entries with their timestamp), log.interfaces every name
+//! so far (indices stay valid), the counts (bad_lines, ignored_lines, iface_width) so far.
+using EntrySink = std::function<void(const CandumpLog& log)>;
+
+//! Reads a log like read_candump_file but hands its entries to on_batch in batches of about
+//! 256 KiB of text instead of keeping them: memory stays at one batch (≈ 0.5 MB) and the
+//! interface names, whatever the size of the file. Returns the log without entries (names,
+//! widest name field, counts). @throws as read_candump_file, and what on_batch throws.
+CandumpLog stream_candump_file(const std::string& path, const EntrySink& on_batch,
+                               ReadOptions opts = {});
 
 //! Parses the frame part alone (`123#DEADBEEF`, exactly as candump writes it) into out.
 //! Returns false (out unspecified) when text is not one valid frame. Noexcept, no allocation.

@@ -73,4 +73,12 @@ enum class TraceFormat : std::uint8_t { kCandump, kAsc, kTrc };
 [[nodiscard]] CandumpLog read_trace_file(const std::string& path, ReadOptions opts = {},
                                          TraceFormat* format = nullptr);
 
+//! Streams a candump, ASC or TRC file like read_trace_file, its entries handed to on_batch
+//! in batches instead of kept (stream_candump_file); returns the log without its entries.
+//! Candump logs stream in ≈ 256 KiB batches, whatever their size; ASC and TRC files are read
+//! whole and handed on as one batch (their readers are not chunked).
+//! @throws as read_trace_file, and what on_batch throws.
+CandumpLog stream_trace_file(const std::string& path, const EntrySink& on_batch,
+                             ReadOptions opts = {}, TraceFormat* format = nullptr);
+
 }  // namespace ilcan::drivers

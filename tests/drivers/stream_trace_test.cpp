@@ -1,0 +1,94 @@
+// Streaming a trace (issue 20, item 5): the batches, put together, are exactly what the whole
+// reader returns — DROPCOUNT lines stamped across batch boundaries and at the end included —
+// and no batch holds more than one chunk's entries.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "ilcan/drivers/candump_log.hpp"
+#include "ilcan/drivers/trace_formats.hpp"
+
+using namespace ilcan::drivers;
+
+namespace {
+
+std::string write_log(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("ilcan-stream-" + std::to_string(::getpid()) + "-" + name);
+  std::ofstream(path, std::ios::binary) << text;
+  return path.string();
+}
+
+// ~3 MB: frames on two interfaces, a DROPCOUNT now and then, a run of 30000 DROPCOUNT lines
+// (2 MB: it spans chunk boundaries, so entries wait for the next frame's timestamp across
+// batches), and DROPCOUNT lines at the very end (stamped with the last frame's time).
+std::string sample_log() {
+  std::string t;
+  char line[128];
+  for (int i = 0; i < 20000; ++i) {
+    std::snprintf(line, sizeof line, "(1700000000.%06d) %s %03X#%02X11223344\n", i % 1000000,
+                  i % 3 == 0 ? "can1" : "can0", 0x180 + i % 7, i & 0xFF);
+    t += line;
+    if (i % 997 == 0) t += "DROPCOUNT: dropped 2 CAN frames on 'can0' socket (total drops 9)\n";
+    if (i == 9000)
+      for (int k = 0; k < 30000; ++k)
+        t += "DROPCOUNT: dropped 1 CAN frame on 'can2' socket (total drops 1)\n";
+  }
+  t += "DROPCOUNT: dropped 3 CAN frames on 'can1' socket (total drops 12)\n";
+  t += "DROPCOUNT: dropped 4 CAN frames on 'can1' socket (total drops 16)\n";
+  return t;
+}
+
+TEST(StreamTrace, BatchesPutTogetherAreTheWholeLog) {
+  const std::string path = write_log("a.log", sample_log());
+  const CandumpLog whole = read_candump_file(path);
+  std::vector<LogEntry> streamed;
+  std::size_t batches = 0;
+  std::size_t largest = 0;
+  std::vector<std::string> names_seen;
+  const CandumpLog rest = stream_trace_file(path, [&](const CandumpLog& b) {
+    ++batches;
+    largest = std::max(largest, b.entries.size());
+    for (const LogEntry& e : b.entries) {
+      ASSERT_LT(e.iface, b.interfaces.size());
+      streamed.push_back(e);
+    }
+    names_seen = b.interfaces;
+  });
+  std::filesystem::remove(path);
+  ASSERT_EQ(streamed.size(), whole.entries.size());
+  for (std::size_t i = 0; i < streamed.size(); ++i) ASSERT_EQ(streamed[i], whole.entries[i]) << i;
+  EXPECT_EQ(rest.interfaces, whole.interfaces);
+  EXPECT_EQ(names_seen, whole.interfaces);
+  EXPECT_EQ(rest.iface_width, whole.iface_width);
+  EXPECT_TRUE(rest.entries.empty());
+  EXPECT_GT(batches, 5U);
+  // A batch is one 256 KiB chunk's lines (≥ 64 bytes each here), or the run of DROPCOUNT
+  // lines that waited for a timestamp.
+  EXPECT_LE(largest, 30000U + (256U << 10U) / 40U);
+  // The DROPCOUNTs at the end carry the last frame's time.
+  EXPECT_EQ(streamed.back().kind, LogEntry::Kind::kDropCount);
+  EXPECT_EQ(streamed.back().t_ns(), whole.entries[whole.entries.size() - 3].t_ns());
+}
+
+TEST(StreamTrace, AMalformedLineStopsTheStreamWithItsLine) {
+  std::string t = sample_log();
+  t.insert(t.find("(1700000000.015000)"), "(1700000000.015000) can0 12G#00\n");
+  const std::string path = write_log("bad.log", t);
+  std::size_t before = 0;
+  try {
+    (void)stream_trace_file(path, [&](const CandumpLog& b) { before += b.entries.size(); });
+    ADD_FAILURE() << "no error";
+  } catch (const CandumpError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.log:"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
+  EXPECT_GT(before, 0U);
+}
+
+}  // namespace
