@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 #include <cerrno>
+#include <optional>
 #include <string>
 
 #include "commands.hpp"
@@ -25,10 +26,12 @@ struct TraceOptions {
   std::string out;
 };
 
-drivers::CandumpLog read_log(const TraceOptions& o) {
+//! Streams the trace (the entries are never all in memory) into on_batch; then reports the
+//! malformed lines skipped. Returns the log without entries (names, counts).
+drivers::CandumpLog stream_log(const TraceOptions& o, const drivers::EntrySink& on_batch) {
   drivers::ReadOptions ro;
   ro.skip_bad = o.skip_bad;
-  drivers::CandumpLog log = drivers::read_trace_file(o.file, ro);
+  drivers::CandumpLog log = drivers::stream_trace_file(o.file, on_batch, ro);
   if (log.bad_lines > 0) {
     std::fprintf(stderr, "ilcan: %s: skipped %zu malformed line(s)\n", o.file.c_str(),
                  log.bad_lines);
@@ -38,11 +41,13 @@ drivers::CandumpLog read_log(const TraceOptions& o) {
 }
 
 void print_stats(const TraceOptions& o) {
-  const drivers::CandumpLog log = read_log(o);
   drivers::TraceStatsOptions so;
   so.timing = {o.bitrate, o.fd_data_bitrate};
   so.gap_factor = o.gap_factor;
-  const drivers::TraceStats s = drivers::compute_trace_stats(log, so);
+  drivers::TraceStatsBuilder builder(so);
+  const drivers::CandumpLog log =
+      stream_log(o, [&](const drivers::CandumpLog& batch) { builder.add(batch); });
+  const drivers::TraceStats s = builder.finish();
   std::printf("%s: %llu frames, %zu interface(s), %.6f s", o.file.c_str(),
               static_cast<unsigned long long>(s.frames), s.interfaces.size(), s.duration_s);
   if (s.duration_s > 0) std::printf(", %.1f frames/s", static_cast<double>(s.frames) / s.duration_s);
@@ -96,19 +101,30 @@ void cat_log(const TraceOptions& o) {
   } catch (const std::invalid_argument& e) {
     throw UserError(e.what());
   }
-  const drivers::CandumpLog log = read_log(o);
-  const std::string text = drivers::format_candump(log);
-  if (o.out.empty()) {
+  // Streamed, batch by batch: to standard output as it is read (a malformed line stops it
+  // there, with an error), or into -o atomically (killed mid-write or on a full disk, or on a
+  // malformed line, the old file at -o is still whole).
+  std::optional<io::AtomicFile> file;
+  if (!o.out.empty()) file.emplace(o.out);
+  (void)stream_log(o, [&](const drivers::CandumpLog& batch) {
+    const std::string text = drivers::format_candump(batch);
+    if (file) {
+      file->write(text);
+      return;
+    }
     errno = 0;
-    if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() ||
-        std::fflush(stdout) != 0) {
+    if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size())
       throw UserError(std::string("writing the log to standard output failed: ") +
                       (errno != 0 ? std::strerror(errno) : "disk full or pipe closed?"));
-    }
+  });
+  if (file) {
+    file->commit();
     return;
   }
-  // Atomically: killed mid-write or on a full disk, the old file at -o is still whole.
-  io::write_file_atomically(o.out, text);
+  errno = 0;
+  if (std::fflush(stdout) != 0)
+    throw UserError(std::string("writing the log to standard output failed: ") +
+                    (errno != 0 ? std::strerror(errno) : "disk full or pipe closed?"));
 }
 
 }  // namespace

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <cstddef>
+#include <array>
 #include <cstdint>
+#include <unordered_map>
 #include <string>
 #include <vector>
 
@@ -60,7 +62,39 @@ struct TraceStatsOptions {
   std::size_t min_frames_for_gaps = 10;  //!< ids with fewer frames are not gap-checked
 };
 
+//! The statistics of a whole log in memory (one TraceStatsBuilder::add).
 [[nodiscard]] TraceStats compute_trace_stats(const CandumpLog& log,
                                              const TraceStatsOptions& options = {});
+
+//! The same statistics over a streamed log (stream_trace_file): add() every batch in order,
+//! then finish(). Memory: per (interface, id) its intervals (8 bytes per frame, for the exact
+//! median), not the entries.
+class TraceStatsBuilder {
+ public:
+  explicit TraceStatsBuilder(const TraceStatsOptions& options = {});
+  //! One batch: log.entries the batch, log.interfaces every name so far.
+  void add(const CandumpLog& log);
+  //! The statistics of everything added; the builder starts over.
+  [[nodiscard]] TraceStats finish();
+
+ private:
+  struct Track {
+    IdStats stats;
+    std::int64_t first_ns = 0;
+    std::int64_t last_ns = 0;
+    std::vector<std::int64_t> intervals;  // [ns]
+  };
+  std::int64_t wire_ns(const CanFrame& f) noexcept;
+  Track& track(std::uint16_t iface, const CanFrame& f);
+
+  TraceStatsOptions options_;
+  TraceStats stats_;
+  bool first_ = true;
+  std::int64_t t0_ = 0, prev_ = 0, last_ = 0;
+  std::vector<Track> tracks_;
+  std::vector<std::vector<std::uint32_t>> standard_;      // per interface: 11-bit id → track + 1
+  std::unordered_map<std::uint64_t, std::uint32_t> other_;  // 29-bit ids, bad ids → track + 1
+  std::array<std::int64_t, 16 * 256> wire_ns_{};          // worst-case wire time per frame kind
+};
 
 }  // namespace ilcan::drivers
