@@ -23,8 +23,23 @@ namespace {
 
 namespace co = drivers::canopen;
 
-constexpr std::array<std::uint32_t, 9> kPow10 = {1, 10, 100, 1000, 10000, 100000, 1000000,
-                                                  10000000, 100000000};
+//! printf's %09u of v < 10^9 at o.
+void put_nine_digits(char* o, std::uint32_t v) {
+  static constexpr std::array<char, 200> kPairs = [] {
+    std::array<char, 200> t{};
+    for (std::size_t i = 0; i < 100; ++i) {
+      t[2 * i] = static_cast<char>('0' + i / 10);
+      t[2 * i + 1] = static_cast<char>('0' + i % 10);
+    }
+    return t;
+  }();
+  v %= 1'000'000'000U;
+  for (int i = 7; i >= 1; i -= 2) {
+    std::memcpy(o + i, &kPairs[2 * (v % 100)], 2);
+    v /= 100;
+  }
+  o[0] = static_cast<char>('0' + v);
+}
 
 struct DecodeOptions {
   std::string config;
@@ -79,24 +94,50 @@ char* put_value(char* o, double v) {
   return std::to_chars(o, o + 32, v, std::chars_format::general, 10).ptr;
 }
 
-//! One frame's rows: "time,iface,id,message," once, then "signal,value" per signal.
+//! %.10g of n * 0.1 for a 16-bit n: the decimal of n / 10 (n * 0.1 is within 1e-16 of it,
+//! far inside 10 significant digits), without to_chars' general path.
+char* put_tenths(char* o, int n) {
+  if (n < 0) {
+    *o++ = '-';
+    n = -n;
+  }
+  o = std::to_chars(o, o + 8, n / 10).ptr;
+  if (n % 10 != 0) {
+    *o++ = '.';
+    *o++ = static_cast<char>('0' + n % 10);
+  }
+  return o;
+}
+
+//! One frame's rows: "time,iface,id,message," then "signal,value" per signal.
 class Rows {
  public:
   Rows(CsvOut& out, std::string_view head, std::string_view msg)
       : out_(out), head_(head), msg_(msg) {}
   void row(std::string_view signal, double v) {
+    char* o = start(signal);
+    o = put_value(o, v);
+    *o++ = '\n';
+    out_.done(o);
+  }
+  //! A signal of 0.1 units (torques): n * 0.1.
+  void tenths(std::string_view signal, int n) {
+    char* o = start(signal);
+    o = put_tenths(o, n);
+    *o++ = '\n';
+    out_.done(o);
+  }
+
+ private:
+  char* start(std::string_view signal) {
     char* o = out_.room(head_.size() + msg_.size() + signal.size() + 40);
     o = put(o, head_);
     o = put(o, msg_);
     *o++ = ',';
     o = put(o, signal);
     *o++ = ',';
-    o = put_value(o, v);
-    *o++ = '\n';
-    out_.done(o);
+    return o;
   }
-
- private:
   CsvOut& out_;
   std::string_view head_;
   std::string_view msg_;
@@ -157,7 +198,7 @@ void run_decode(const DecodeOptions& o) {
       // exact: seconds and nanoseconds as logged
       char* h = std::to_chars(head.data(), head.data() + 24, e.sec).ptr;
       *h++ = '.';
-      for (std::size_t i = 0; i < 9; ++i) h[8 - i] = static_cast<char>('0' + (e.nsec / kPow10[i]) % 10);
+      put_nine_digits(h, e.nsec);
       h += 9;
       *h++ = ',';
       h = put(h, log.interfaces[e.iface].substr(0, 160));
@@ -174,7 +215,7 @@ void run_decode(const DecodeOptions& o) {
             Rows r(out, hd, messages.get(0, k.device, nj));
             r.row("Statusword", p.statusword);
             r.row("PositionActual", p.position);
-            r.row("TorqueActual", p.torque * 0.1);
+            r.tenths("TorqueActual", p.torque);
           }
           break;
         }
@@ -184,7 +225,7 @@ void run_decode(const DecodeOptions& o) {
           if (ok) {
             Rows r(out, hd, messages.get(1, k.device, nj));
             r.row("Controlword", p.controlword);
-            r.row("TargetTorque", p.target_torque * 0.1);
+            r.tenths("TargetTorque", p.target_torque);
           }
           break;
         }

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -94,12 +95,60 @@ struct BusStats {
   std::vector<Event> splits;
 };
 
-double percentile(std::vector<std::int64_t> v, double p) {
+//! A series for percentile(): a copy, partially ordered by each quantile asked (O(n) each,
+//! not a sort).
+struct Quantiles {
+  std::vector<std::int64_t> v;
+};
+Quantiles quantiles(std::vector<std::int64_t> v) { return {std::move(v)}; }
+
+//! The p-quantile (0..1): the element at round(p * (n - 1)) of the sorted series; 0 when empty.
+double percentile(Quantiles& q, double p) {
+  auto& v = q.v;
   if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(std::lround(p * static_cast<double>(v.size() - 1)));
-  return static_cast<double>(v[i]);
+  const auto i = static_cast<std::ptrdiff_t>(std::lround(p * static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + i, v.end());
+  return static_cast<double>(v[static_cast<std::size_t>(i)]);
 }
+double percentile(Quantiles&& q, double p) { return percentile(q, p); }
+
+//! drivers::exact_wire_time_ns of classic frames, remembered: CANopen traces repeat many
+//! frames bit for bit (SYNC, heartbeats, steady setpoints: half of examples/robot-1khz.log),
+//! and the exact length (CRC, stuff bits) costs more than the rest of a frame's report.
+class WireTimes {
+ public:
+  explicit WireTimes(const drivers::BusTiming& timing) : timing_(timing) {
+    for (std::uint32_t n = 0; n < ns_of_bits_.size(); ++n)
+      ns_of_bits_[n] = drivers::bits_to_ns({n, 0}, timing);
+  }
+  std::int64_t operator()(const drivers::CanFrame& f) {
+    if (f.fd() || f.error() || f.len > 8) return ns(drivers::exact_bits(f));
+    std::uint64_t data = 0;
+    std::memcpy(&data, f.data.data(), 8);  // bytes past len are zero
+    const std::uint64_t meta = (std::uint64_t{f.id} << 24U) | (std::uint64_t{f.flags} << 16U) |
+                               (std::uint64_t{f.len} << 8U) | f.len8_dlc;
+    const std::uint64_t h = (data * 0x9E3779B97F4A7C15ULL) ^ (meta * 0xC2B2AE3D27D4EB4FULL);
+    Slot& s = slots_[h >> 52U];
+    if (s.ns >= 0 && s.data == data && s.meta == meta) return s.ns;
+    s = {data, meta, ns(drivers::exact_bits(f))};
+    return s.ns;
+  }
+
+ private:
+  struct Slot {
+    std::uint64_t data = 0;
+    std::uint64_t meta = 0;
+    std::int64_t ns = -1;
+  };
+  std::int64_t ns(const drivers::FrameBits& b) const {
+    if (b.data == 0 && b.nominal < ns_of_bits_.size()) return ns_of_bits_[b.nominal];
+    return drivers::bits_to_ns(b, timing_);
+  }
+  drivers::BusTiming timing_;
+  std::array<std::int64_t, 256> ns_of_bits_{};
+  std::vector<Slot> slots_ = std::vector<Slot>(4096);
+};
+
 
 std::string at(std::int64_t t_ns, std::int64_t t0) {
   char b[32];
@@ -228,18 +277,16 @@ void run_report(const ReportOptions& o) {
   drivers::ReadOptions ro;
   ro.skip_bad = o.skip_bad;
   drivers::TraceFormat format = drivers::TraceFormat::kCandump;
-  const drivers::CandumpLog log = drivers::read_trace_file(o.file, ro, &format);
-  if (log.bad_lines > 0)
-    std::fprintf(stderr, "ilcan: %s: skipped %zu malformed line(s)\n", o.file.c_str(),
-                 log.bad_lines);
-
   const std::vector<std::string> names = trace_bus_names(cfg, o.bus_map, o.config);
-  const std::vector<std::size_t> bus_of = drivers::buses_of_interfaces(log.interfaces, names);
+  std::vector<std::size_t> bus_of;  // trace interface → bus, as the interfaces appear
+  std::size_t entries = 0;
 
   std::vector<BusStats> buses(cfg.buses.size());
+  std::vector<WireTimes> wire;  // per bus
   for (std::size_t b = 0; b < buses.size(); ++b) {
     buses[b].name = cfg.buses[b].name + " (" + names[b] + ")";
     buses[b].timing = {cfg.buses[b].bitrate, cfg.buses[b].fd_data_bitrate};
+    wire.emplace_back(buses[b].timing);
   }
   std::vector<NodeStats> nodes;
   for (const auto& j : cfg.joints)
@@ -266,174 +313,184 @@ void run_report(const ReportOptions& o) {
   std::int64_t prev = -1;
   const double period_ns = cfg.control_period_us * 1e3;
 
-  for (const drivers::LogEntry& e : log.entries) {
-    if (e.kind != drivers::LogEntry::Kind::kFrame) continue;
-    const std::int64_t t = e.t_ns();
-    if (t0 < 0) t0 = t;
-    if (prev >= 0 && t < prev) ++backwards;
-    prev = t;
-    t_last = std::max(t_last, t);
-    const std::size_t b = bus_of[e.iface];
-    if (b >= buses.size()) {
-      ++unknown_ifaces;
-      continue;
-    }
-    BusStats& bus = buses[b];
-    const drivers::CanFrame& f = e.frame;
-    ++bus.frames;
-    // Bus load per window.
-    if (bus.load_start < 0) bus.load_start = t;
-    bus.load_last = std::max(bus.load_last, t);
-    const auto w = static_cast<std::size_t>((t - bus.load_start) / kLoadWindowNs);
-    if (bus.load.size() <= w) bus.load.resize(w + 1, 0.0);
-    bus.load[w] += static_cast<double>(drivers::exact_wire_time_ns(f, bus.timing)) /
-                   static_cast<double>(kLoadWindowNs);
-    if (f.error()) {
-      ++bus.error_frames;
-      const drivers::ErrorFrameInfo info = drivers::decode_error_frame(f);
-      if (worse(info.condition, bus.worst)) bus.worst = info.condition;
-      add_event(bus.errors, t, drivers::describe_error_frame(info));
-      continue;
-    }
-    const rt::FrameKey k = dir.lookup(b, f.id, f.extended());
-    NodeStats* n = node_of(k);
-    switch (k.role) {
-      case rt::FrameRole::kSync: {
-        ++bus.syncs;
-        if (bus.last_sync >= 0) bus.sync_intervals.push_back(t - bus.last_sync);
-        bus.last_sync = t;
-        // Close the RPDO window.
-        if (bus.window_mask != 0) {
-          ++bus.cycles;
-          if (bus.window_mask != bus.expected_mask || bus.window_dup) {
-            ++bus.split;
-            std::string which;
-            for (std::size_t j = 0; j < cfg.joints.size() && j < 64; ++j)
-              if ((bus.expected_mask >> j & 1U) != 0 && (bus.window_mask >> j & 1U) == 0)
-                which += (which.empty() ? "" : ", ") + cfg.joints[j].name;
-            add_event(bus.splits, t,
-                      bus.window_dup ? "a setpoint twice in one SYNC window (split cycle)"
-                                     : "setpoints of " + which + " missing from this SYNC window");
-          }
-        }
-        bus.window_mask = 0;
-        bus.window_dup = false;
-        break;
+  // Streamed: the entries are never all in memory.
+  const auto batch = [&](const drivers::CandumpLog& log) {
+    entries += log.entries.size();
+    if (bus_of.size() != log.interfaces.size())
+      bus_of = drivers::buses_of_interfaces(log.interfaces, names);
+    for (const drivers::LogEntry& e : log.entries) {
+      if (e.kind != drivers::LogEntry::Kind::kFrame) continue;
+      const std::int64_t t = e.t_ns();
+      if (t0 < 0) t0 = t;
+      if (prev >= 0 && t < prev) ++backwards;
+      prev = t;
+      t_last = std::max(t_last, t);
+      const std::size_t b = bus_of[e.iface];
+      if (b >= buses.size()) {
+        ++unknown_ifaces;
+        continue;
       }
-      case rt::FrameRole::kDriveRpdo1:
-        if (k.device < 64) {
-          const std::uint64_t bit = std::uint64_t{1} << k.device;
-          if ((bus.window_mask & bit) != 0) bus.window_dup = true;
-          bus.window_mask |= bit;
-          bus.expected_mask |= bit;
-        }
-        break;
-      case rt::FrameRole::kDriveTpdo1: {
-        co::DriveTpdo1 p;
-        if (n == nullptr || co::decode_drive_tpdo1(f, p) != co::PdoStatus::kOk) {
-          ++unmapped;
+      BusStats& bus = buses[b];
+      const drivers::CanFrame& f = e.frame;
+      ++bus.frames;
+      // Bus load per window.
+      if (bus.load_start < 0) bus.load_start = t;
+      bus.load_last = std::max(bus.load_last, t);
+      const auto w = static_cast<std::size_t>((t - bus.load_start) / kLoadWindowNs);
+      if (bus.load.size() <= w) bus.load.resize(w + 1, 0.0);
+      bus.load[w] += static_cast<double>(wire[b](f)) /
+                     static_cast<double>(kLoadWindowNs);
+      if (f.error()) {
+        ++bus.error_frames;
+        const drivers::ErrorFrameInfo info = drivers::decode_error_frame(f);
+        if (worse(info.condition, bus.worst)) bus.worst = info.condition;
+        add_event(bus.errors, t, drivers::describe_error_frame(info));
+        continue;
+      }
+      const rt::FrameKey k = dir.lookup(b, f.id, f.extended());
+      NodeStats* n = node_of(k);
+      switch (k.role) {
+        case rt::FrameRole::kSync: {
+          ++bus.syncs;
+          if (bus.last_sync >= 0) bus.sync_intervals.push_back(t - bus.last_sync);
+          bus.last_sync = t;
+          // Close the RPDO window.
+          if (bus.window_mask != 0) {
+            ++bus.cycles;
+            if (bus.window_mask != bus.expected_mask || bus.window_dup) {
+              ++bus.split;
+              std::string which;
+              for (std::size_t j = 0; j < cfg.joints.size() && j < 64; ++j)
+                if ((bus.expected_mask >> j & 1U) != 0 && (bus.window_mask >> j & 1U) == 0)
+                  which += (which.empty() ? "" : ", ") + cfg.joints[j].name;
+              add_event(bus.splits, t,
+                        bus.window_dup ? "a setpoint twice in one SYNC window (split cycle)"
+                                       : "setpoints of " + which + " missing from this SYNC window");
+            }
+          }
+          bus.window_mask = 0;
+          bus.window_dup = false;
           break;
         }
-        ++n->statuswords;
-        const auto s = static_cast<int>(co::decode_statusword(p.statusword));
-        if (s != n->last_state) {
-          char sw[16];
-          std::snprintf(sw, sizeof sw, "0x%04X", p.statusword);
-          add_event(n->states, t,
-                    std::string(co::to_string(co::decode_statusword(p.statusword))) +
-                        " (statusword " + sw + ", TPDO1)");
-          n->last_state = s;
-        }
-        if (bus.last_sync >= 0 && static_cast<double>(t - bus.last_sync) < period_ns)
-          n->latency_ns.push_back(t - bus.last_sync);
-        break;
-      }
-      case rt::FrameRole::kSdoResponse:
-        // Expedited upload reply of 0x6041: 4x 41 60 00 <lo> <hi>.
-        if (n != nullptr && f.len == 8 && (f.data[0] & 0xE3U) == 0x43U && f.data[1] == 0x41 &&
-            f.data[2] == 0x60 && f.data[3] == 0) {
-          const auto sw = static_cast<std::uint16_t>(f.data[4] | f.data[5] << 8U);
-          const auto s = static_cast<int>(co::decode_statusword(sw));
+        case rt::FrameRole::kDriveRpdo1:
+          if (k.device < 64) {
+            const std::uint64_t bit = std::uint64_t{1} << k.device;
+            if ((bus.window_mask & bit) != 0) bus.window_dup = true;
+            bus.window_mask |= bit;
+            bus.expected_mask |= bit;
+          }
+          break;
+        case rt::FrameRole::kDriveTpdo1: {
+          co::DriveTpdo1 p;
+          if (n == nullptr || co::decode_drive_tpdo1(f, p) != co::PdoStatus::kOk) {
+            ++unmapped;
+            break;
+          }
           ++n->statuswords;
+          const auto s = static_cast<int>(co::decode_statusword(p.statusword));
           if (s != n->last_state) {
-            char b16[16];
-            std::snprintf(b16, sizeof b16, "0x%04X", sw);
+            char sw[16];
+            std::snprintf(sw, sizeof sw, "0x%04X", p.statusword);
             add_event(n->states, t,
-                      std::string(co::to_string(co::decode_statusword(sw))) + " (statusword " +
-                          b16 + ", SDO)");
+                      std::string(co::to_string(co::decode_statusword(p.statusword))) +
+                          " (statusword " + sw + ", TPDO1)");
             n->last_state = s;
           }
-        }
-        break;
-      case rt::FrameRole::kSdoRequest:
-        // Expedited download of 0x1017 (2 bytes: 2B 17 10 00 <lo> <hi>).
-        if (n != nullptr && f.len == 8 && f.data[0] == 0x2B && f.data[1] == 0x17 &&
-            f.data[2] == 0x10 && f.data[3] == 0) {
-          n->producer_ms = static_cast<std::uint32_t>(f.data[4] | f.data[5] << 8U);
-          n->producer_set_ns = t;
-        }
-        break;
-      case rt::FrameRole::kEmcy: {
-        co::Emcy em;
-        if (n != nullptr && co::decode_emcy(f, em) == co::EmcyStatus::kOk) {
-          add_event(n->emcy, t, co::describe_emcy(em));
-        } else {
-          ++unmapped;
-        }
-        break;
-      }
-      case rt::FrameRole::kHeartbeat: {
-        std::uint8_t node = 0;
-        co::NmtState st{};
-        if (n == nullptr || !co::decode_heartbeat(f, node, st)) {
-          ++unmapped;
+          if (bus.last_sync >= 0 && static_cast<double>(t - bus.last_sync) < period_ns)
+            n->latency_ns.push_back(t - bus.last_sync);
           break;
         }
-        if (n->beats > 0) n->beat_gaps.push_back(t - n->last_beat);
-        ++n->beats;
-        n->last_beat = t;
-        if (st != n->nmt) {
-          add_event(n->nmt_states, t, std::string(co::to_string(st)));
-          n->nmt = st;
-        }
-        break;
-      }
-      case rt::FrameRole::kNmt: {
-        co::NmtRequest r;
-        if (co::decode_nmt(f, r)) {
-          add_event(
-              nmt, t,
-              std::string(co::to_string(r.command)) + " to " +
-                  (r.node == 0 ? std::string("all nodes") : "node " + std::to_string(r.node)) +
-                  " on " + cfg.buses[b].name);
-        } else {
-          ++unmapped;
-        }
-        break;
-      }
-      case rt::FrameRole::kUnknown:
-      case rt::FrameRole::kMasterHeartbeat:
-      case rt::FrameRole::kDeviceOther:
-      case rt::FrameRole::kForeignNode: {
-        std::uint8_t node = 0;
-        co::NmtState st{};
-        if (co::decode_heartbeat(f, node, st)) {
-          if (node == cfg.master.node) {
-            if (master_last[b] >= 0) master_gaps[b].push_back(t - master_last[b]);
-            master_last[b] = t;
-            ++master_beats[b];
+        case rt::FrameRole::kSdoResponse:
+          // Expedited upload reply of 0x6041: 4x 41 60 00 <lo> <hi>.
+          if (n != nullptr && f.len == 8 && (f.data[0] & 0xE3U) == 0x43U && f.data[1] == 0x41 &&
+              f.data[2] == 0x60 && f.data[3] == 0) {
+            const auto sw = static_cast<std::uint16_t>(f.data[4] | f.data[5] << 8U);
+            const auto s = static_cast<int>(co::decode_statusword(sw));
+            ++n->statuswords;
+            if (s != n->last_state) {
+              char b16[16];
+              std::snprintf(b16, sizeof b16, "0x%04X", sw);
+              add_event(n->states, t,
+                        std::string(co::to_string(co::decode_statusword(sw))) + " (statusword " +
+                            b16 + ", SDO)");
+              n->last_state = s;
+            }
+          }
+          break;
+        case rt::FrameRole::kSdoRequest:
+          // Expedited download of 0x1017 (2 bytes: 2B 17 10 00 <lo> <hi>).
+          if (n != nullptr && f.len == 8 && f.data[0] == 0x2B && f.data[1] == 0x17 &&
+              f.data[2] == 0x10 && f.data[3] == 0) {
+            n->producer_ms = static_cast<std::uint32_t>(f.data[4] | f.data[5] << 8U);
+            n->producer_set_ns = t;
+          }
+          break;
+        case rt::FrameRole::kEmcy: {
+          co::Emcy em;
+          if (n != nullptr && co::decode_emcy(f, em) == co::EmcyStatus::kOk) {
+            add_event(n->emcy, t, co::describe_emcy(em));
           } else {
-            ++unknown_heartbeats[{b, node}];
+            ++unmapped;
           }
           break;
         }
-        ++unmapped;
-        break;
+        case rt::FrameRole::kHeartbeat: {
+          std::uint8_t node = 0;
+          co::NmtState st{};
+          if (n == nullptr || !co::decode_heartbeat(f, node, st)) {
+            ++unmapped;
+            break;
+          }
+          if (n->beats > 0) n->beat_gaps.push_back(t - n->last_beat);
+          ++n->beats;
+          n->last_beat = t;
+          if (st != n->nmt) {
+            add_event(n->nmt_states, t, std::string(co::to_string(st)));
+            n->nmt = st;
+          }
+          break;
+        }
+        case rt::FrameRole::kNmt: {
+          co::NmtRequest r;
+          if (co::decode_nmt(f, r)) {
+            add_event(
+                nmt, t,
+                std::string(co::to_string(r.command)) + " to " +
+                    (r.node == 0 ? std::string("all nodes") : "node " + std::to_string(r.node)) +
+                    " on " + cfg.buses[b].name);
+          } else {
+            ++unmapped;
+          }
+          break;
+        }
+        case rt::FrameRole::kUnknown:
+        case rt::FrameRole::kMasterHeartbeat:
+        case rt::FrameRole::kDeviceOther:
+        case rt::FrameRole::kForeignNode: {
+          std::uint8_t node = 0;
+          co::NmtState st{};
+          if (co::decode_heartbeat(f, node, st)) {
+            if (node == cfg.master.node) {
+              if (master_last[b] >= 0) master_gaps[b].push_back(t - master_last[b]);
+              master_last[b] = t;
+              ++master_beats[b];
+            } else {
+              ++unknown_heartbeats[{b, node}];
+            }
+            break;
+          }
+          ++unmapped;
+          break;
+        }
+        default:
+          break;
       }
-      default:
-        break;
     }
-  }
+  };
+  const drivers::CandumpLog log = drivers::stream_trace_file(o.file, batch, ro, &format);
+  if (log.bad_lines > 0)
+    std::fprintf(stderr, "ilcan: %s: skipped %zu malformed line(s)\n", o.file.c_str(),
+                 log.bad_lines);
 
   if (t0 < 0) t0 = 0;
   // The last window is partial: its busy time over its own span (dropped when under 10 ms,
@@ -451,7 +508,7 @@ void run_report(const ReportOptions& o) {
   const auto print = [&](std::FILE* out) {
     std::fprintf(out, "trace report: %s (%s), %zu entries, %.3f s, configuration %s\n",
                  o.file.c_str(), std::string(drivers::trace_format_name(format)).c_str(),
-                 log.entries.size(), static_cast<double>(t_last - t0) * 1e-9, o.config.c_str());
+                 entries, static_cast<double>(t_last - t0) * 1e-9, o.config.c_str());
     if (backwards > 0)
       std::fprintf(
           out, "warning: %" PRIu64 " timestamp(s) go backwards: intervals below are not reliable\n",
@@ -471,13 +528,14 @@ void run_report(const ReportOptions& o) {
           dev.push_back(d - static_cast<std::int64_t>(period_ns));
         std::vector<std::int64_t> absdev;
         for (const std::int64_t d : dev) absdev.push_back(d < 0 ? -d : d);
+        Quantiles absq = quantiles(std::move(absdev));
         std::fprintf(out,
                      "  SYNC: %" PRIu64
                      " frames, period median %.1f us (configured %u us), jitter "
                      "|dt - T| p50 %.1f us, p99 %.1f us, max %.1f us\n",
-                     bus.syncs, percentile(bus.sync_intervals, 0.5) * 1e-3, cfg.control_period_us,
-                     percentile(absdev, 0.5) * 1e-3, percentile(absdev, 0.99) * 1e-3,
-                     percentile(absdev, 1.0) * 1e-3);
+                     bus.syncs, percentile(quantiles(bus.sync_intervals), 0.5) * 1e-3, cfg.control_period_us,
+                     percentile(absq, 0.5) * 1e-3, percentile(absq, 0.99) * 1e-3,
+                     percentile(absq, 1.0) * 1e-3);
         // Histogram of dt - T in 10 us bins, clamped to +-100 us.
         std::array<std::uint64_t, 22> hist{};
         for (const std::int64_t d : dev) {
@@ -540,22 +598,23 @@ void run_report(const ReportOptions& o) {
         std::fprintf(out, "  CiA 402 states (%" PRIu64 " statuswords):%s\n", n.statuswords,
                      n.states.empty() ? " none seen" : "");
         print_events(out, "    ", n.states, t0, o.max_events);
-        if (!n.latency_ns.empty())
+        Quantiles lat = quantiles(n.latency_ns);
+        if (!lat.v.empty())
           std::fprintf(
               out,
               "  SYNC -> TPDO1 latency: min %.1f us, p50 %.1f us, p99 %.1f us, max %.1f us "
               "(%zu)\n",
-              percentile(n.latency_ns, 0) * 1e-3, percentile(n.latency_ns, 0.5) * 1e-3,
-              percentile(n.latency_ns, 0.99) * 1e-3, percentile(n.latency_ns, 1) * 1e-3,
-              n.latency_ns.size());
+              percentile(lat, 0) * 1e-3, percentile(lat, 0.5) * 1e-3,
+              percentile(lat, 0.99) * 1e-3, percentile(lat, 1) * 1e-3, lat.v.size());
       }
       std::fprintf(out, "  EMCY: %zu%s\n", n.emcy.size(), n.emcy.empty() ? "" : ":");
       print_events(out, "    ", n.emcy, t0, o.max_events);
       if (n.beats == 0) {
         std::fprintf(out, "  heartbeat: none seen\n");
       } else {
+        Quantiles gaps = quantiles(n.beat_gaps);
         const double expect_ms =
-            n.producer_ms != 0 ? n.producer_ms : percentile(n.beat_gaps, 0.5) * 1e-6;
+            n.producer_ms != 0 ? n.producer_ms : percentile(gaps, 0.5) * 1e-6;
         std::size_t late = 0;
         for (const std::int64_t g : n.beat_gaps)
           if (expect_ms > 0 && static_cast<double>(g) * 1e-6 > 1.5 * expect_ms) ++late;
@@ -563,7 +622,7 @@ void run_report(const ReportOptions& o) {
                      "  heartbeat: %" PRIu64
                      " beats, max gap %.1f ms against %.0f ms %s; %zu gap(s) "
                      "> 1.5x\n",
-                     n.beats, percentile(n.beat_gaps, 1) * 1e-6, expect_ms,
+                     n.beats, percentile(gaps, 1) * 1e-6, expect_ms,
                      n.producer_ms != 0 ? "(0x1017 written by SDO)"
                                         : "(the median: 0x1017 not in the trace)",
                      late);
@@ -578,14 +637,15 @@ void run_report(const ReportOptions& o) {
     print_events(out, "  ", nmt, t0, o.max_events);
     bool second = false;
     for (std::size_t b = 0; b < buses.size(); ++b) {
+      Quantiles mg = quantiles(master_gaps[b]);
       std::fprintf(out, "master (node %u) on %s: %" PRIu64 " heartbeat(s)", cfg.master.node,
                    buses[b].name.c_str(), master_beats[b]);
       if (!master_gaps[b].empty())
         std::fprintf(out, ", period median %.1f ms (configured %u ms)",
-                     percentile(master_gaps[b], 0.5) * 1e-6, cfg.master.heartbeat_ms);
+                     percentile(mg, 0.5) * 1e-6, cfg.master.heartbeat_ms);
       std::fprintf(out, "\n");
       if (!master_gaps[b].empty() &&
-          percentile(master_gaps[b], 0.5) * 1e-6 < 0.5 * cfg.master.heartbeat_ms) {
+          percentile(mg, 0.5) * 1e-6 < 0.5 * cfg.master.heartbeat_ms) {
         std::fprintf(out,
                      "SECOND MASTER? on %s the master's heartbeat comes at more than twice its "
                      "configured rate (two producers with node id %u)\n",

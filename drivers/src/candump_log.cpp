@@ -9,9 +9,15 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <condition_variable>
 #include <cstring>
+#include <deque>
+#include <exception>
 #include <limits>
+#include <mutex>
 #include <string>
+#include <thread>
+#include <vector>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -385,8 +391,9 @@ class Parser {
     return pending_drop_ == kNoPending ? log_.entries.size() : pending_drop_;
   }
 
-  // Streaming: the first n entries were handed on; they leave log_.entries.
-  void forget(std::size_t n) {
+  // Streaming: the first n entries are handed on: moved into out (whose old contents go),
+  // the rest stay.
+  void forget(std::size_t n, std::vector<LogEntry>& out) {
     if (last_frame_ != kNoPending && last_frame_ < n) {
       last_frame_copy_ = log_.entries[last_frame_];
       forgot_last_frame_ = true;
@@ -395,8 +402,14 @@ class Parser {
       last_frame_ -= n;
     }
     if (pending_drop_ != kNoPending) pending_drop_ -= n;
-    log_.entries.erase(log_.entries.begin(),
-                       log_.entries.begin() + static_cast<std::ptrdiff_t>(n));
+    out.clear();
+    if (n == log_.entries.size()) {
+      out.swap(log_.entries);
+      return;
+    }
+    const auto cut = log_.entries.begin() + static_cast<std::ptrdiff_t>(n);
+    out.assign(log_.entries.begin(), cut);
+    log_.entries.erase(log_.entries.begin(), cut);
   }
 
   // After the last line: DROPCOUNT lines at the end take the last frame's timestamp.
@@ -738,11 +751,73 @@ bool parse_frame(std::string_view text, CanFrame& out) noexcept {
 
 namespace {
 
+// A batch on its way from the reading thread to the caller's: the entries, and what the log
+// gained meanwhile (new interface names, counts), or the error that ended the reading.
+struct Batch {
+  std::vector<LogEntry> entries;
+  std::vector<std::string> new_names;
+  std::vector<std::string> new_messages;
+  std::size_t iface_width = 0;
+  std::size_t bad_lines = 0;
+  std::size_t ignored_lines = 0;
+  std::exception_ptr error;
+  bool last = false;
+};
+
+// A bounded queue of batches between the two threads, and the batches' reused storage.
+class BatchQueue {
+ public:
+  static constexpr std::size_t kDepth = 3;
+  void push(Batch&& b) {
+    std::unique_lock<std::mutex> lock(m_);
+    room_.wait(lock, [&] { return q_.size() < kDepth || stop_; });
+    if (stop_) return;
+    q_.push_back(std::move(b));
+    ready_.notify_one();
+  }
+  Batch pop() {
+    std::unique_lock<std::mutex> lock(m_);
+    ready_.wait(lock, [&] { return !q_.empty(); });
+    Batch b = std::move(q_.front());
+    q_.pop_front();
+    room_.notify_one();
+    return b;
+  }
+  // The consumer gave up: the producer's next push returns at once.
+  void stop() {
+    const std::lock_guard<std::mutex> lock(m_);
+    stop_ = true;
+    room_.notify_all();
+  }
+  [[nodiscard]] bool stopped() {
+    const std::lock_guard<std::mutex> lock(m_);
+    return stop_;
+  }
+  void recycle(std::vector<LogEntry>&& v) {
+    v.clear();
+    const std::lock_guard<std::mutex> lock(m_);
+    if (free_.size() < kDepth + 2) free_.push_back(std::move(v));
+  }
+  std::vector<LogEntry> fresh() {
+    const std::lock_guard<std::mutex> lock(m_);
+    if (free_.empty()) return {};
+    std::vector<LogEntry> v = std::move(free_.back());
+    free_.pop_back();
+    return v;
+  }
+
+ private:
+  std::mutex m_;
+  std::condition_variable ready_, room_;
+  std::deque<Batch> q_;
+  std::vector<std::vector<LogEntry>> free_;
+  bool stop_ = false;
+};
+
 // Reads path in chunks into one reused buffer and parses them. Whole: the entries accumulate
-// (sized from the file's first chunk); streaming (on_batch set): each chunk's final entries go
-// to on_batch and leave the log, so memory stays at one chunk's entries.
-void read_chunks(const std::string& path, ReadOptions opts, CandumpLog& log,
-                 const EntrySink* on_batch) {
+// (sized from the file's first chunk). Streaming (queue set): each chunk's final entries go
+// into the queue as a batch, so memory stays at a few chunks' entries.
+void read_chunks(const std::string& path, ReadOptions opts, CandumpLog& log, BatchQueue* queue) {
   // Read in chunks into one reused buffer rather than mmap: mapping a page-cache file costs
   // page-table work per 4 KiB (measured 2x slower than read() here), and a chunk that stays
   // in the cache is parsed faster. Works for pipes and character devices too.
@@ -757,21 +832,30 @@ void read_chunks(const std::string& path, ReadOptions opts, CandumpLog& log,
   std::size_t have = 0;  // bytes in buf not yet parsed
   bool eof = false;
   bool first = true;
-  const auto hand_on = [&](std::size_t n) {
-    if (n == 0) return;
-    if (n == log.entries.size()) {
-      (*on_batch)(log);
-      parser.forget(n);
-      return;
-    }
-    std::vector<LogEntry> rest(log.entries.begin() + static_cast<std::ptrdiff_t>(n),
-                               log.entries.end());
-    log.entries.resize(n);
-    (*on_batch)(log);
-    parser.forget(n);
-    log.entries = std::move(rest);
+  std::size_t names_sent = 0;
+  std::size_t messages_sent = 0;
+  const auto hand_on = [&](std::size_t n, bool last) {
+    if (n == 0 && !last) return;
+    Batch b;
+    b.entries = queue->fresh();
+    parser.forget(n, b.entries);
+    if (log.entries.capacity() == 0) log.entries = queue->fresh();
+    if (log.entries.capacity() == 0) log.entries.reserve(b.entries.capacity());
+    b.new_names.assign(log.interfaces.begin() + static_cast<std::ptrdiff_t>(names_sent),
+                       log.interfaces.end());
+    names_sent = log.interfaces.size();
+    b.new_messages.assign(
+        log.bad_line_messages.begin() + static_cast<std::ptrdiff_t>(messages_sent),
+        log.bad_line_messages.end());
+    messages_sent = log.bad_line_messages.size();
+    b.iface_width = log.iface_width;
+    b.bad_lines = log.bad_lines;
+    b.ignored_lines = log.ignored_lines;
+    b.last = last;
+    queue->push(std::move(b));
   };
   while (!eof) {
+    if (queue != nullptr && queue->stopped()) return;
     while (have < kChunk + kLookahead) {  // fill the buffer
       const ssize_t got = ::read(file.fd, buf.get() + have, kChunk + kLookahead - have);
       if (got < 0) {
@@ -785,7 +869,7 @@ void read_chunks(const std::string& path, ReadOptions opts, CandumpLog& log,
       have += static_cast<std::size_t>(got);
     }
     if (first) {  // size the entries from the first chunk (a pipe: from it alone)
-      const auto size = on_batch != nullptr ? have
+      const auto size = queue != nullptr    ? have
                         : S_ISREG(st.st_mode) ? static_cast<std::size_t>(st.st_size)
                                               : have;
       reserve_entries(log, std::max(size, have), std::string_view(buf.get(), have));
@@ -795,10 +879,10 @@ void read_chunks(const std::string& path, ReadOptions opts, CandumpLog& log,
     const char* const stop = parser.block(buf.get(), end, eof);
     have = static_cast<std::size_t>(end - stop);
     std::memmove(buf.get(), stop, have);
-    if (on_batch != nullptr) hand_on(parser.final_entries());
+    if (queue != nullptr && !eof) hand_on(parser.final_entries(), false);
   }
   parser.finish();
-  if (on_batch != nullptr) hand_on(log.entries.size());
+  if (queue != nullptr) hand_on(log.entries.size(), true);
 }
 
 }  // namespace
@@ -811,8 +895,42 @@ CandumpLog read_candump_file(const std::string& path, ReadOptions opts) {
 
 CandumpLog stream_candump_file(const std::string& path, const EntrySink& on_batch,
                                ReadOptions opts) {
+  // Two threads: this one hands batches to on_batch while the other reads and parses the
+  // next ones (a trace command's work on a batch costs about what parsing it does).
+  BatchQueue queue;
+  std::thread reader([&] {
+    CandumpLog parsed;
+    try {
+      read_chunks(path, opts, parsed, &queue);
+    } catch (...) {
+      Batch b;
+      b.error = std::current_exception();
+      b.last = true;
+      queue.push(std::move(b));
+    }
+  });
   CandumpLog log;
-  read_chunks(path, opts, log, &on_batch);
+  try {
+    for (;;) {
+      Batch b = queue.pop();
+      if (b.error) std::rethrow_exception(b.error);
+      for (auto& n : b.new_names) log.interfaces.push_back(std::move(n));
+      for (auto& m : b.new_messages) log.bad_line_messages.push_back(std::move(m));
+      log.iface_width = b.iface_width;
+      log.bad_lines = b.bad_lines;
+      log.ignored_lines = b.ignored_lines;
+      log.entries.swap(b.entries);
+      if (!log.entries.empty()) on_batch(log);
+      queue.recycle(std::move(log.entries));
+      log.entries = {};
+      if (b.last) break;
+    }
+  } catch (...) {
+    queue.stop();
+    reader.join();
+    throw;
+  }
+  reader.join();
   return log;
 }
 

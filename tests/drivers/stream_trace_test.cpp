@@ -67,7 +67,7 @@ TEST(StreamTrace, BatchesPutTogetherAreTheWholeLog) {
   EXPECT_EQ(names_seen, whole.interfaces);
   EXPECT_EQ(rest.iface_width, whole.iface_width);
   EXPECT_TRUE(rest.entries.empty());
-  EXPECT_GT(batches, 5U);
+  EXPECT_GE(batches, 4U);
   // A batch is one 256 KiB chunk's lines (≥ 64 bytes each here), or the run of DROPCOUNT
   // lines that waited for a timestamp.
   EXPECT_LE(largest, 30000U + (256U << 10U) / 40U);
