@@ -68,10 +68,9 @@ bool parse_date(Fields f, std::int64_t& ns) noexcept {
   return true;
 }
 
-class AscParser final : public LineHandler {
+class AscParser final : public TextTraceParser {
  public:
-  AscParser(CandumpLog& log, std::string_view file, const ReadOptions& opts)
-      : log_(log), file_(file), opts_(opts) {}
+  using TextTraceParser::TextTraceParser;
 
   void line(std::string_view text, std::size_t no) override {
     no_ = no;
@@ -133,10 +132,6 @@ class AscParser final : public LineHandler {
   }
 
  private:
-  void bad(const std::string& expected, std::string_view found) {
-    detail::bad_line(log_, opts_, file_, no_,
-                     "expected " + expected + " but found " + quote_field(found));
-  }
 
   bool number(std::string_view s, std::uint32_t& v) const noexcept {
     return base_ == 16 ? parse_hex(s, v) : parse_dec(s, v);
@@ -339,11 +334,6 @@ class AscParser final : public LineHandler {
     return true;
   }
 
-  CandumpLog& log_;
-  ChannelMap channels_;
-  std::string_view file_;
-  ReadOptions opts_;
-  std::size_t no_ = 0;
   int base_ = 16;
   bool relative_ = false;
   bool trigger_seen_ = false;
@@ -354,20 +344,13 @@ class AscParser final : public LineHandler {
 }  // namespace
 
 CandumpLog read_asc_file(const std::string& path, ReadOptions opts) {
-  CandumpLog log;
-  reserve_for_file(log, path, 40);  // "<t> 1  123  Rx d 0" is 40 bytes with its padding
-  AscParser p(log, path, opts);
-  read_lines(path, p);
-  return log;
+  return read_text_trace<AscParser>(path, opts, 40);  // "<t> 1  123  Rx d 0" is 40 bytes with its padding
 }
 
 }  // namespace detail
 
 CandumpLog parse_asc(std::string_view text, std::string_view name, ReadOptions opts) {
-  CandumpLog log;
-  detail::AscParser p(log, name, opts);
-  detail::split_lines(text, name, p);
-  return log;
+  return detail::parse_text_trace<detail::AscParser>(text, name, opts);
 }
 
 }  // namespace ilcan::drivers

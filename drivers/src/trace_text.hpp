@@ -93,4 +93,46 @@ class ChannelMap {
   std::array<std::uint32_t, 256> known_{};  // index + 1; 0: not asked yet
 };
 
+//! What the ASC and TRC parsers share: the log they fill, the file's name (for messages) and
+//! the options, the number of the line being parsed, channel → interface, and the
+//! malformed-line message "expected <what> but found <field>".
+class TextTraceParser : public LineHandler {
+ public:
+  TextTraceParser(CandumpLog& log, std::string_view file, const ReadOptions& opts)
+      : log_(log), file_(file), opts_(opts) {}
+
+ protected:
+  void bad(const std::string& expected, std::string_view found) {
+    bad_line(log_, opts_, file_, no_, "expected " + expected + " but found " + quote_field(found));
+  }
+
+  CandumpLog& log_;
+  ChannelMap channels_;
+  std::string_view file_;
+  ReadOptions opts_;
+  std::size_t no_ = 0;  //!< the line being parsed (1-based)
+};
+
+//! A whole text through a TextTraceParser.
+template <class Parser>
+[[nodiscard]] CandumpLog parse_text_trace(std::string_view text, std::string_view name,
+                                          const ReadOptions& opts) {
+  CandumpLog log;
+  Parser p(log, name, opts);
+  split_lines(text, name, p);
+  return log;
+}
+
+//! A file read in chunks through a TextTraceParser; entries reserved for lines of at least
+//! min_line bytes.
+template <class Parser>
+[[nodiscard]] CandumpLog read_text_trace(const std::string& path, const ReadOptions& opts,
+                                         std::size_t min_line) {
+  CandumpLog log;
+  reserve_for_file(log, path, min_line);
+  Parser p(log, path, opts);
+  read_lines(path, p);
+  return log;
+}
+
 }  // namespace ilcan::drivers::detail

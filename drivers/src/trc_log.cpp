@@ -38,10 +38,9 @@ bool parse_start_time(std::string_view s, std::int64_t& ns) noexcept {
   return true;
 }
 
-class TrcParser final : public LineHandler {
+class TrcParser final : public TextTraceParser {
  public:
-  TrcParser(CandumpLog& log, std::string_view file, const ReadOptions& opts)
-      : log_(log), file_(file), opts_(opts) {}
+  using TextTraceParser::TextTraceParser;
 
   void line(std::string_view text, std::size_t no) override {
     no_ = no;
@@ -60,10 +59,6 @@ class TrcParser final : public LineHandler {
   }
 
  private:
-  void bad(const std::string& expected, std::string_view found) {
-    detail::bad_line(log_, opts_, file_, no_,
-                     "expected " + expected + " but found " + quote_field(found));
-  }
 
   void header(std::string_view t) {
     ++log_.ignored_lines;
@@ -281,11 +276,6 @@ class TrcParser final : public LineHandler {
         LogEntry::frame_entry(fr, t, channels_.iface(log_, bus), dir, digits > 6 ? 9 : 6));
   }
 
-  CandumpLog& log_;
-  ChannelMap channels_;
-  std::string_view file_;
-  ReadOptions opts_;
-  std::size_t no_ = 0;
   std::string version_;       // "" (1.0), "1.1", ..., "2.1"
   std::string columns_line_;  // the letters of ;$COLUMNS=
   std::string cols_;          // the columns before the data, chosen at the first record
@@ -296,20 +286,13 @@ class TrcParser final : public LineHandler {
 }  // namespace
 
 CandumpLog read_trc_file(const std::string& path, ReadOptions opts) {
-  CandumpLog log;
-  reserve_for_file(log, path, 40);  // a record without data is about 40 bytes
-  TrcParser p(log, path, opts);
-  read_lines(path, p);
-  return log;
+  return read_text_trace<TrcParser>(path, opts, 40);  // a record without data is about 40 bytes
 }
 
 }  // namespace detail
 
 CandumpLog parse_trc(std::string_view text, std::string_view name, ReadOptions opts) {
-  CandumpLog log;
-  detail::TrcParser p(log, name, opts);
-  detail::split_lines(text, name, p);
-  return log;
+  return detail::parse_text_trace<detail::TrcParser>(text, name, opts);
 }
 
 }  // namespace ilcan::drivers

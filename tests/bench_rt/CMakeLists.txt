@@ -13,6 +13,7 @@ if(NOT benchmark_FOUND)
   return()
 endif()
 add_executable(ilcan_rt_bench rt_bench.cpp)
+target_include_directories(ilcan_rt_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../common)
 target_link_libraries(ilcan_rt_bench PRIVATE ilcan::rt ilcan::sim benchmark::benchmark
                                              ilcan_warnings)
 target_compile_definitions(ilcan_rt_bench PRIVATE

@@ -58,6 +58,7 @@
 #include "ilcan/rt/device_boot.hpp"
 #include "ilcan/sim/device_rig.hpp"
 #include "ilcan/sim/robot_physics.hpp"
+#include "forwarding_bus.hpp"
 
 namespace {
 
@@ -97,14 +98,9 @@ control::Tables joint_move(const config::RobotConfig& cfg, std::size_t samples) 
 
 // Live: forwards to the rig's port and records what each cycle received. Replay: hands out the
 // recorded cycles round-robin (receive times set to now), swallows what is sent.
-class SwitchBus final : public drivers::CanBus {
+class SwitchBus final : public test::ForwardingBus {
  public:
-  explicit SwitchBus(drivers::CanBus& inner) : inner_(inner) {}
-  std::size_t interface_count() const noexcept override { return inner_.interface_count(); }
-  std::string_view interface_name(std::size_t i) const noexcept override {
-    return inner_.interface_name(i);
-  }
-  bool fd_capable(std::size_t i) const noexcept override { return inner_.fd_capable(i); }
+  using ForwardingBus::ForwardingBus;
   drivers::SendResult send(std::size_t iface,
                            std::span<const drivers::CanFrame> frames) noexcept override {
     if (replay_) {
@@ -127,9 +123,6 @@ class SwitchBus final : public drivers::CanBus {
       out[n++].t_ns = now_;
     }
     return n;
-  }
-  const drivers::BusCounters& counters(std::size_t i) const noexcept override {
-    return inner_.counters(i);
   }
 
   void record_cycle() {
@@ -154,7 +147,6 @@ class SwitchBus final : public drivers::CanBus {
   [[nodiscard]] std::uint64_t sent() const { return sent_; }
 
  private:
-  drivers::CanBus& inner_;
   bool replay_ = false, recording_ = false;
   std::vector<drivers::RxFrame> frames_;
   std::vector<std::size_t> bounds_;  // cycle k: frames_[bounds_[k], bounds_[k+1])

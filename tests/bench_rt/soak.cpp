@@ -61,6 +61,7 @@
 #include "ilcan/sim/robot_physics.hpp"
 
 #include "alloc_counter.hpp"
+#include "forwarding_bus.hpp"
 
 using namespace ilcan;
 namespace co = drivers::canopen;
@@ -88,18 +89,9 @@ constexpr std::array<const char*, kFaultKinds> kFaultNames{
 
 // In front of the controller's port, allocation-free: drops joint `joint`'s TPDO1 while
 // `drop_tpdo` is set, and hands the controller one frame queued by `inject`.
-class FaultBus final : public drivers::CanBus {
+class FaultBus final : public test::ForwardingBus {
  public:
-  explicit FaultBus(drivers::CanBus& inner) : inner_(inner) {}
-  std::size_t interface_count() const noexcept override { return inner_.interface_count(); }
-  std::string_view interface_name(std::size_t i) const noexcept override {
-    return inner_.interface_name(i);
-  }
-  bool fd_capable(std::size_t i) const noexcept override { return inner_.fd_capable(i); }
-  drivers::SendResult send(std::size_t iface,
-                           std::span<const drivers::CanFrame> frames) noexcept override {
-    return inner_.send(iface, frames);
-  }
+  using ForwardingBus::ForwardingBus;
   std::size_t receive(std::span<drivers::RxFrame> out) noexcept override {
     std::size_t n = 0;
     if (pending_ && !out.empty()) {
@@ -115,9 +107,6 @@ class FaultBus final : public drivers::CanBus {
     }
     return w;
   }
-  const drivers::BusCounters& counters(std::size_t i) const noexcept override {
-    return inner_.counters(i);
-  }
   void inject(const drivers::CanFrame& f, std::uint8_t iface) noexcept {
     injected_.frame = f;
     injected_.iface = iface;
@@ -128,7 +117,6 @@ class FaultBus final : public drivers::CanBus {
   void drop(std::uint32_t id) noexcept { drop_id_ = id; }
 
  private:
-  drivers::CanBus& inner_;
   drivers::RxFrame injected_{};
   bool pending_ = false;
   std::uint32_t drop_id_ = 0;

@@ -30,6 +30,7 @@
 #include "ilcan/rt/device_boot.hpp"
 #include "ilcan/sim/device_rig.hpp"
 #include "ilcan/sim/robot_physics.hpp"
+#include "forwarding_bus.hpp"
 
 using namespace ilcan;
 namespace co = drivers::canopen;
@@ -78,14 +79,9 @@ control::Tables joint_move(const config::RobotConfig& cfg, double amplitude_rad,
 
 // In front of the controller's port: injects frames into receive() (error frames), drops
 // received frames a filter names, and records the NMT commands the controller sends.
-class FaultBus final : public drivers::CanBus {
+class FaultBus final : public test::ForwardingBus {
  public:
-  explicit FaultBus(drivers::CanBus& inner) : inner_(inner) {}
-  std::size_t interface_count() const noexcept override { return inner_.interface_count(); }
-  std::string_view interface_name(std::size_t i) const noexcept override {
-    return inner_.interface_name(i);
-  }
-  bool fd_capable(std::size_t i) const noexcept override { return inner_.fd_capable(i); }
+  using ForwardingBus::ForwardingBus;
   drivers::SendResult send(std::size_t iface,
                            std::span<const drivers::CanFrame> frames) noexcept override {
     for (const auto& f : frames)
@@ -113,9 +109,6 @@ class FaultBus final : public drivers::CanBus {
     }
     return n;
   }
-  const drivers::BusCounters& counters(std::size_t i) const noexcept override {
-    return inner_.counters(i);
-  }
   void inject(const drivers::CanFrame& f, std::uint8_t iface) {
     drivers::RxFrame r;
     r.frame = f;
@@ -137,7 +130,6 @@ class FaultBus final : public drivers::CanBus {
   std::uint64_t dropped = 0;
 
  private:
-  drivers::CanBus& inner_;
   std::deque<drivers::RxFrame> inject_;
 };
 

@@ -22,6 +22,7 @@
 #include "ilcan/rt/device_boot.hpp"
 #include "ilcan/sim/device_rig.hpp"
 #include "ilcan/sim/robot_physics.hpp"
+#include "forwarding_bus.hpp"
 
 using namespace ilcan;
 namespace co = drivers::canopen;
@@ -80,14 +81,9 @@ bool same_frame(const drivers::CanFrame& a, const drivers::CanFrame& b) {
 }
 
 // Records per cycle in front of the live port.
-class RecordingBus final : public drivers::CanBus {
+class RecordingBus final : public test::ForwardingBus {
  public:
-  explicit RecordingBus(drivers::CanBus& inner) : inner_(inner) {}
-  std::size_t interface_count() const noexcept override { return inner_.interface_count(); }
-  std::string_view interface_name(std::size_t i) const noexcept override {
-    return inner_.interface_name(i);
-  }
-  bool fd_capable(std::size_t i) const noexcept override { return inner_.fd_capable(i); }
+  using ForwardingBus::ForwardingBus;
   drivers::SendResult send(std::size_t iface,
                            std::span<const drivers::CanFrame> frames) noexcept override {
     const drivers::SendResult r = inner_.send(iface, frames);
@@ -105,9 +101,6 @@ class RecordingBus final : public drivers::CanBus {
     }
     return n;
   }
-  const drivers::BusCounters& counters(std::size_t i) const noexcept override {
-    return inner_.counters(i);
-  }
   void begin_cycle(std::int64_t now_ns) {
     cycles.emplace_back();
     cycles.back().now_ns = now_ns;
@@ -116,7 +109,6 @@ class RecordingBus final : public drivers::CanBus {
   double loss_probability = 0;
 
  private:
-  drivers::CanBus& inner_;
   std::mt19937_64 rng_{7};
 };
 

@@ -27,6 +27,7 @@
 #include "ilcan/sim/robot_physics.hpp"
 
 #include "alloc_counter.hpp"
+#include "forwarding_bus.hpp"
 
 using namespace ilcan;
 namespace co = drivers::canopen;
@@ -41,18 +42,9 @@ namespace {
 // In front of the controller's port, allocation-free: every 997th receive call an error-warning
 // error frame, every 500th TPDO1 of joint 2 lost, every 1000th call an EMCY 0x0000 (error reset)
 // of node 3, and from `warn_at` on an EMCY warning of node 6 (the stop at the end).
-class InjectBus final : public drivers::CanBus {
+class InjectBus final : public test::ForwardingBus {
  public:
-  explicit InjectBus(drivers::CanBus& inner) : inner_(inner) {}
-  std::size_t interface_count() const noexcept override { return inner_.interface_count(); }
-  std::string_view interface_name(std::size_t i) const noexcept override {
-    return inner_.interface_name(i);
-  }
-  bool fd_capable(std::size_t i) const noexcept override { return inner_.fd_capable(i); }
-  drivers::SendResult send(std::size_t iface,
-                           std::span<const drivers::CanFrame> frames) noexcept override {
-    return inner_.send(iface, frames);
-  }
+  using ForwardingBus::ForwardingBus;
   std::size_t receive(std::span<drivers::RxFrame> out) noexcept override {
     ++calls_;
     std::size_t n = 0;
@@ -94,15 +86,11 @@ class InjectBus final : public drivers::CanBus {
     }
     return w;
   }
-  const drivers::BusCounters& counters(std::size_t i) const noexcept override {
-    return inner_.counters(i);
-  }
   std::uint64_t warn_at = 0;
   std::uint64_t injected = 0;
   std::uint64_t lost = 0;
 
  private:
-  drivers::CanBus& inner_;
   std::uint64_t calls_ = 0;
   std::uint64_t tpdos_ = 0;
 };
