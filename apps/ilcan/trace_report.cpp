@@ -28,6 +28,7 @@
 #include "ilcan/drivers/nmt.hpp"
 #include "ilcan/drivers/pdo.hpp"
 #include "ilcan/drivers/trace_formats.hpp"
+#include "ilcan/drivers/trace_stats.hpp"
 #include "ilcan/io/atomic_file.hpp"
 #include "ilcan/rt/frame_directory.hpp"
 
@@ -47,6 +48,37 @@ struct ReportOptions {
 
 constexpr std::int64_t kLoadWindowNs = 100'000'000;  // bus load window [ns]
 
+//! A series of integer values [ns]: its exact distribution (drivers::ValueHistogram: memory
+//! per distinct value, so a streamed trace of any length fits), and with --out every value in
+//! order for the CSV files.
+class Series {
+ public:
+  void add(std::int64_t v) {
+    h_.add(v);
+    if (keep_) all_.push_back(v);
+  }
+  void keep_values(bool keep) { keep_ = keep; }
+  [[nodiscard]] bool empty() const { return h_.empty(); }
+  [[nodiscard]] std::uint64_t size() const { return h_.count(); }
+  [[nodiscard]] const std::vector<std::int64_t>& values() const { return all_; }
+  //! The distinct values ascending, with their counts.
+  [[nodiscard]] std::vector<drivers::ValueHistogram::Bin> bins() const { return h_.sorted(); }
+
+ private:
+  drivers::ValueHistogram h_;
+  bool keep_ = false;
+  std::vector<std::int64_t> all_;
+};
+
+//! The p-quantile (0..1) of n values given as ascending bins: the element at round(p (n - 1))
+//! of the sorted values; 0 when empty.
+double percentile(const std::vector<drivers::ValueHistogram::Bin>& bins, std::uint64_t n,
+                  double p) {
+  if (n == 0) return 0;
+  const auto i = static_cast<std::uint64_t>(std::lround(p * static_cast<double>(n - 1)));
+  return static_cast<double>(drivers::nth_value(bins, i));
+}
+
 //! A timed text event.
 struct Event {
   std::int64_t t_ns;
@@ -62,11 +94,11 @@ struct NodeStats {
   int last_state = -1;
   std::uint64_t statuswords = 0;
   std::vector<Event> emcy;
-  std::vector<std::int64_t> latency_ns;  // SYNC -> TPDO1
+  Series latency_ns;  // SYNC -> TPDO1
   // Heartbeat.
   std::uint64_t beats = 0;
   std::int64_t last_beat = 0;
-  std::vector<std::int64_t> beat_gaps;
+  Series beat_gaps;
   std::vector<Event> nmt_states;
   co::NmtState nmt = co::NmtState::kUnknown;
   std::uint32_t producer_ms = 0;  // 0x1017 written by SDO in the trace (0: not seen)
@@ -79,7 +111,7 @@ struct BusStats {
   std::uint64_t frames = 0;
   std::uint64_t syncs = 0;
   std::int64_t last_sync = -1;
-  std::vector<std::int64_t> sync_intervals;
+  Series sync_intervals;
   std::vector<double> load;  // per window
   std::int64_t load_start = -1;
   std::int64_t load_last = -1;  // the bus's last frame [ns]
@@ -94,23 +126,6 @@ struct BusStats {
   std::uint64_t split = 0;          // windows with some but not all, or one twice
   std::vector<Event> splits;
 };
-
-//! A series for percentile(): a copy, partially ordered by each quantile asked (O(n) each,
-//! not a sort).
-struct Quantiles {
-  std::vector<std::int64_t> v;
-};
-Quantiles quantiles(std::vector<std::int64_t> v) { return {std::move(v)}; }
-
-//! The p-quantile (0..1): the element at round(p * (n - 1)) of the sorted series; 0 when empty.
-double percentile(Quantiles& q, double p) {
-  auto& v = q.v;
-  if (v.empty()) return 0;
-  const auto i = static_cast<std::ptrdiff_t>(std::lround(p * static_cast<double>(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + i, v.end());
-  return static_cast<double>(v[static_cast<std::size_t>(i)]);
-}
-double percentile(Quantiles&& q, double p) { return percentile(q, p); }
 
 //! drivers::exact_wire_time_ns of classic frames, remembered: CANopen traces repeat many
 //! frames bit for bit (SYNC, heartbeats, steady setpoints: half of examples/robot-1khz.log),
@@ -229,7 +244,7 @@ void write_outputs(const ReportOptions& o, const std::vector<BusStats>& buses,
   std::string sync = "bus,interval_us\n";
   std::string load = "bus,t_s,load\n";
   for (const BusStats& b : buses) {
-    for (const std::int64_t d : b.sync_intervals)
+    for (const std::int64_t d : b.sync_intervals.values())
       sync += csv_text(b.name) + "," + fixed(static_cast<double>(d) * 1e-3, 3) + "\n";
     for (std::size_t i = 0; i < b.load.size(); ++i)
       load += csv_text(b.name) + "," +
@@ -240,7 +255,7 @@ void write_outputs(const ReportOptions& o, const std::vector<BusStats>& buses,
   std::string states = "node,t_s,state\n";
   std::string events = "kind,who,t_s,text\n";
   for (const NodeStats& n : nodes) {
-    for (const std::int64_t d : n.latency_ns)
+    for (const std::int64_t d : n.latency_ns.values())
       lat += csv_text(n.name) + "," + fixed(static_cast<double>(d) * 1e-3, 3) + "\n";
     for (const Event& e : n.states)
       states += csv_text(n.name) + "," + s_of(e.t_ns) + "," +
@@ -287,6 +302,7 @@ void run_report(const ReportOptions& o) {
     buses[b].name = cfg.buses[b].name + " (" + names[b] + ")";
     buses[b].timing = {cfg.buses[b].bitrate, cfg.buses[b].fd_data_bitrate};
     wire.emplace_back(buses[b].timing);
+    buses[b].sync_intervals.keep_values(!o.out.empty());  // for sync_intervals.csv
   }
   std::vector<NodeStats> nodes;
   for (const auto& j : cfg.joints)
@@ -294,6 +310,7 @@ void run_report(const ReportOptions& o) {
   if (cfg.imu)
     nodes.push_back(
         {.name = "imu", .bus = cfg.bus_index(cfg.imu->bus), .node = cfg.imu->node, .drive = false});
+  for (NodeStats& n : nodes) n.latency_ns.keep_values(!o.out.empty());  // for tpdo_latency.csv
   auto node_of = [&](const rt::FrameKey& k) -> NodeStats* {
     if (k.device == rt::kImuDevice) return cfg.imu ? &nodes.back() : nullptr;
     return k.device < cfg.joints.size() ? &nodes[k.device] : nullptr;
@@ -304,7 +321,7 @@ void run_report(const ReportOptions& o) {
   // The master's heartbeat, per bus.
   std::vector<std::uint64_t> master_beats(cfg.buses.size(), 0);
   std::vector<std::int64_t> master_last(cfg.buses.size(), -1);
-  std::vector<std::vector<std::int64_t>> master_gaps(cfg.buses.size());
+  std::vector<Series> master_gaps(cfg.buses.size());
   std::uint64_t unmapped = 0;
   std::uint64_t unknown_ifaces = 0;
   std::uint64_t backwards = 0;
@@ -352,7 +369,7 @@ void run_report(const ReportOptions& o) {
       switch (k.role) {
         case rt::FrameRole::kSync: {
           ++bus.syncs;
-          if (bus.last_sync >= 0) bus.sync_intervals.push_back(t - bus.last_sync);
+          if (bus.last_sync >= 0) bus.sync_intervals.add(t - bus.last_sync);
           bus.last_sync = t;
           // Close the RPDO window.
           if (bus.window_mask != 0) {
@@ -397,7 +414,7 @@ void run_report(const ReportOptions& o) {
             n->last_state = s;
           }
           if (bus.last_sync >= 0 && static_cast<double>(t - bus.last_sync) < period_ns)
-            n->latency_ns.push_back(t - bus.last_sync);
+            n->latency_ns.add(t - bus.last_sync);
           break;
         }
         case rt::FrameRole::kSdoResponse:
@@ -441,7 +458,7 @@ void run_report(const ReportOptions& o) {
             ++unmapped;
             break;
           }
-          if (n->beats > 0) n->beat_gaps.push_back(t - n->last_beat);
+          if (n->beats > 0) n->beat_gaps.add(t - n->last_beat);
           ++n->beats;
           n->last_beat = t;
           if (st != n->nmt) {
@@ -471,7 +488,7 @@ void run_report(const ReportOptions& o) {
           co::NmtState st{};
           if (co::decode_heartbeat(f, node, st)) {
             if (node == cfg.master.node) {
-              if (master_last[b] >= 0) master_gaps[b].push_back(t - master_last[b]);
+              if (master_last[b] >= 0) master_gaps[b].add(t - master_last[b]);
               master_last[b] = t;
               ++master_beats[b];
             } else {
@@ -523,25 +540,30 @@ void run_report(const ReportOptions& o) {
       if (bus.sync_intervals.empty()) {
         std::fprintf(out, "  SYNC: %" PRIu64 " frame(s), no period\n", bus.syncs);
       } else {
-        std::vector<std::int64_t> dev;
-        for (const std::int64_t d : bus.sync_intervals)
-          dev.push_back(d - static_cast<std::int64_t>(period_ns));
-        std::vector<std::int64_t> absdev;
-        for (const std::int64_t d : dev) absdev.push_back(d < 0 ? -d : d);
-        Quantiles absq = quantiles(std::move(absdev));
+        const auto sync = bus.sync_intervals.bins();
+        const std::uint64_t ns = bus.sync_intervals.size();
+        // |dt - T| as bins (ascending after the sort).
+        std::vector<drivers::ValueHistogram::Bin> absdev;
+        for (const auto& b : sync) {
+          const std::int64_t d = b.value - static_cast<std::int64_t>(period_ns);
+          absdev.push_back({d < 0 ? -d : d, b.count, 0, 0});
+        }
+        std::sort(absdev.begin(), absdev.end(),
+                  [](const auto& a, const auto& b) { return a.value < b.value; });
         std::fprintf(out,
                      "  SYNC: %" PRIu64
                      " frames, period median %.1f us (configured %u us), jitter "
                      "|dt - T| p50 %.1f us, p99 %.1f us, max %.1f us\n",
-                     bus.syncs, percentile(quantiles(bus.sync_intervals), 0.5) * 1e-3, cfg.control_period_us,
-                     percentile(absq, 0.5) * 1e-3, percentile(absq, 0.99) * 1e-3,
-                     percentile(absq, 1.0) * 1e-3);
+                     bus.syncs, percentile(sync, ns, 0.5) * 1e-3, cfg.control_period_us,
+                     percentile(absdev, ns, 0.5) * 1e-3, percentile(absdev, ns, 0.99) * 1e-3,
+                     percentile(absdev, ns, 1.0) * 1e-3);
         // Histogram of dt - T in 10 us bins, clamped to +-100 us.
         std::array<std::uint64_t, 22> hist{};
-        for (const std::int64_t d : dev) {
+        for (const auto& b : sync) {
+          const std::int64_t d = b.value - static_cast<std::int64_t>(period_ns);
           const long bin = std::clamp(
               static_cast<long>(std::floor(static_cast<double>(d) / 10'000.0)), -11L, 10L);
-          ++hist[static_cast<std::size_t>(bin + 11)];
+          hist[static_cast<std::size_t>(bin + 11)] += b.count;
         }
         const std::uint64_t peak = *std::max_element(hist.begin(), hist.end());
         std::fprintf(out, "  SYNC jitter histogram (dt - T, 10 us bins):\n");
@@ -555,14 +577,14 @@ void run_report(const ReportOptions& o) {
                        std::string(static_cast<std::size_t>(std::max(bar, 1)), '#').c_str());
         }
         std::size_t fast = 0;
-        for (const std::int64_t d : bus.sync_intervals)
-          if (static_cast<double>(d) < 0.5 * period_ns) ++fast;
-        if (fast > bus.sync_intervals.size() / 10)
+        for (const auto& b : sync)
+          if (static_cast<double>(b.value) < 0.5 * period_ns) fast += b.count;
+        if (fast > ns / 10)
           std::fprintf(
               out,
               "  SECOND MASTER? %zu of %zu SYNC intervals are shorter than half the period "
               "(two SYNC producers)\n",
-              fast, bus.sync_intervals.size());
+              fast, static_cast<std::size_t>(ns));
       }
       if (!bus.load.empty()) {
         double mean = 0;
@@ -598,31 +620,35 @@ void run_report(const ReportOptions& o) {
         std::fprintf(out, "  CiA 402 states (%" PRIu64 " statuswords):%s\n", n.statuswords,
                      n.states.empty() ? " none seen" : "");
         print_events(out, "    ", n.states, t0, o.max_events);
-        Quantiles lat = quantiles(n.latency_ns);
-        if (!lat.v.empty())
+        const auto lat = n.latency_ns.bins();
+        const std::uint64_t nl = n.latency_ns.size();
+        if (nl != 0)
           std::fprintf(
               out,
               "  SYNC -> TPDO1 latency: min %.1f us, p50 %.1f us, p99 %.1f us, max %.1f us "
               "(%zu)\n",
-              percentile(lat, 0) * 1e-3, percentile(lat, 0.5) * 1e-3,
-              percentile(lat, 0.99) * 1e-3, percentile(lat, 1) * 1e-3, lat.v.size());
+              percentile(lat, nl, 0) * 1e-3, percentile(lat, nl, 0.5) * 1e-3,
+              percentile(lat, nl, 0.99) * 1e-3, percentile(lat, nl, 1) * 1e-3,
+              static_cast<std::size_t>(nl));
       }
       std::fprintf(out, "  EMCY: %zu%s\n", n.emcy.size(), n.emcy.empty() ? "" : ":");
       print_events(out, "    ", n.emcy, t0, o.max_events);
       if (n.beats == 0) {
         std::fprintf(out, "  heartbeat: none seen\n");
       } else {
-        Quantiles gaps = quantiles(n.beat_gaps);
+        const auto gaps = n.beat_gaps.bins();
+        const std::uint64_t ng = n.beat_gaps.size();
         const double expect_ms =
-            n.producer_ms != 0 ? n.producer_ms : percentile(gaps, 0.5) * 1e-6;
+            n.producer_ms != 0 ? n.producer_ms : percentile(gaps, ng, 0.5) * 1e-6;
         std::size_t late = 0;
-        for (const std::int64_t g : n.beat_gaps)
-          if (expect_ms > 0 && static_cast<double>(g) * 1e-6 > 1.5 * expect_ms) ++late;
+        for (const auto& g : gaps)
+          if (expect_ms > 0 && static_cast<double>(g.value) * 1e-6 > 1.5 * expect_ms)
+            late += g.count;
         std::fprintf(out,
                      "  heartbeat: %" PRIu64
                      " beats, max gap %.1f ms against %.0f ms %s; %zu gap(s) "
                      "> 1.5x\n",
-                     n.beats, percentile(gaps, 1) * 1e-6, expect_ms,
+                     n.beats, percentile(gaps, ng, 1) * 1e-6, expect_ms,
                      n.producer_ms != 0 ? "(0x1017 written by SDO)"
                                         : "(the median: 0x1017 not in the trace)",
                      late);
@@ -637,15 +663,16 @@ void run_report(const ReportOptions& o) {
     print_events(out, "  ", nmt, t0, o.max_events);
     bool second = false;
     for (std::size_t b = 0; b < buses.size(); ++b) {
-      Quantiles mg = quantiles(master_gaps[b]);
+      const auto mg = master_gaps[b].bins();
+      const std::uint64_t nm = master_gaps[b].size();
       std::fprintf(out, "master (node %u) on %s: %" PRIu64 " heartbeat(s)", cfg.master.node,
                    buses[b].name.c_str(), master_beats[b]);
       if (!master_gaps[b].empty())
         std::fprintf(out, ", period median %.1f ms (configured %u ms)",
-                     percentile(mg, 0.5) * 1e-6, cfg.master.heartbeat_ms);
+                     percentile(mg, nm, 0.5) * 1e-6, cfg.master.heartbeat_ms);
       std::fprintf(out, "\n");
       if (!master_gaps[b].empty() &&
-          percentile(mg, 0.5) * 1e-6 < 0.5 * cfg.master.heartbeat_ms) {
+          percentile(mg, nm, 0.5) * 1e-6 < 0.5 * cfg.master.heartbeat_ms) {
         std::fprintf(out,
                      "SECOND MASTER? on %s the master's heartbeat comes at more than twice its "
                      "configured rate (two producers with node id %u)\n",

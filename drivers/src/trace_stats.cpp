@@ -24,6 +24,65 @@ std::int64_t TraceStatsBuilder::wire_ns(const CanFrame& f) noexcept {
   return w;
 }
 
+namespace {
+
+// Hash of an interval: its high product bits folded down (intervals in whole microseconds
+// are multiples of 8 ns: their low bits alone would cluster).
+std::size_t slot_of(std::int64_t interval) noexcept {
+  std::uint64_t h = static_cast<std::uint64_t>(interval) * 0x9E3779B97F4A7C15ULL;
+  h ^= h >> 32U;
+  return static_cast<std::size_t>(h);
+}
+
+}  // namespace
+
+void ValueHistogram::add(std::int64_t value, std::int64_t at) {
+  if (2 * (used_ + 1) > bins_.size()) {  // grow: at most half full
+    std::vector<Bin> old = std::move(bins_);
+    bins_.assign(std::max<std::size_t>(16, 2 * old.size()), Bin{});
+    for (const Bin& b : old)
+      if (b.count != 0) {
+        std::size_t i = slot_of(b.value) & (bins_.size() - 1);
+        while (bins_[i].count != 0) i = (i + 1) & (bins_.size() - 1);
+        bins_[i] = b;
+      }
+  }
+  const std::size_t mask = bins_.size() - 1;
+  std::size_t i = slot_of(value) & mask;
+  for (;;) {
+    Bin& b = bins_[i];
+    if (b.count == 0) {
+      b = {value, 1, count_, at};
+      ++used_;
+      break;
+    }
+    if (b.value == value) {
+      ++b.count;
+      break;
+    }
+    i = (i + 1) & mask;
+  }
+  ++count_;
+}
+
+std::vector<ValueHistogram::Bin> ValueHistogram::sorted() const {
+  std::vector<Bin> v;
+  v.reserve(used_);
+  for (const Bin& b : bins_)
+    if (b.count != 0) v.push_back(b);
+  std::sort(v.begin(), v.end(), [](const Bin& a, const Bin& b) { return a.value < b.value; });
+  return v;
+}
+
+std::int64_t nth_value(const std::vector<ValueHistogram::Bin>& sorted, std::uint64_t k) noexcept {
+  std::uint64_t below = 0;
+  for (const auto& b : sorted) {
+    if (below + b.count > k) return b.value;
+    below += b.count;
+  }
+  return sorted.empty() ? 0 : sorted.back().value;
+}
+
 TraceStatsBuilder::Track& TraceStatsBuilder::track(std::uint16_t iface, const CanFrame& f) {
   std::uint32_t* slot = nullptr;
   if (!f.extended() && f.id < 2048) [[likely]] {
@@ -83,7 +142,7 @@ void TraceStatsBuilder::add(const CandumpLog& log) {
       tr.stats.extended = e.frame.extended();
       tr.first_ns = t;
     } else {
-      tr.intervals.push_back(t - tr.last_ns);
+      tr.intervals.add(t - tr.last_ns, tr.last_ns);
     }
     tr.stats.fd = tr.stats.fd || e.frame.fd();
     tr.last_ns = t;
@@ -113,20 +172,21 @@ TraceStats TraceStatsBuilder::finish() {
     st.first_s = sec(tr.first_ns - t0_);
     st.last_s = sec(tr.last_ns - t0_);
     if (!tr.intervals.empty()) {
-      std::vector<std::int64_t> sorted = tr.intervals;
-      std::nth_element(sorted.begin(),
-                       sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
-                       sorted.end());
-      st.median_period_s = sec(sorted[sorted.size() / 2]);
-      st.max_interval_s = sec(*std::max_element(tr.intervals.begin(), tr.intervals.end()));
+      const std::uint64_t n = tr.intervals.count();
+      const std::vector<ValueHistogram::Bin> bins = tr.intervals.sorted();
+      tr.intervals = {};
+      st.median_period_s = sec(nth_value(bins, n / 2));
+      st.max_interval_s = sec(bins.back().value);
       if (st.count >= options_.min_frames_for_gaps && st.median_period_s > 0) {
-        std::int64_t at = tr.first_ns;  // start of interval k
-        for (const std::int64_t d : tr.intervals) {
-          if (sec(d) > options_.gap_factor * st.median_period_s) {
-            if (st.gaps == 0) st.first_gap_s = sec(at - t0_);
-            ++st.gaps;
+        std::uint64_t first = ~std::uint64_t{0};
+        for (const auto& b : bins) {
+          if (sec(b.value) > options_.gap_factor * st.median_period_s) {
+            st.gaps += b.count;
+            if (b.first < first) {  // the first gap in the order of the log
+              first = b.first;
+              st.first_gap_s = sec(b.first_at - t0_);
+            }
           }
-          at += d;
         }
       }
     }

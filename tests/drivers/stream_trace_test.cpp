@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,7 @@
 
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/trace_formats.hpp"
+#include "ilcan/drivers/trace_stats.hpp"
 
 using namespace ilcan::drivers;
 
@@ -89,6 +92,37 @@ TEST(StreamTrace, AMalformedLineStopsTheStreamWithItsLine) {
   }
   std::filesystem::remove(path);
   EXPECT_GT(before, 0U);
+}
+
+}  // namespace
+
+namespace {
+
+// The histogram behind the streamed statistics: the same order statistics as a sorted copy of
+// every value, and each value's first occurrence (what trace stats' first gap is).
+TEST(ValueHistogram, GivesTheOrderStatisticsOfAllValues) {
+  ValueHistogram h;
+  std::vector<std::int64_t> all;
+  std::uint64_t x = 12345;
+  for (int i = 0; i < 20000; ++i) {
+    x = x * 6364136223846793005ULL + 1442695040888963407ULL;
+    const auto v = static_cast<std::int64_t>((x >> 33) % 700) * 1000 - 20000;  // µs steps
+    h.add(v, i);
+    all.push_back(v);
+  }
+  ASSERT_EQ(h.count(), all.size());
+  const auto bins = h.sorted();
+  std::vector<std::int64_t> s = all;
+  std::sort(s.begin(), s.end());
+  for (const std::uint64_t k : {0ULL, 1ULL, 9999ULL, 10000ULL, 19998ULL, 19999ULL})
+    EXPECT_EQ(nth_value(bins, k), s[k]) << k;
+  for (const auto& b : bins) {
+    const auto it = std::find(all.begin(), all.end(), b.value);
+    EXPECT_EQ(b.first, static_cast<std::uint64_t>(it - all.begin()));
+    EXPECT_EQ(b.first_at, it - all.begin());
+    EXPECT_EQ(b.count, static_cast<std::uint64_t>(std::count(all.begin(), all.end(), b.value)));
+  }
+  EXPECT_LE(bins.size(), 700U);
 }
 
 }  // namespace

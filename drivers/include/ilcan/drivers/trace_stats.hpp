@@ -66,9 +66,37 @@ struct TraceStatsOptions {
 [[nodiscard]] TraceStats compute_trace_stats(const CandumpLog& log,
                                              const TraceStatsOptions& options = {});
 
+//! Exact distribution of integer values (intervals, latencies) in memory per distinct value,
+//! not per value: an open-addressing table of (value, count, first occurrence). A candump
+//! log's microsecond stamps give a few hundred distinct intervals per id, so a streamed 2 GB
+//! log keeps medians, maxima and gaps exact in a few MB.
+class ValueHistogram {
+ public:
+  struct Bin {
+    std::int64_t value = 0;
+    std::uint64_t count = 0;    //!< 0: an empty slot
+    std::uint64_t first = 0;    //!< index of its first occurrence among the values added
+    std::int64_t first_at = 0;  //!< the `at` given with that occurrence
+  };
+  void add(std::int64_t value, std::int64_t at = 0);
+  [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
+  [[nodiscard]] bool empty() const noexcept { return count_ == 0; }
+  //! The distinct values, ascending.
+  [[nodiscard]] std::vector<Bin> sorted() const;
+
+ private:
+  std::uint64_t count_ = 0;
+  std::size_t used_ = 0;
+  std::vector<Bin> bins_;  // size 0 or a power of two, at most half full
+};
+
+//! The element at index k (0-based) of the sorted values of a sorted() histogram.
+[[nodiscard]] std::int64_t nth_value(const std::vector<ValueHistogram::Bin>& sorted,
+                                     std::uint64_t k) noexcept;
+
 //! The same statistics over a streamed log (stream_trace_file): add() every batch in order,
-//! then finish(). Memory: per (interface, id) its intervals (8 bytes per frame, for the exact
-//! median), not the entries.
+//! then finish(). Memory: per (interface, id) a histogram of its distinct intervals (exact
+//! median, maximum, gaps), not the entries.
 class TraceStatsBuilder {
  public:
   explicit TraceStatsBuilder(const TraceStatsOptions& options = {});
@@ -82,7 +110,7 @@ class TraceStatsBuilder {
     IdStats stats;
     std::int64_t first_ns = 0;
     std::int64_t last_ns = 0;
-    std::vector<std::int64_t> intervals;  // [ns]
+    ValueHistogram intervals;  // [ns]
   };
   std::int64_t wire_ns(const CanFrame& f) noexcept;
   Track& track(std::uint16_t iface, const CanFrame& f);
