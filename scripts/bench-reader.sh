@@ -112,7 +112,8 @@ echo "targets: >= 20 M frames/s: wall $(target "$ours_frames_per_s >= 20e6"), CP
 # python-can's reader of the same file; decode and report on a CANopen trace of the same size
 # (examples/robot-1khz.log tiled in time, config/default.yaml); ASC and TRC 2.1 read by
 # `trace stats` against python-can's ASCReader/TRCReader (files python-can wrote). Peak memory
-# (max RSS) of each command is shown: the readers keep every entry (≈ 100 B per frame).
+# (max RSS) of each command is shown: candump logs stream (the entries are never all in
+# memory); ASC and TRC files are still read whole (≈ 100 B per frame).
 # Environment: ILCAN (default build/apps/ilcan; skipped when missing), E2E_REPEAT (3),
 # TEXT_FRAMES (ASC/TRC size, 200000).
 ilcan=${ILCAN:-$root/build/apps/ilcan}
@@ -127,35 +128,48 @@ import can
 ilcan, path, root, repeat, text_frames, py_fps, tmp = sys.argv[1:8]
 repeat, text_frames, py_fps = int(repeat), int(text_frames), float(py_fps)
 
+TIME = "/usr/bin/time"  # GNU time: the command's own max RSS (a forked Python's would count)
+
 def run(args):
-    best = None
+    best = best_cpu = None
+    rss = 0
     for _ in range(repeat):
+        cmd = [TIME, "-f", "maxrss_kib=%M"] + args if os.path.exists(TIME) else args
         t0 = time.perf_counter()
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        r = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        err = p.stderr.read()
+        _, status, usage = os.wait4(p.pid, 0)
         dt = time.perf_counter() - t0
-        if r.returncode != 0:
-            sys.exit(f"{' '.join(args)} failed: {r.stderr.decode()}")
+        if os.waitstatus_to_exitcode(status) != 0:
+            sys.exit(f"{' '.join(args)} failed: {err.decode()}")
+        cpu = usage.ru_utime + usage.ru_stime
         best = dt if best is None else min(best, dt)
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss  # max over children [KiB]
-    return best, rss
+        best_cpu = cpu if best_cpu is None else min(best_cpu, cpu)
+        for l in err.decode().splitlines():
+            if l.startswith("maxrss_kib="):
+                rss = max(rss, int(l.split("=")[1]))
+    return best, best_cpu, rss
 
 def count(path):
     with open(path, "rb") as f:
         return sum(1 for line in f if line.startswith(b"("))
 
-def line(name, n, dt, rss, ref_fps):
-    fps = n / dt
-    print(f"ilcan {name:<34}: {n:8d} frames {dt:7.3f} s -> {fps / 1e6:6.2f} M frames/s "
-          f"({fps / ref_fps:5.1f}x python-can's reader), max RSS so far {rss / 1024:.0f} MiB")
+def line(name, n, times, ref_fps):
+    dt, cpu, rss = times
+    fps, cfps = n / dt, n / cpu
+    met = lambda ok: "met" if ok else "MISSED"
+    print(f"ilcan {name:<28}: {n:8d} frames, wall {dt:6.3f} s -> {fps / 1e6:6.2f} M frames/s "
+          f"({fps / ref_fps:5.1f}x), CPU {cpu:6.3f} s -> {cfps / 1e6:6.2f} M frames/s "
+          f"({cfps / ref_fps:5.1f}x python-can), max RSS {rss / 1024:.1f} MiB; >= 15 M/s: wall "
+          f"{met(fps >= 15e6)}, CPU {met(cfps >= 15e6)}; >= 40x: wall {met(fps >= 40 * ref_fps)}, "
+          f"CPU {met(cfps >= 40 * ref_fps)}")
     return fps
 
 n = count(path)
-print(f"\nend to end, best of {repeat} (wall):")
+print(f"\nend to end, best of {repeat} (wall, and CPU = user + sys of the command; the ratio is against python-can's wall rate):")
 for name, args in (("trace stats", [ilcan, "trace", "stats", path]),
                    ("trace cat > /dev/null", [ilcan, "trace", "cat", path])):
-    dt, rss = run(args)
-    line(name, n, dt, rss, py_fps)
+    line(name, n, run(args), py_fps)
 
 # A CANopen trace of about the same size: the example tiled in time.
 canopen = os.path.join(tmp, f"ilcan_bench_canopen_{n}.log")
@@ -179,8 +193,7 @@ print(f"python-can CanutilsLogReader on the CANopen trace: {py_canopen / 1e6:.2f
 cfg = os.path.join(root, "config/default.yaml")
 for name, args in (("trace decode -o /dev/null", [ilcan, "trace", "decode", "-c", cfg, canopen, "-o", "/dev/null"]),
                    ("trace report", [ilcan, "trace", "report", "-c", cfg, canopen])):
-    dt, rss = run(args)
-    line(name, nc, dt, rss, py_canopen)
+    line(name, nc, run(args), py_canopen)
 
 # ASC and TRC 2.1, as python-can writes them.
 msgs = []
@@ -203,6 +216,5 @@ for ext, writer, reader in ((".asc", can.ASCWriter, can.ASCReader), (".trc", can
     k = sum(1 for _ in reader(f))
     py = k / (time.perf_counter() - t0)
     print(f"python-can {reader.__name__}: {k} frames, {py / 1e6:.3f} M frames/s")
-    dt, rss = run([ilcan, "trace", "stats", f])
-    line(f"trace stats ({ext})", len(kept), dt, rss, py)
+    line(f"trace stats ({ext})", len(kept), run([ilcan, "trace", "stats", f]), py)
 EOF
