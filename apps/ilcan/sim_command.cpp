@@ -88,6 +88,7 @@ struct SimOptions {
   std::uint64_t seed = 1;
   double mismatch = 1.0;
   std::string realism = "paper";  // README "How real the virtual robot is": why not real yet
+  RealismEffectFlags effects;
   std::string tracker_path;
   double duration_s = 0;
   std::vector<double> start_deg;
@@ -198,6 +199,7 @@ int run_sim(const SimOptions& o) {
   po.seed = o.seed;
   po.mismatch_scale = o.mismatch;
   po.realism = sim::parse_realism(o.realism);
+  po.realism_off = o.effects.effects_off("sim");
   po.noise_seed = o.noise_seed;
   if (o.start_from.empty())
     po.initial_q_l = start_posture(o);
@@ -454,6 +456,7 @@ void add_sim_command(CLI::App& app) {
                   "stiction, an ADIS16400-class IMU, kinematic errors; README)")
       ->capture_default_str()
       ->check(CLI::IsMember({"ideal", "paper", "real"}));
+  o.effects.add_to(cmd);
   cmd->add_option("--tracker", o.tracker_path, "write the ground-truth TCP tracker CSV here");
   cmd->add_option("--noise-seed", o.noise_seed,
                   "selects the sensor noise draws alone (default: --seed); a study gives every "

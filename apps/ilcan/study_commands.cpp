@@ -467,6 +467,7 @@ void add_study_commands(CLI::App& app) {
     std::uint64_t seed = 1;
     double mismatch = 1.0, run_timeout_s = 300;
     std::string realism = "paper";  // README "How real the virtual robot is": why not real yet
+    RealismEffectFlags effects;
     bool force = false;
     LearnFlags flags;
   };
@@ -485,6 +486,7 @@ void add_study_commands(CLI::App& app) {
                  "README, \"How real the virtual robot is\")")
       ->capture_default_str()
       ->check(CLI::IsMember({"ideal", "paper", "real"}));
+  xa->effects.add_to(ex);
   ex->add_option("--out", xa->out,
                  "Output directory: written as a new directory beside it and renamed into "
                  "place when the study is complete (a failed or killed study leaves the old one)")
@@ -544,6 +546,7 @@ void add_study_commands(CLI::App& app) {
     o.seed = xa->seed;
     o.mismatch = xa->mismatch;
     o.realism = sim::parse_realism(xa->realism);
+    o.realism_off = xa->effects.effects_off("experiment");
     o.out_dir = out->path();
     o.jobs = xa->jobs;
     apply_learn_flags(xa->flags, o);

@@ -215,6 +215,11 @@ BusRun run_on_buses(const VcanExperimentOptions& o, const fs::path& it, std::uin
                                     sim::to_string(o.study.realism), "--noise-seed",
                                     std::to_string(noise_seed), "--start", start, "--tracker",
                                     (it / "tracker.csv").string()};
+  if (!o.study.realism_off.empty()) {
+    std::string off;
+    for (const std::string& e : o.study.realism_off) off += (off.empty() ? "" : ",") + e;
+    sim_argv.insert(sim_argv.end(), {"--realism-off", off});
+  }
   sim_argv.insert(sim_argv.end(), o.sim_args.begin(), o.sim_args.end());
   Child sim(sim_argv, it, it / "sim.out");
   const auto t0 = Clock::now();
@@ -369,6 +374,8 @@ study::ExperimentResult run_vcan_experiment(const config::RobotConfig& cfg,
   study::ExperimentResult r;
   r.seed = o.study.seed;
   r.mismatch = o.study.mismatch;
+  r.realism = o.study.realism;
+  r.realism_off = o.study.realism_off;
   r.iterations = o.study.iterations;
   for (const ilc::Setting s : settings) r.settings.push_back(run_setting(cfg, robot, traj, s, o));
   if (!r.settings.empty() && !r.settings[0].runs.empty()) {

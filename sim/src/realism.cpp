@@ -1,6 +1,7 @@
 // The realism presets (realism.hpp) and where each number of `real` comes from.
 #include "ilcan/sim/realism.hpp"
 
+#include <algorithm>
 #include <numbers>
 #include <stdexcept>
 
@@ -95,6 +96,78 @@ RealismOptions realism_preset(Realism r) {
   o.imu.accel_cross_axis_rad = 0.2 * kDeg;
   o.imu.gyro_cross_axis_rad = 0.05 * kDeg;
   o.imu.mounting_rad = 0.5 * kDeg;
+  return o;
+}
+
+const std::vector<std::string_view>& realism_effects() noexcept {
+  static const std::vector<std::string_view> names{
+      "tool",     "payload",    "kinematics", "backlash",    "hardening",
+      "hysteresis", "stiction", "ripple",     "disturbance", "imu-filter",
+      "imu-latency", "imu-noise", "imu-scale", "imu-mounting"};
+  return names;
+}
+
+namespace {
+
+void check_effect(const std::string& name) {
+  const auto& all = realism_effects();
+  if (std::find(all.begin(), all.end(), name) != all.end()) return;
+  std::string list;
+  for (const std::string_view n : all) list += (list.empty() ? "" : ", ") + std::string(n);
+  throw std::invalid_argument("realism: unknown effect '" + name + "'; expected one of " + list);
+}
+
+}  // namespace
+
+void switch_off(RealismOptions& o, const std::vector<std::string>& effects) {
+  for (const std::string& e : effects) check_effect(e);
+  const auto off = [&](std::string_view n) {
+    return std::find(effects.begin(), effects.end(), n) != effects.end();
+  };
+  if (off("tool")) {
+    o.tool.mass_tolerance = 0;
+    o.tool.com_tolerance_m = 0;
+    o.tool.inertia_tolerance = 0;
+  }
+  if (off("payload")) o.tool.unknown_payload_kg = 0;
+  if (off("kinematics")) o.kinematic_error_m = 0;
+  TransmissionRealism& t = o.transmission;
+  if (off("backlash")) t.backlash_arcmin = 0;
+  if (off("hardening")) t.hardening = 0;
+  if (off("hysteresis")) t.hysteresis_fraction = 0;
+  if (off("stiction")) t.stiction_ratio = 1.0;  // Stribeck speed kept: it is only a shape
+  if (off("ripple")) t.ripple_fraction = 0;
+  if (off("disturbance")) t.disturbance_fraction = 0;
+  ImuRealism& i = o.imu;
+  if (off("imu-filter")) i.average_taps = 1;
+  if (off("imu-latency")) i.latency_s = 0;
+  if (off("imu-noise")) {
+    i.accel_density = i.gyro_density = 0;
+    i.accel_bias_instability = i.gyro_bias_instability = 0;
+    o.ideal_imu_noise = true;  // and no constant bias (ImuNoise::none())
+  }
+  if (off("imu-scale")) {
+    i.accel_scale_error = i.gyro_scale_error = 0;
+    i.accel_cross_axis_rad = i.gyro_cross_axis_rad = 0;
+  }
+  if (off("imu-mounting")) i.mounting_rad = 0;
+  if (i.pipeline && i.average_taps == 1 && i.latency_s == 0 && o.ideal_imu_noise &&
+      i.accel_scale_error == 0 && i.gyro_scale_error == 0 && i.accel_cross_axis_rad == 0 &&
+      i.gyro_cross_axis_rad == 0 && i.mounting_rad == 0)
+    i.pipeline = false;  // nothing left of the chain: the synchronous IMU of `ideal`
+}
+
+std::vector<std::string> all_effects_but(const std::vector<std::string>& kept) {
+  for (const std::string& e : kept) check_effect(e);
+  std::vector<std::string> off;
+  for (const std::string_view n : realism_effects())
+    if (std::find(kept.begin(), kept.end(), n) == kept.end()) off.emplace_back(n);
+  return off;
+}
+
+RealismOptions realism_preset(Realism r, const std::vector<std::string>& off) {
+  RealismOptions o = realism_preset(r);
+  switch_off(o, off);
   return o;
 }
 

@@ -67,7 +67,9 @@ model::RobotModel true_model(const config::RobotConfig& cfg, std::uint64_t seed,
 
 namespace {
 
-RealismOptions preset_of(const PhysicsOptions& o) { return realism_preset(o.realism); }
+RealismOptions preset_of(const PhysicsOptions& o) {
+  return realism_preset(o.realism, o.realism_off);
+}
 
 ImuNoise imu_noise_of(const PhysicsOptions& o) {
   return preset_of(o).ideal_imu_noise ? ImuNoise::none() : o.imu_noise;

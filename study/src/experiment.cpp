@@ -24,6 +24,7 @@
 #include "ilcan/model/elastic_joint.hpp"
 #include "ilcan/model/robot_model.hpp"
 #include "ilcan/model/trajectory.hpp"
+#include "ilcan/study/kinematic_floor.hpp"
 #include "ilcan/study/lockstep.hpp"
 #include "ilcan/study/run_analysis.hpp"
 
@@ -140,12 +141,15 @@ const TruthSample& truth_at(const std::vector<TruthSample>& truth, std::size_t f
 }
 
 void joint_truth(const model::JointTrajectory& traj, const RunAnalysis& ra,
-                 const std::vector<TruthSample>& truth, RunSummary& rs) {
+                 const std::vector<TruthSample>& truth, const model::RobotModel& nominal,
+                 const model::RobotModel& true_robot, RunSummary& rs) {
   const std::size_t M = traj.samples();
   std::array<double, model::kJoints> e{}, est{};
+  model::JointSeries q_true(model::kJoints, static_cast<Eigen::Index>(M));
   for (std::size_t j = 0; j < M; ++j) {
     const TruthSample& t = truth_at(truth, ra.samples.first_sample, j);
     const auto c = static_cast<Eigen::Index>(j);
+    q_true.col(c) = t.q_l;
     for (int i = 0; i < model::kJoints; ++i) {
       const auto u = static_cast<std::size_t>(i);
       e[u] += std::pow(traj.q()(i, c) - t.q_l(i), 2);
@@ -155,6 +159,15 @@ void joint_truth(const model::JointTrajectory& traj, const RunAnalysis& ra,
   for (std::size_t i = 0; i < e.size(); ++i) {
     rs.true_rms_rad[i] = std::sqrt(e[i] / static_cast<double>(M));
     rs.estimate_rms_rad[i] = std::sqrt(est[i] / static_cast<double>(M));
+  }
+  // The kinematic floor (kinematic_floor.hpp): reporting only.
+  rs.tcp_kinematic_floor_mm = kinematic_floor_rms_mm(nominal, true_robot, traj.q());
+  rs.estimate_kinematic_floor_mm = kinematic_floor_rms_mm(nominal, true_robot, q_true);
+  if (ra.errors.have_tracker) {
+    rs.tcp_rms_true_kinematics_mm = tcp_rms_through_mm(true_robot, traj.q(), ra.p_tracker);
+    rs.kkf_tcp_rms_true_kinematics_mm = tcp_rms_through_mm(true_robot, ra.estimate.q_l, ra.p_tracker);
+    rs.motor_tcp_rms_true_kinematics_mm =
+        tcp_rms_through_mm(true_robot, ra.estimate.q_l_rough, ra.p_tracker);
   }
 }
 
@@ -206,6 +219,10 @@ SettingSummary run_setting(const LearningModel& lm, const model::JointTrajectory
   // cache their last pose in mutable members (KDL::Joint), so one model used by two threads
   // races (seen: different results.json for the same seed with --jobs 2).
   const model::RobotModel robot = lm.robot();
+  // The true robot's kinematics, for the kinematic floor (reporting only; its own instance per
+  // thread, as above).
+  const model::RobotModel true_robot = sim::true_model(
+      *lm.plant, o.seed, o.mismatch, sim::realism_preset(o.realism, o.realism_off));
   SettingSummary out;
   out.setting = setting;
   const fs::path dir = fs::path(o.out_dir) / setting_dir(setting);
@@ -240,6 +257,7 @@ SettingSummary run_setting(const LearningModel& lm, const model::JointTrajectory
     lso.physics.seed = o.seed;
     lso.physics.mismatch_scale = o.mismatch;
     lso.physics.realism = o.realism;
+    lso.physics.realism_off = o.realism_off;
     lso.physics.noise_seed = run_noise_seed(o.seed, k);
     lso.physics.initial_q_l = traj.derivative[0].col(0);
     lso.trace_path = (it / "trace.log").string();
@@ -255,7 +273,7 @@ SettingSummary run_setting(const LearningModel& lm, const model::JointTrajectory
         ao.play_start = static_cast<std::size_t>(lr.play_start_cycle);
         const RunAnalysis ra =
             analyse_run(cfg, robot, traj, tables, lso.trace_path, lso.tracker_path, ao);
-        joint_truth(traj, ra, lr.truth, rs);
+        joint_truth(traj, ra, lr.truth, robot, true_robot, rs);
         write_joints_csv((it / "joints.csv").string(), traj, ra, lr.truth);
         record_and_learn(cfg, robot, traj, setting, lo, ra, k, o.iterations, it, tables, state, rs);
       } catch (const std::system_error&) {
@@ -304,6 +322,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg_in, const Experim
   r.seed = o.seed;
   r.mismatch = o.mismatch;
   r.realism = o.realism;
+  r.realism_off = o.realism_off;
   r.iterations = o.iterations;
   r.settings.resize(settings.size());
   LearningModel lm{&cfg, cfg, ""};
@@ -316,6 +335,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg_in, const Experim
     lso.physics.seed = o.seed;
     lso.physics.mismatch_scale = o.mismatch;
     lso.physics.realism = o.realism;
+    lso.physics.realism_off = o.realism_off;
     lso.physics.noise_seed = run_noise_seed(o.seed, 999);
     lso.physics.initial_q_l = traj.derivative[0].col(0);
     lso.trace_path = (dir / "trace.log").string();
@@ -384,6 +404,9 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg_in, const Experim
   if (!r.settings.empty() && !r.settings[0].runs.empty()) {
     r.kkf_em_tcp_rms_mm = r.settings[0].runs[0].kkf_tcp_rms_mm;
     r.motor_tcp_rms_mm = r.settings[0].runs[0].motor_tcp_rms_mm;
+    r.estimate_kinematic_floor_mm = r.settings[0].runs[0].estimate_kinematic_floor_mm;
+    r.kkf_em_tcp_rms_true_kinematics_mm = r.settings[0].runs[0].kkf_tcp_rms_true_kinematics_mm;
+    r.motor_tcp_rms_true_kinematics_mm = r.settings[0].runs[0].motor_tcp_rms_true_kinematics_mm;
     r.estimator_json = r.settings[0].runs[0].estimator_json;
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -404,6 +427,10 @@ std::string results_json(const ExperimentResult& r) {
   std::ostringstream s;
   s << "{\n  \"seed\": " << r.seed << ",\n  \"mismatch\": " << json_number(r.mismatch)
     << ",\n  \"realism\": \"" << sim::to_string(r.realism) << "\""
+    << ",\n  \"realism_off\": [";
+  for (std::size_t i = 0; i < r.realism_off.size(); ++i)
+    s << (i ? ", " : "") << json_string(r.realism_off[i]);
+  s << "]"
     << ",\n  \"iterations\": " << r.iterations << ",\n  \"settings\": [";
   for (std::size_t i = 0; i < r.settings.size(); ++i) {
     const SettingSummary& st = r.settings[i];
@@ -418,6 +445,11 @@ std::string results_json(const ExperimentResult& r) {
         << ", \"imu_rms_mps2\": " << json_number(rs.ok ? rs.imu_rms_mps2 : kNaN)
         << ", \"kkf_tcp_rms_mm\": " << json_number(rs.ok ? rs.kkf_tcp_rms_mm : kNaN)
         << ", \"motor_tcp_rms_mm\": " << json_number(rs.ok ? rs.motor_tcp_rms_mm : kNaN)
+        << ", \"tcp_kinematic_floor_mm\": " << json_number(rs.ok ? rs.tcp_kinematic_floor_mm : kNaN)
+        << ", \"tcp_rms_true_kinematics_mm\": " << json_number(rs.ok ? rs.tcp_rms_true_kinematics_mm : kNaN)
+        << ", \"estimate_kinematic_floor_mm\": " << json_number(rs.ok ? rs.estimate_kinematic_floor_mm : kNaN)
+        << ", \"kkf_tcp_rms_true_kinematics_mm\": " << json_number(rs.ok ? rs.kkf_tcp_rms_true_kinematics_mm : kNaN)
+        << ", \"motor_tcp_rms_true_kinematics_mm\": " << json_number(rs.ok ? rs.motor_tcp_rms_true_kinematics_mm : kNaN)
         << ", \"true_joint_rms_mrad\": " << json_mrad(rs.ok, rs.true_rms_rad)
         << ", \"estimate_joint_rms_mrad\": " << json_mrad(rs.ok, rs.estimate_rms_rad)
         << ", \"gamma_u\": " << json_number(rs.gamma_u)
@@ -434,7 +466,10 @@ std::string results_json(const ExperimentResult& r) {
   else
     s << "null";
   s << ",\n  \"estimation\": {\"kkf_em_tcp_rms_mm\": " << json_number(r.kkf_em_tcp_rms_mm)
-    << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm);
+    << ", \"motor_tcp_rms_mm\": " << json_number(r.motor_tcp_rms_mm)
+    << ", \"estimate_kinematic_floor_mm\": " << json_number(r.estimate_kinematic_floor_mm)
+    << ", \"kkf_em_tcp_rms_true_kinematics_mm\": " << json_number(r.kkf_em_tcp_rms_true_kinematics_mm)
+    << ", \"motor_tcp_rms_true_kinematics_mm\": " << json_number(r.motor_tcp_rms_true_kinematics_mm);
   if (!r.estimator_json.empty()) s << ",\n    \"estimator\": " << r.estimator_json;
   s << "}\n}\n";
   return s.str();
@@ -461,6 +496,15 @@ std::string results_table(const ExperimentResult& r) {
                 "estimation (iteration 0): KKF-EM TCP rms %.3f mm, motor encoders only %.3f mm\n",
                 r.kkf_em_tcp_rms_mm, r.motor_tcp_rms_mm);
   s << buf;
+  if (r.estimate_kinematic_floor_mm > 0) {
+    std::snprintf(buf, sizeof buf,
+                  "  of which the robot's kinematic error (nominal vs true kinematics at the true "
+                  "joints) %.3f mm;\n  through the true kinematics: KKF-EM %.3f mm, motor only "
+                  "%.3f mm\n",
+                  r.estimate_kinematic_floor_mm, r.kkf_em_tcp_rms_true_kinematics_mm,
+                  r.motor_tcp_rms_true_kinematics_mm);
+    s << buf;
+  }
   std::snprintf(buf, sizeof buf, "wall time %.1f s\n", r.wall_s);
   s << buf;
   return s.str();

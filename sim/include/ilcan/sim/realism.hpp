@@ -17,6 +17,8 @@
 #pragma once
 
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace ilcan::sim {
 
@@ -83,5 +85,34 @@ struct RealismOptions {
 
 //! The numbers of a preset.
 [[nodiscard]] RealismOptions realism_preset(Realism r);
+
+//! The effects of a preset that can be switched off one at a time (`--realism-off`), in the
+//! order the README lists them:
+//!   tool          the true tool differs from the configured one (tolerances to 0)
+//!   payload       `paper`'s unknown point payload at E
+//!   kinematics    the joint origins of the true robot are off (kinematic_error_m to 0)
+//!   backlash, hardening, hysteresis, stiction (with Stribeck), ripple, disturbance
+//!                 the transmission's effects, each alone
+//!   imu-filter    the Bartlett FIR (1 tap; the 819.2 SPS sampling stays while another IMU
+//!                 effect of the chain is on)
+//!   imu-latency   the transport latency
+//!   imu-noise     noise densities, in-run and constant biases (no IMU noise at all)
+//!   imu-scale     scale-factor and cross-axis errors
+//!   imu-mounting  the misalignment of the sensor frame on the tool
+//! When every effect of the IMU chain is off the IMU is the ideal synchronous one; `real` with
+//! every effect off is `ideal`.
+[[nodiscard]] const std::vector<std::string_view>& realism_effects() noexcept;
+
+//! Switches the named effects off in o. An empty list changes nothing.
+//! @throws std::invalid_argument for a name that is not in realism_effects(), naming it and
+//!         listing the valid ones.
+void switch_off(RealismOptions& o, const std::vector<std::string>& effects);
+
+//! Every effect of realism_effects() except the named ones (`--realism-only`).
+//! @throws std::invalid_argument as switch_off.
+[[nodiscard]] std::vector<std::string> all_effects_but(const std::vector<std::string>& kept);
+
+//! The preset r with the named effects off.
+[[nodiscard]] RealismOptions realism_preset(Realism r, const std::vector<std::string>& off);
 
 }  // namespace ilcan::sim

@@ -47,6 +47,8 @@ struct PhysicsOptions {
   //! How real the virtual robot is (realism.hpp). The library's default is `paper` (the
   //! virtual robot every test was written against); the CLI's and the study's is `real`.
   Realism realism = Realism::kPaper;
+  //! Effects of the preset switched off (realism.hpp, realism_effects(); `--realism-off`).
+  std::vector<std::string> realism_off;
   ImuNoise imu_noise{};           //!< IMU noise and bias (ImuNoise::none() for an ideal IMU)
   TrackerOptions tracker{};       //!< tracker resolution, noise, capacity
   std::optional<JointVector> initial_q_l;  //!< start posture [rad], at rest (default: home)

@@ -36,6 +36,8 @@ struct ExperimentOptions {
   //! How real the virtual robot is (sim/realism.hpp). `paper` also leaves the configuration's
   //! tool out of the nominal model, as the study before issue 17 (no tool was configured).
   sim::Realism realism = sim::Realism::kReal;
+  //! Effects of the preset switched off (sim::realism_effects(); `--realism-off`).
+  std::vector<std::string> realism_off;
   std::string out_dir = "ilcan-study"; //!< everything goes here
   int jobs = 2;                        //!< settings run in parallel
   bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
@@ -76,6 +78,16 @@ struct RunSummary {
   //! true load-side tracking error q_ld − q_l, and of the estimator's error q̂_l − q_l [rad].
   std::array<double, model::kJoints> true_rms_rad{};
   std::array<double, model::kJoints> estimate_rms_rad{};
+  //! The robot's absolute inaccuracy in the TCP figures (kinematic_floor.hpp; the simulator's
+  //! truth, for reporting only) [mm]: RMS of |FK_true(q) − FK_nominal(q)| over the run, of q_d
+  //! (inside tcp_rms_mm) and of the true joints (inside kkf_ and motor_tcp_rms_mm); and the
+  //! three figures scored through the true kinematics instead of the nominal ones (what
+  //! joint-space learning and estimation can act on).
+  double tcp_kinematic_floor_mm = 0;
+  double estimate_kinematic_floor_mm = 0;
+  double tcp_rms_true_kinematics_mm = 0;
+  double kkf_tcp_rms_true_kinematics_mm = 0;
+  double motor_tcp_rms_true_kinematics_mm = 0;
   double gamma_u = 0;       //!< mean over joints of the gains used to learn from this run
   double gamma_r = 0;
   double wall_s = 0;        //!< run + analysis + learn [s]
@@ -92,6 +104,7 @@ struct ExperimentResult {
   std::uint64_t seed = 0;
   double mismatch = 0;
   sim::Realism realism = sim::Realism::kReal;
+  std::vector<std::string> realism_off;  //!< effects switched off
   int iterations = 0;
   std::vector<SettingSummary> settings;
   bool identified = false;       //!< the settings learned on an identified model
@@ -99,6 +112,9 @@ struct ExperimentResult {
   double identification_tcp_rms_mm = 0;  //!< TCP RMS of the identification run (nominal tables)
   double kkf_em_tcp_rms_mm = 0;  //!< estimation quality at iteration 0 (first setting)
   double motor_tcp_rms_mm = 0;
+  double estimate_kinematic_floor_mm = 0;  //!< RunSummary's, same run [mm]
+  double kkf_em_tcp_rms_true_kinematics_mm = 0;
+  double motor_tcp_rms_true_kinematics_mm = 0;
   std::string estimator_json;  //!< the estimator's diagnostics at iteration 0 (first setting)
   double wall_s = 0;
 };
