@@ -253,6 +253,7 @@ void add_study_commands(CLI::App& app) {
     double em_tol = estimation::EmOptions{}.tolerance_per_sample;
     std::string coulomb_sign = "smoothed";
     std::string gyro = "default", imu_latency = "default", imu_rest_bias = "default";
+    double imu_delay_ms = 0;
     bool paper = false;
     std::string motor_fit = "default";
     bool idk_per_joint = false;
@@ -295,6 +296,12 @@ void add_study_commands(CLI::App& app) {
                   "compensate the IMU latency estimated by alignment (it is always estimated and printed): on, off, default (off)")
       ->capture_default_str()
       ->check(CLI::IsMember({"on", "off", "default"}));
+  est->add_option("--imu-delay-ms", ea->imu_delay_ms,
+                  "the IMU's known delay, read that much later before anything else [ms]: its "
+                  "configured filter's group delay, sampling and transport (ADIS16400, 4 taps at "
+                  "819.2 SPS, 0.5 ms transport: 4.77; `ilcan experiment` sets it from the preset)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
   est->add_option("--imu-rest-bias", ea->imu_rest_bias,
                   "remove the IMU biases measured on the rest phases: on, off, default")
       ->capture_default_str()
@@ -335,6 +342,7 @@ void add_study_commands(CLI::App& app) {
     if (ea->coulomb_sign == "exact") eo.rough.coulomb_sign = estimation::CoulombSign::kExact;
     if (ea->gyro != "default") eo.idk.use_gyroscope = ea->gyro == "on";
     if (ea->imu_latency != "default") eo.compensate_imu_latency = ea->imu_latency == "on";
+    eo.imu_known_delay_s = 1e-3 * ea->imu_delay_ms;
     if (ea->idk_per_joint) eo.select_idk_per_joint = true;
     if (ea->idk_observability >= 0) eo.idk_observability_threshold = ea->idk_observability;
     if (ea->motor_fit != "default") eo.fit_motor_parameters = ea->motor_fit == "on";
@@ -468,6 +476,7 @@ void add_study_commands(CLI::App& app) {
     double mismatch = 1.0, run_timeout_s = 300;
     std::string realism = "paper";  // README "How real the virtual robot is": why not real yet
     RealismEffectFlags effects;
+    std::optional<double> imu_delay_ms;
     bool force = false;
     LearnFlags flags;
   };
@@ -487,6 +496,11 @@ void add_study_commands(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::IsMember({"ideal", "paper", "real"}));
   xa->effects.add_to(ex);
+  ex->add_option("--imu-delay-ms", xa->imu_delay_ms,
+                 "IMU delay the estimator compensates [ms] (default: the configured delay of the "
+                 "preset's IMU: its Bartlett FIR's group delay, sampling and transport, 4.77 ms "
+                 "on real, 0 on ideal and paper; 0: none, the paper)")
+      ->check(CLI::Range(0.0, 100.0));
   ex->add_option("--out", xa->out,
                  "Output directory: written as a new directory beside it and renamed into "
                  "place when the study is complete (a failed or killed study leaves the old one)")
@@ -547,6 +561,7 @@ void add_study_commands(CLI::App& app) {
     o.mismatch = xa->mismatch;
     o.realism = sim::parse_realism(xa->realism);
     o.realism_off = xa->effects.effects_off("experiment");
+    if (xa->imu_delay_ms) o.imu_delay_s = 1e-3 * *xa->imu_delay_ms;
     o.out_dir = out->path();
     o.jobs = xa->jobs;
     apply_learn_flags(xa->flags, o);

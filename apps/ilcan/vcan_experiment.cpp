@@ -321,6 +321,7 @@ study::SettingSummary run_setting(const config::RobotConfig& cfg, const model::R
         study::AnalysisOptions ao;  // what `ilcan learn --bus …` does with the trace
         ao.bus_interfaces = vo.buses;
         ao.time_scale = vo.time_scale;
+        ao.estimator.imu_known_delay_s = study::imu_delay_of(o);
         const study::RunAnalysis ra = study::analyse_run(cfg, robot, traj, tables,
                                                          (it / "trace.log").string(),
                                                          (it / "tracker.csv").string(), ao);
@@ -376,6 +377,7 @@ study::ExperimentResult run_vcan_experiment(const config::RobotConfig& cfg,
   r.mismatch = o.study.mismatch;
   r.realism = o.study.realism;
   r.realism_off = o.study.realism_off;
+  r.imu_delay_s = study::imu_delay_of(o.study);
   r.iterations = o.study.iterations;
   for (const ilc::Setting s : settings) r.settings.push_back(run_setting(cfg, robot, traj, s, o));
   if (!r.settings.empty() && !r.settings[0].runs.empty()) {

@@ -72,6 +72,9 @@ std::string estimator_report_json(const EstimatorResult& r, const EstimatorOptio
   s += ", ";
   key(s, "imu");
   s += '{';
+  key(s, "known_delay_ms");
+  num(s, 1e3 * r.imu_known_delay_s);
+  s += ", ";
   key(s, "latency_ms");
   num(s, r.imu.latency_estimated ? 1e3 * r.imu.latency_s : std::numeric_limits<double>::quiet_NaN());
   s += ", ";

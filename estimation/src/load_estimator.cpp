@@ -239,13 +239,21 @@ EstimatorResult estimate_load_states(const model::RobotModel& model,
   // IMU latency and biases (imu_calibration.hpp), from the trace itself.
   model::PointSeries f_S = input.f_S;
   model::PointSeries w_S = input.w_S;
+  // The known delay of the IMU's configured filter (file comment, "Known IMU delay").
+  if (!(options.imu_known_delay_s >= 0) || options.imu_known_delay_s > 0.1)
+    throw std::invalid_argument("estimator: imu_known_delay_s must be in [0, 0.1] s, found " +
+                                std::to_string(options.imu_known_delay_s));
+  if (options.imu_known_delay_s > 0) {
+    f_S = shifted(f_S, options.imu_known_delay_s / dt);
+    if (w_S.cols() == n) w_S = shifted(w_S, options.imu_known_delay_s / dt);
+  }
+  r.imu_known_delay_s = options.imu_known_delay_s;
   if (options.calibrate_imu || options.estimate_imu_latency) {
     ImuCalibrationOptions co = options.imu_calibration;
     co.biases_at_rest = true;  // measured always (reported); removed only when calibrate_imu
     co.latency = options.estimate_imu_latency;
     co.compensate = options.compensate_imu_latency;
-    r.imu = calibrate_imu(model, ws, dt, rough.q_l, rough.qd_l, input.qdd_md, input.f_S,
-                          input.w_S, co);
+    r.imu = calibrate_imu(model, ws, dt, rough.q_l, rough.qd_l, input.qdd_md, f_S, w_S, co);
     r.imu.compensated = r.imu.latency_estimated && options.compensate_imu_latency;
     r.imu.biases_removed = options.calibrate_imu && r.imu.rest_samples > 0;
     const double L = options.compensate_imu_latency ? r.imu.latency_s / dt : 0.0;
@@ -483,9 +491,9 @@ std::string summary(const EstimatorResult& r) {
     worst = d.maxCoeff();
   }
   std::snprintf(line, sizeof line,
-                "  IMU: latency %.3f ms (%s), rest-phase biases (%s) gyro (%.5f, %.5f, %.5f) rad/s, "
+                "  IMU: known delay %.3f ms read later; latency %.3f ms (%s), rest-phase biases (%s) gyro (%.5f, %.5f, %.5f) rad/s, "
                 "accelerometer (%.4f, %.4f, %.4f) m/s^2 from %zu samples\n",
-                1e3 * r.imu.latency_s, !r.imu.latency_estimated ? "not estimated" : r.imu.compensated ? "estimated, compensated" : "estimated, not compensated",
+                1e3 * r.imu_known_delay_s, 1e3 * r.imu.latency_s, !r.imu.latency_estimated ? "not estimated" : r.imu.compensated ? "estimated, compensated" : "estimated, not compensated",
                 r.imu.biases_removed ? "removed" : "measured, not removed",
                 r.imu.gyro_bias_S(0), r.imu.gyro_bias_S(1), r.imu.gyro_bias_S(2),
                 r.imu.accel_bias_S(0), r.imu.accel_bias_S(1), r.imu.accel_bias_S(2),

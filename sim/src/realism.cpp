@@ -99,6 +99,11 @@ RealismOptions realism_preset(Realism r) {
   return o;
 }
 
+double imu_configured_delay_s(const ImuRealism& imu) noexcept {
+  if (!imu.pipeline || !(imu.sample_rate_hz > 0)) return 0.0;
+  return (static_cast<double>(imu.average_taps - 1) + 0.5) / imu.sample_rate_hz + imu.latency_s;
+}
+
 const std::vector<std::string_view>& realism_effects() noexcept {
   static const std::vector<std::string_view> names{
       "tool",     "payload",    "kinematics", "backlash",    "hardening",

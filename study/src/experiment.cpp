@@ -140,6 +140,15 @@ const TruthSample& truth_at(const std::vector<TruthSample>& truth, std::size_t f
   return truth[i - 1];
 }
 
+}  // namespace
+
+double imu_delay_of(const ExperimentOptions& o) {
+  return o.imu_delay_s.value_or(
+      sim::imu_configured_delay_s(sim::realism_preset(o.realism, o.realism_off).imu));
+}
+
+namespace {
+
 void joint_truth(const model::JointTrajectory& traj, const RunAnalysis& ra,
                  const std::vector<TruthSample>& truth, const model::RobotModel& nominal,
                  const model::RobotModel& true_robot, RunSummary& rs) {
@@ -270,6 +279,7 @@ SettingSummary run_setting(const LearningModel& lm, const model::JointTrajectory
       try {
         AnalysisOptions ao;
         ao.settle_cycles = lso.controller.settle_cycles;
+        ao.estimator.imu_known_delay_s = imu_delay_of(o);
         ao.play_start = static_cast<std::size_t>(lr.play_start_cycle);
         const RunAnalysis ra =
             analyse_run(cfg, robot, traj, tables, lso.trace_path, lso.tracker_path, ao);
@@ -323,6 +333,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg_in, const Experim
   r.mismatch = o.mismatch;
   r.realism = o.realism;
   r.realism_off = o.realism_off;
+  r.imu_delay_s = imu_delay_of(o);
   r.iterations = o.iterations;
   r.settings.resize(settings.size());
   LearningModel lm{&cfg, cfg, ""};
@@ -345,6 +356,7 @@ ExperimentResult run_experiment(const config::RobotConfig& cfg_in, const Experim
       throw std::runtime_error("experiment: the identification run stopped: " + run.stop_text);
     AnalysisOptions ao;
     ao.settle_cycles = lso.controller.settle_cycles;
+    ao.estimator.imu_known_delay_s = imu_delay_of(o);
     ao.play_start = static_cast<std::size_t>(run.play_start_cycle);
     const RunAnalysis ra =
         analyse_run(cfg, robot, traj, tables, lso.trace_path, lso.tracker_path, ao);
@@ -430,7 +442,7 @@ std::string results_json(const ExperimentResult& r) {
     << ",\n  \"realism_off\": [";
   for (std::size_t i = 0; i < r.realism_off.size(); ++i)
     s << (i ? ", " : "") << json_string(r.realism_off[i]);
-  s << "]"
+  s << "], \"imu_known_delay_ms\": " << json_number(1e3 * r.imu_delay_s)
     << ",\n  \"iterations\": " << r.iterations << ",\n  \"settings\": [";
   for (std::size_t i = 0; i < r.settings.size(); ++i) {
     const SettingSummary& st = r.settings[i];

@@ -64,6 +64,16 @@
 // at caps 0, 60 and 500 (seeds 1–8 to 1 µm). KkfModel::kColouredError (coloured_kalman.hpp)
 // and KkfModel::kWhite (the paper) stay selectable. docs/estimator.md has the figures.
 //
+// Known IMU delay (DEVIATION, EstimatorOptions::imu_known_delay_s): an ADIS-class IMU averages
+// its internal samples with a Bartlett FIR set by a register (SENS_AVG) the node is configured
+// with, so its group delay is known; at the trajectory's frequencies (< 20 Hz, 3 % attenuation
+// at 20 Hz for 4 taps at 819.2 SPS) the FIR is that delay. Unmodelled, eq. (39)'s q̂̈_l lags the
+// rough estimate by it and the KKF fuses a late acceleration: `--realism real` seed 1, ideal
+// plus the FIR alone, KKF-EM 1.50 mm against 0.66 motor-only; read 4.27 ms later, 0.22 mm.
+// The alignment estimate of the latency (imu_calibration.hpp) finds it on that robot (4.28 ms)
+// but reads 5.67 ms on the full `real` robot, where the transmission's hysteresis and backlash
+// shift the rough estimate's phase; the known delay does not depend on that.
+//
 // IDK form per joint (select_idk_per_joint, off): both forms of eq. (38)–(39) and the one with
 // the smaller fit residual per joint. Measured on the lockstep square: every joint's error is
 // ≤ that of either form, yet the TCP is worse (0.457 vs 0.289 mm) — the accelerometer-only
@@ -138,6 +148,13 @@ struct EstimatorOptions {
   //! estimate is −0.07…+0.83 ms over seeds 1–8 (true 0), and shifting by it costs more than it
   //! gains; with a real late IMU turn it on (ilcan estimate --imu-latency on).
   bool compensate_imu_latency = false;
+  //! The IMU's known delay from its sample to the SYNC's TPDO [s]: the group delay of the
+  //! filter the node is configured with, its internal sampling, its transport (an ADIS16400
+  //! with SENS_AVG N_B taps at f_s: (N_B − 1)/f_s + 1/(2 f_s) + transport; sim::
+  //! imu_configured_delay_s). The IMU is read this much later before anything else (file
+  //! comment, "Known IMU delay"); the latency estimate above then reads what is left. 0 (the
+  //! paper, and a synchronous IMU): nothing shifted.
+  double imu_known_delay_s = 0;
   ImuCalibrationOptions imu_calibration;  //!< search range, rest length
   KkfStart start;              //!< EM's starting parameters
   //! Remove a constant bias from each joint's KKF input u = q̂̈_l before EM (file comment,
@@ -217,6 +234,7 @@ struct EstimatorResult {
   Eigen::Vector3d accel_bias_S{Eigen::Vector3d::Zero()};  //!< fitted accelerometer bias b_S [m/s²]
   Eigen::Vector3d gyro_bias_S{Eigen::Vector3d::Zero()};   //!< fitted gyroscope bias b_ω [rad/s]
   ImuCalibration imu;  //!< latency and rest-phase biases removed before eq. (41)
+  double imu_known_delay_s = 0;  //!< EstimatorOptions::imu_known_delay_s, applied first [s]
   model::JointVector accel_observability{model::JointVector::Zero()};  //!< IdkResult's [-]
   Eigen::VectorXd condition_number;  //!< cond(A_j A_jᵀ) per sample [-]
   double max_condition_number = 1;   //!< its maximum [-]

@@ -86,6 +86,13 @@ struct RealismOptions {
 //! The numbers of a preset.
 [[nodiscard]] RealismOptions realism_preset(Realism r);
 
+//! The delay of an IMU chain from its sample to the node's register read, as the integrator
+//! knows it from the node's configuration and the datasheet — not a seeded draw: the Bartlett
+//! FIR's group delay (N_B − 1)/f_s (two cascaded N_B-tap averages), the internal sampling's
+//! mean age 1/(2 f_s) at the read, and the transport latency (a fixed property of the node,
+//! measured once on the bench) [s]. 0 without the chain (the synchronous IMU).
+[[nodiscard]] double imu_configured_delay_s(const ImuRealism& imu) noexcept;
+
 //! The effects of a preset that can be switched off one at a time (`--realism-off`), in the
 //! order the README lists them:
 //!   tool          the true tool differs from the configured one (tolerances to 0)

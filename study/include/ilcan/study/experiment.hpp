@@ -38,6 +38,10 @@ struct ExperimentOptions {
   sim::Realism realism = sim::Realism::kReal;
   //! Effects of the preset switched off (sim::realism_effects(); `--realism-off`).
   std::vector<std::string> realism_off;
+  //! The IMU delay the estimator compensates (estimation::EstimatorOptions::imu_known_delay_s)
+  //! [s]; unset: the configured delay of the preset's IMU (sim::imu_configured_delay_s: its
+  //! filter register, sampling and transport — what the integrator knows, not a seeded draw).
+  std::optional<double> imu_delay_s;
   std::string out_dir = "ilcan-study"; //!< everything goes here
   int jobs = 2;                        //!< settings run in parallel
   bool divergence_guard = false;       //!< studies watch divergence instead of refusing it
@@ -105,6 +109,7 @@ struct ExperimentResult {
   double mismatch = 0;
   sim::Realism realism = sim::Realism::kReal;
   std::vector<std::string> realism_off;  //!< effects switched off
+  double imu_delay_s = 0;                //!< the IMU delay the estimator compensated [s]
   int iterations = 0;
   std::vector<SettingSummary> settings;
   bool identified = false;       //!< the settings learned on an identified model
@@ -118,6 +123,9 @@ struct ExperimentResult {
   std::string estimator_json;  //!< the estimator's diagnostics at iteration 0 (first setting)
   double wall_s = 0;
 };
+
+//! The IMU delay the study's estimator compensates (ExperimentOptions::imu_delay_s) [s].
+[[nodiscard]] double imu_delay_of(const ExperimentOptions& o);
 
 //! Runs the study; writes per-run files under out_dir/<setting>/iter_<k>/ and results.json.
 //! @throws std::runtime_error for a bad configuration or an unwritable directory.
