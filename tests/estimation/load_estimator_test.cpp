@@ -291,6 +291,49 @@ TEST(LoadEstimator, ImuLatencyIsEstimatedAndCompensated) {
   EXPECT_LT(e_comp, e_late);
 }
 
+// The IMU's configured filter (EstimatorOptions::imu_known_delay_s): an IMU behind a Bartlett
+// FIR (two cascaded 4-tap averages at the sample rate, group delay 3 samples) and one sample of
+// transport is 4 samples late; read 4 ms later, the fused TCP error comes back to within 25 %
+// of the synchronous IMU's, and is far from the uncompensated one.
+TEST(LoadEstimator, KnownImuFilterDelayIsCompensated) {
+  const model::RobotModel& m = mt::m16ib20();
+  Scenario s = make_scenario(3.0, 43, 0.0);
+  const EstimatorResult sync = estimate_load_states(m, s.truth, s.input);
+  const Eigen::Index n = s.input.f_S.cols();
+  const auto bartlett = [&](const model::PointSeries& x) {
+    const auto at = [&](const model::PointSeries& y, Eigen::Index j) {
+      return y.col(std::max<Eigen::Index>(0, j));
+    };
+    model::PointSeries a(3, n), b(3, n), out(3, n);
+    for (Eigen::Index j = 0; j < n; ++j)
+      a.col(j) = 0.25 * (at(x, j) + at(x, j - 1) + at(x, j - 2) + at(x, j - 3));
+    for (Eigen::Index j = 0; j < n; ++j)
+      b.col(j) = 0.25 * (at(a, j) + at(a, j - 1) + at(a, j - 2) + at(a, j - 3));
+    for (Eigen::Index j = 0; j < n; ++j) out.col(j) = at(b, j - 1);  // transport: 1 sample
+    return out;
+  };
+  s.input.f_S = bartlett(s.input.f_S);
+  s.input.w_S = bartlett(s.input.w_S);
+  EstimatorOptions known;
+  known.imu_known_delay_s = 4e-3;
+  const EstimatorResult late = estimate_load_states(m, s.truth, s.input);
+  const EstimatorResult comp = estimate_load_states(m, s.truth, s.input, known);
+  EXPECT_EQ(comp.imu_known_delay_s, 4e-3);
+  EXPECT_NEAR(comp.imu.latency_s, 0.0, 0.5e-3) << "nothing left for the alignment to find";
+  model::ModelWorkspace ws(m);
+  model::PointSeries p_true(3, n);
+  for (Eigen::Index j = 0; j < n; ++j) p_true.col(j) = model::pose_WE(m, ws, s.q_l.col(j)).translation();
+  const double e_sync = rms_tcp_error(sync.p_WE, p_true, 100);
+  const double e_late = rms_tcp_error(late.p_WE, p_true, 100);
+  const double e_comp = rms_tcp_error(comp.p_WE, p_true, 100);
+  std::printf("TCP rms: synchronous %.4f mm, FIR + transport %.4f mm, known delay read %.4f mm\n",
+              1e3 * e_sync, 1e3 * e_late, 1e3 * e_comp);
+  EXPECT_LT(e_comp, 1.25 * e_sync);
+  EXPECT_GT(e_late, 2.0 * e_comp);
+  known.imu_known_delay_s = -1e-3;
+  EXPECT_THROW((void)estimate_load_states(m, s.truth, s.input, known), std::invalid_argument);
+}
+
 // The rest phases (the blocks of zero desired acceleration at both ends) give the gyroscope's
 // bias directly.
 TEST(LoadEstimator, GyroBiasFromTheRestPhases) {
