@@ -95,6 +95,14 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
     experiment --update bogus)
   ilcan_cli_test(experiment_identify_sim_only "--identify: only with --bus sim"
     experiment --identify --bus vcan0 --out ${PROJECT_BINARY_DIR}/never-study)
+  # Issue 17: effects of a preset switched off by name; an unknown name lists the valid ones.
+  ilcan_cli_test(experiment_realism_off_bad
+    "--realism-off: realism: unknown effect 'imu-fir'; expected one of tool, payload, kinematics, backlash"
+    experiment --realism real --realism-off kinematics,imu-fir --iterations 0
+    --out ${PROJECT_BINARY_DIR}/never-study)
+  ilcan_cli_test(experiment_realism_off_and_only "--realism-off and --realism-only together; give one"
+    experiment --realism real --realism-off backlash --realism-only kinematics --iterations 0
+    --out ${PROJECT_BINARY_DIR}/never-study)
   ilcan_cli_test(identify_help "95 % confidence" identify --help)
   ilcan_cli_test(tables_init_prints_q "Q of --q-cutoff \\(load-side learning\\)"
     tables init --out ${PROJECT_BINARY_DIR}/tables0-q.csv)
