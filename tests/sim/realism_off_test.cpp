@@ -12,6 +12,7 @@
 #include "ilcan/sim/plant.hpp"
 #include "ilcan/sim/realism.hpp"
 #include "ilcan/sim/robot_physics.hpp"
+#include "ilcan/sim/sensors.hpp"
 
 namespace ilcan::sim {
 namespace {
@@ -104,6 +105,36 @@ TEST(RealismOff, AnUnknownNameIsRefusedWithTheValidOnes) {
   EXPECT_EQ(o.kinematic_error_m, realism_preset(Realism::kReal).kinematic_error_m)
       << "a refused list changes nothing";
   EXPECT_THROW((void)all_effects_but({"backlsh"}), std::invalid_argument);
+}
+
+// The delay the estimator is given (imu_configured_delay_s) is the chain's: a ramp through the
+// quiet `real` chain read at 1 kHz lags by it on average (FIR group delay 3/819.2 s, the read's
+// mean age 0.5/819.2 s, 0.5 ms transport: 4.77 ms); no chain, no delay.
+TEST(RealismOff, ConfiguredImuDelayIsTheChainsDelay) {
+  ImuRealism r = realism_preset(Realism::kReal).imu;
+  EXPECT_NEAR(imu_configured_delay_s(r), 3.5 / 819.2 + 0.5e-3, 1e-15);
+  r.accel_density = r.gyro_density = 0;
+  r.accel_bias_instability = r.gyro_bias_instability = 0;
+  r.accel_scale_error = r.gyro_scale_error = 0;
+  r.accel_cross_axis_rad = r.gyro_cross_axis_rad = r.mounting_rad = 0;
+  ImuPipeline pipe(r, ImuNoise::none(), 1);
+  const double a = 2.0;  // m/s² per s
+  double lag = 0;
+  int n = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const double t = k * 1e-3;
+    Vec3 fo{}, wo{};
+    pipe.push(t, {a * t, 0, 0}, {0, 0, 0}, fo, wo);
+    if (k < 100) continue;
+    lag += t - fo[0] / a;
+    ++n;
+  }
+  EXPECT_NEAR(lag / n, imu_configured_delay_s(r), 0.02e-3);
+  EXPECT_EQ(imu_configured_delay_s(realism_preset(Realism::kIdeal).imu), 0.0);
+  EXPECT_EQ(imu_configured_delay_s(realism_preset(Realism::kPaper).imu), 0.0);
+  EXPECT_EQ(imu_configured_delay_s(realism_preset(Realism::kReal, all_names()).imu), 0.0);
+  EXPECT_NEAR(imu_configured_delay_s(realism_preset(Realism::kReal, {"imu-filter"}).imu),
+              0.5 / 819.2 + 0.5e-3, 1e-15);
 }
 
 }  // namespace
