@@ -1,11 +1,13 @@
 # Sanitizer builds apply to every target of the tree.
-# ASan + UBSan at -O1 with line tables (-g1), whatever the build type's -O and -g: -O1 is what
-# ASan's documentation recommends, and the reports still name file:line. Against -O2 -g it
-# compiles in about half the time (kinematic_kalman.cpp 52.7 → 24.6 s of CPU, objects 4.7×
-# smaller), the largest single cost of scripts/test.sh.
+# ASan + UBSan with line tables only (-g1, after the build type's -g): the reports still name
+# file:line, and the build compiles in about 60 % of the CPU time of -O2 -g
+# (kinematic_kalman.cpp 52.7 -> 32.4 s, objects 4.7x smaller), the largest cost of scripts/
+# test.sh. The optimisation stays the build type's -O2: at -O1 (ASan's documented choice) the
+# build was another quarter faster but the Eigen-heavy tests ran twice as long
+# (Em.RecoversKnownQAndRFromLongData 390 s against 186 s), which ate the gain.
 if(ILCAN_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
-                      -O1 -g1)
+                      -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(ILCAN_TSAN)
