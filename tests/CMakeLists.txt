@@ -187,6 +187,13 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
              ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_trace_report.py $<TARGET_FILE:ilcan>
              ${PROJECT_BINARY_DIR}/trace-report WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(cli.trace_report PROPERTIES LABELS "unit;cli" TIMEOUT 300)
+    # Timestamps out of order or extreme (a step back before a bus's first frame crashed the
+    # report's bus-load windows; a jump of years sized them to gigabytes), through every trace
+    # command: no crash, bounded memory, each step back named with its file and line.
+    add_test(NAME cli.trace_time_order COMMAND ${ILCAN_SYSTEM_PYTHON}
+             ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_trace_time_order.py $<TARGET_FILE:ilcan>
+             ${PROJECT_BINARY_DIR}/trace-time-order WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(cli.trace_time_order PROPERTIES LABELS "unit;cli" TIMEOUT 300)
     # ... and its HTML page in a real headless browser (chromium from scripts/setup.sh; ~12 s,
     # two browser starts: the render check and a screenshot).
     add_test(NAME cli.trace_report_browser COMMAND ${ILCAN_SYSTEM_PYTHON}
