@@ -7,6 +7,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "trace_time_steps.hpp"
 #include "ilcan/io/atomic_file.hpp"
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/error_frame.hpp"
@@ -52,9 +53,7 @@ void print_stats(const TraceOptions& o) {
               static_cast<unsigned long long>(s.frames), s.interfaces.size(), s.duration_s);
   if (s.duration_s > 0) std::printf(", %.1f frames/s", static_cast<double>(s.frames) / s.duration_s);
   std::printf("\n");
-  if (s.non_monotonic > 0)
-    std::printf("warning: %llu timestamp(s) go backwards\n",
-                static_cast<unsigned long long>(s.non_monotonic));
+  std::fputs(time_steps_warning(o.file, log.time_steps).c_str(), stdout);
   std::printf("\n%-10s %9s %7s %7s %8s %8s %9s  (load at %u bit/s%s)\n", "interface", "frames",
               "FD", "errors", "bus-off", "dropped", "load", o.bitrate,
               o.fd_data_bitrate ? (", FD data " + std::to_string(o.fd_data_bitrate)).c_str() : "");

@@ -11,6 +11,7 @@
 
 #include "commands.hpp"
 #include "trace_buses.hpp"
+#include "trace_time_steps.hpp"
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/emcy.hpp"
@@ -277,13 +278,16 @@ void run_decode(const DecodeOptions& o) {
       if (!ok) ++undecoded;
     }
   };
-  drivers::stream_trace_file(o.file, batch);
+  const drivers::CandumpLog log = drivers::stream_trace_file(o.file, batch);
   out.flush();
   if (file != stdout && std::fclose(file) != 0) throw UserError(o.out + ": write failed");
   if (file == stdout && std::fflush(stdout) != 0) throw UserError("standard output: write failed");
   if (undecoded > 0)
     std::fprintf(stderr, "ilcan: %s: %zu frame(s) not part of %s or of the wrong length\n",
                  o.file.c_str(), undecoded, o.config.c_str());
+  // The rows keep the file's order; a reader of the CSV should know that time steps back.
+  const std::string steps = time_steps_warning(o.file, log.time_steps);
+  if (!steps.empty()) std::fprintf(stderr, "ilcan: %s", steps.c_str());
 }
 
 }  // namespace

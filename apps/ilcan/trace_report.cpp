@@ -19,12 +19,14 @@
 
 #include "commands.hpp"
 #include "trace_buses.hpp"
+#include "trace_time_steps.hpp"
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/bus_load.hpp"
 #include "ilcan/drivers/canopen.hpp"
 #include "ilcan/drivers/emcy.hpp"
 #include "ilcan/drivers/error_frame.hpp"
 #include "ilcan/drivers/heartbeat.hpp"
+#include "ilcan/drivers/load_windows.hpp"
 #include "ilcan/drivers/nmt.hpp"
 #include "ilcan/drivers/pdo.hpp"
 #include "ilcan/drivers/trace_formats.hpp"
@@ -112,9 +114,8 @@ struct BusStats {
   std::uint64_t syncs = 0;
   std::int64_t last_sync = -1;
   Series sync_intervals;
-  std::vector<double> load;  // per window
-  std::int64_t load_start = -1;
-  std::int64_t load_last = -1;  // the bus's last frame [ns]
+  drivers::LoadWindows load_windows{kLoadWindowNs};
+  std::vector<double> load;  // per window (load_windows.finish)
   std::uint64_t error_frames = 0;
   drivers::BusCondition worst = drivers::BusCondition::kUnknown;
   std::vector<Event> errors;
@@ -248,7 +249,8 @@ void write_outputs(const ReportOptions& o, const std::vector<BusStats>& buses,
       sync += csv_text(b.name) + "," + fixed(static_cast<double>(d) * 1e-3, 3) + "\n";
     for (std::size_t i = 0; i < b.load.size(); ++i)
       load += csv_text(b.name) + "," +
-              s_of(b.load_start + static_cast<std::int64_t>(i) * kLoadWindowNs) + "," +
+              s_of(b.load_windows.start_ns() + static_cast<std::int64_t>(i) * kLoadWindowNs) +
+              "," +
               fixed(b.load[i], 5) + "\n";
   }
   std::string lat = "node,latency_us\n";
@@ -324,10 +326,8 @@ void run_report(const ReportOptions& o) {
   std::vector<Series> master_gaps(cfg.buses.size());
   std::uint64_t unmapped = 0;
   std::uint64_t unknown_ifaces = 0;
-  std::uint64_t backwards = 0;
   std::int64_t t0 = -1;
   std::int64_t t_last = 0;
-  std::int64_t prev = -1;
   const double period_ns = cfg.control_period_us * 1e3;
 
   // Streamed: the entries are never all in memory.
@@ -339,8 +339,6 @@ void run_report(const ReportOptions& o) {
       if (e.kind != drivers::LogEntry::Kind::kFrame) continue;
       const std::int64_t t = e.t_ns();
       if (t0 < 0) t0 = t;
-      if (prev >= 0 && t < prev) ++backwards;
-      prev = t;
       t_last = std::max(t_last, t);
       const std::size_t b = bus_of[e.iface];
       if (b >= buses.size()) {
@@ -350,13 +348,8 @@ void run_report(const ReportOptions& o) {
       BusStats& bus = buses[b];
       const drivers::CanFrame& f = e.frame;
       ++bus.frames;
-      // Bus load per window.
-      if (bus.load_start < 0) bus.load_start = t;
-      bus.load_last = std::max(bus.load_last, t);
-      const auto w = static_cast<std::size_t>((t - bus.load_start) / kLoadWindowNs);
-      if (bus.load.size() <= w) bus.load.resize(w + 1, 0.0);
-      bus.load[w] += static_cast<double>(wire[b](f)) /
-                     static_cast<double>(kLoadWindowNs);
+      // Bus load per window (a frame before the bus's first one or days after it: in none).
+      bus.load_windows.add(t, wire[b](f));
       if (f.error()) {
         ++bus.error_frames;
         const drivers::ErrorFrameInfo info = drivers::decode_error_frame(f);
@@ -512,24 +505,14 @@ void run_report(const ReportOptions& o) {
   if (t0 < 0) t0 = 0;
   // The last window is partial: its busy time over its own span (dropped when under 10 ms,
   // too short to say anything).
-  for (BusStats& bus : buses) {
-    if (bus.load.empty()) continue;
-    const std::int64_t span = bus.load_last - bus.load_start -
-                              static_cast<std::int64_t>(bus.load.size() - 1) * kLoadWindowNs;
-    if (span < 10'000'000) {
-      bus.load.pop_back();
-    } else {
-      bus.load.back() *= static_cast<double>(kLoadWindowNs) / static_cast<double>(span);
-    }
-  }
+  for (BusStats& bus : buses) bus.load = bus.load_windows.finish(10'000'000);
   const auto print = [&](std::FILE* out) {
     std::fprintf(out, "trace report: %s (%s), %zu entries, %.3f s, configuration %s\n",
                  o.file.c_str(), std::string(drivers::trace_format_name(format)).c_str(),
                  entries, static_cast<double>(t_last - t0) * 1e-9, o.config.c_str());
-    if (backwards > 0)
-      std::fprintf(
-          out, "warning: %" PRIu64 " timestamp(s) go backwards: intervals below are not reliable\n",
-          backwards);
+    std::fputs(
+        time_steps_warning(o.file, log.time_steps, ": intervals below are not reliable").c_str(),
+        out);
     if (unknown_ifaces > 0)
       std::fprintf(
           out, "note: %" PRIu64 " frame(s) on interfaces that are no configured bus (see --bus)\n",
@@ -601,8 +584,18 @@ void run_report(const ReportOptions& o) {
         std::fprintf(
             out, "  load (exact wire time, 100 ms windows): mean %.1f %%, max %.1f %% at %s\n",
             100 * mean, 100 * mx,
-            at(bus.load_start + static_cast<std::int64_t>(imax) * kLoadWindowNs, t0).c_str());
+            at(bus.load_windows.start_ns() + static_cast<std::int64_t>(imax) * kLoadWindowNs, t0)
+                .c_str());
       }
+      if (bus.load_windows.outside() > 0)
+        std::fprintf(out,
+                     "  load: %" PRIu64 " frame(s) in no window, not counted: %" PRIu64
+                     " before the bus's first frame (time going back), %" PRIu64
+                     " %.1f h or more after it\n",
+                     bus.load_windows.outside(), bus.load_windows.before(),
+                     bus.load_windows.outside() - bus.load_windows.before(),
+                     static_cast<double>(drivers::LoadWindows::kMaxWindows) *
+                         static_cast<double>(kLoadWindowNs) / 3.6e12);
       std::fprintf(
           out, "  RPDO coherence: %" PRIu64 " SYNC window(s) with setpoints, %" PRIu64 " split%s\n",
           bus.cycles, bus.split, bus.split ? ":" : "");

@@ -194,7 +194,7 @@ class AscParser final : public TextTraceParser {
     LogEntry e =
         LogEntry::frame_entry(fr, at, channels_.iface(log_, channel), dir, digits > 6 ? 9 : 6);
     e.name_width = 0;
-    log_.entries.push_back(e);
+    add_frame(e);
   }
 
   // The event's time since the epoch into at; false when it overflows (year 2262).

@@ -550,6 +550,9 @@ class Parser {
     }
     e.sec = sec;
     e.nsec = nsec;
+    const std::int64_t t = e.t_ns();
+    log_.time_steps.step(t, previous_ns_, line_no_);
+    previous_ns_ = t;
     e.frac_digits = static_cast<std::uint8_t>(m);
     e.sec_digits = static_cast<std::uint8_t>(n);
     e.name_width = static_cast<std::uint8_t>(width);
@@ -672,6 +675,7 @@ class Parser {
   std::string_view file_;
   ReadOptions opts_;
   std::size_t line_no_ = 0;
+  std::int64_t previous_ns_ = std::numeric_limits<std::int64_t>::min();  // last frame line's
   bool skipping_ = false;  // inside a skipped line that crosses blocks
   std::size_t skipped_ = 0;  // bytes of that line so far
   static constexpr std::size_t kMaxSkippedLine = std::size_t{16} << 20;
@@ -760,6 +764,7 @@ struct Batch {
   std::size_t iface_width = 0;
   std::size_t bad_lines = 0;
   std::size_t ignored_lines = 0;
+  TimeSteps time_steps;
   std::exception_ptr error;
   bool last = false;
 };
@@ -851,6 +856,7 @@ void read_chunks(const std::string& path, ReadOptions opts, CandumpLog& log, Bat
     b.iface_width = log.iface_width;
     b.bad_lines = log.bad_lines;
     b.ignored_lines = log.ignored_lines;
+    b.time_steps = log.time_steps;
     b.last = last;
     queue->push(std::move(b));
   };
@@ -919,6 +925,7 @@ CandumpLog stream_candump_file(const std::string& path, const EntrySink& on_batc
       log.iface_width = b.iface_width;
       log.bad_lines = b.bad_lines;
       log.ignored_lines = b.ignored_lines;
+      log.time_steps = b.time_steps;
       log.entries.swap(b.entries);
       if (!log.entries.empty()) on_batch(log);
       queue.recycle(std::move(log.entries));

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <string_view>
 
@@ -102,6 +103,14 @@ class TextTraceParser : public LineHandler {
       : log_(log), file_(file), opts_(opts) {}
 
  protected:
+  //! Appends a frame entry of the line being parsed, its timestamp checked against the
+  //! previous frame's (CandumpLog::time_steps).
+  void add_frame(const LogEntry& e) {
+    const std::int64_t t = e.t_ns();
+    log_.time_steps.step(t, previous_ns_, no_);
+    previous_ns_ = t;
+    log_.entries.push_back(e);
+  }
   void bad(const std::string& expected, std::string_view found) {
     bad_line(log_, opts_, file_, no_, "expected " + expected + " but found " + quote_field(found));
   }
@@ -111,6 +120,7 @@ class TextTraceParser : public LineHandler {
   std::string_view file_;
   ReadOptions opts_;
   std::size_t no_ = 0;  //!< the line being parsed (1-based)
+  std::int64_t previous_ns_ = std::numeric_limits<std::int64_t>::min();  //!< last frame's
 };
 
 //! A whole text through a TextTraceParser.

@@ -272,8 +272,7 @@ class TrcParser final : public TextTraceParser {
 
   void push(const CanFrame& fr, std::int64_t t, std::uint32_t bus, LogDirection dir,
             unsigned digits) {
-    log_.entries.push_back(
-        LogEntry::frame_entry(fr, t, channels_.iface(log_, bus), dir, digits > 6 ? 9 : 6));
+    add_frame(LogEntry::frame_entry(fr, t, channels_.iface(log_, bus), dir, digits > 6 ? 9 : 6));
   }
 
   std::string version_;       // "" (1.0), "1.1", ..., "2.1"

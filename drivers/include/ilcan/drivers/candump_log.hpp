@@ -72,6 +72,27 @@ struct LogEntry {
   friend bool operator==(const LogEntry&, const LogEntry&) = default;
 };
 
+//! Frame lines whose timestamp (LogEntry::t_ns) is before the previous frame line's, on any
+//! interface: a capture stamps every line from one clock, so a step back is a clock step, a
+//! merge or an edit, and intervals across it mean nothing. Kept by every reader.
+struct TimeSteps {
+  std::size_t back = 0;          //!< frame lines that go back in time
+  std::size_t first_line = 0;    //!< line number (1-based) of the first of them; 0: none
+  std::int64_t first_ns = 0;     //!< its timestamp [ns]
+  std::int64_t previous_ns = 0;  //!< the timestamp of the frame line before it [ns]
+
+  //! Notes the timestamp t_ns of a frame on line `line` after one at `previous_ns`.
+  void step(std::int64_t t_ns, std::int64_t previous, std::size_t line) noexcept {
+    if (t_ns >= previous) [[likely]]
+      return;
+    if (back++ == 0) {
+      first_line = line;
+      first_ns = t_ns;
+      previous_ns = previous;
+    }
+  }
+};
+
 //! A parsed log: its entries and the interface names they refer to.
 struct CandumpLog {
   std::vector<std::string> interfaces;  //!< interface names, in order of first appearance
@@ -80,6 +101,7 @@ struct CandumpLog {
   std::size_t bad_lines = 0;            //!< malformed lines skipped (ReadOptions::skip_bad)
   std::size_t ignored_lines = 0;        //!< lines starting with neither '(' nor DROPCOUNT
   std::vector<std::string> bad_line_messages;  //!< first few skipped-line messages
+  TimeSteps time_steps;                        //!< frame lines whose timestamp goes back
 
   //! Name of the interface an entry refers to. @throws std::out_of_range on a bad index.
   [[nodiscard]] const std::string& iface_name(const LogEntry& e) const {
