@@ -47,6 +47,10 @@ ilcan_add_fuzzer(ilcan_candump_fuzz SOURCES candump_fuzz.cpp LIBS ilcan::drivers
 # Issue 20: the Vector ASC and PEAK TRC readers (first byte: which one).
 ilcan_add_fuzzer(ilcan_trace_text_fuzz SOURCES trace_text_fuzz.cpp LIBS ilcan::drivers
   CORPUS ${corpus}/trace_text)
+# What the trace commands compute over a parsed trace whose timestamps go back or jump (the
+# reader's time_steps, trace stats, trace report's bus-load windows).
+ilcan_add_fuzzer(ilcan_trace_analysis_fuzz SOURCES trace_analysis_fuzz.cpp LIBS ilcan::drivers
+  CORPUS ${corpus}/trace_analysis DICT ${CMAKE_CURRENT_SOURCE_DIR}/candump.dict)
 ilcan_add_fuzzer(ilcan_sdo_client_fuzz SOURCES sdo_client_fuzz.cpp LIBS ilcan::drivers
   CORPUS ${corpus}/sdo_client)
 ilcan_add_fuzzer(ilcan_robot_config_fuzz SOURCES robot_config_fuzz.cpp LIBS ilcan::config ilcan::rt
