@@ -126,3 +126,46 @@ TEST(ValueHistogram, GivesTheOrderStatisticsOfAllValues) {
 }
 
 }  // namespace
+
+namespace {
+
+// CandumpLog::time_steps: the frame lines whose timestamp goes back, with the first one's
+// line, kept across batches of a stream (the reader's lines, not the batch's entries).
+TEST(TimeSteps, AStepBackLateInAStreamIsNamedWithItsLine) {
+  std::string t = "# a comment line, ignored but counted as a line\n" + sample_log();
+  std::size_t line = 1;
+  std::size_t at = 0;
+  for (int n = 0; n < 40000; ++n) at = t.find('\n', at) + 1;  // past the 2 MB DROPCOUNT run
+  for (std::size_t i = 0; i < at; ++i) line += t[i] == '\n';
+  t.insert(at, "(1699999999.000000) can0 123#00\n");  // goes back about 1 s
+  t.insert(at + 32, "(1699999999.000000) can0 123#00\n");  // equal: no step
+  const std::string path = write_log("back.log", t);
+  const CandumpLog rest = stream_trace_file(path, [](const CandumpLog&) {});
+  const CandumpLog whole = read_candump_file(path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(rest.time_steps.back, 1U);  // the step forward after it is none
+  EXPECT_EQ(rest.time_steps.first_line, line);
+  EXPECT_EQ(rest.time_steps.first_ns, 1'699'999'999'000'000'000);
+  EXPECT_GT(rest.time_steps.previous_ns, 1'700'000'000'000'000'000);
+  EXPECT_EQ(whole.time_steps.back, rest.time_steps.back);
+  EXPECT_EQ(whole.time_steps.first_line, rest.time_steps.first_line);
+}
+
+TEST(TimeSteps, EqualStampsAreNoStepAndAscLinesAreCounted) {
+  const CandumpLog same =
+      parse_candump("(1.000000) can0 123#\n(1.000000) can1 123#\n(2.000000) can0 123#\n");
+  EXPECT_EQ(same.time_steps.back, 0U);
+  EXPECT_EQ(same.time_steps.first_line, 0U);
+  const CandumpLog asc = parse_asc(
+      "date Thu Dec 24 10:00:00.000 am 2026\n"
+      "base hex  timestamps absolute\n"
+      "Begin Triggerblock Thu Dec 24 10:00:00.000 am 2026\n"
+      "   0.500000 1  80             Rx   d 0\n"
+      "   0.100000 2  80             Rx   d 0\n"
+      "End TriggerBlock\n");
+  EXPECT_EQ(asc.time_steps.back, 1U);
+  EXPECT_EQ(asc.time_steps.first_line, 5U);
+  EXPECT_EQ(asc.time_steps.previous_ns - asc.time_steps.first_ns, 400'000'000);
+}
+
+}  // namespace
