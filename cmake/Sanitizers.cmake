@@ -11,7 +11,7 @@ if(ILCAN_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(ILCAN_TSAN)
-  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=thread)
 endif()
 # The fuzz build instruments every module library for libFuzzer's coverage and with ASan and

@@ -137,6 +137,13 @@ step "sanitizer build (ASan + UBSan): unit and CLI tests (label unit)"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DILCAN_SANITIZE=ON \
   -DILCAN_BUILD_BENCHMARKS=OFF -DILCAN_BUILD_APPS=ON >/dev/null
 cmake --build build-asan -j "$jobs"
+# The Release run's measured test times order this run (ctest starts the costliest first):
+# the same tests, and the longest there (the EM tests) are the longest here, where started late
+# in declaration order they were the stage's tail.
+if [[ -f build/Testing/Temporary/CTestCostData.txt ]]; then
+  mkdir -p build-asan/Testing/Temporary
+  cp build/Testing/Temporary/CTestCostData.txt build-asan/Testing/Temporary/
+fi
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest_run build-asan -L unit -j "$jobs" --output-on-failure
 
