@@ -148,7 +148,8 @@ run_keys = {"iteration", "ok", "tcp_rms_mm", "tcp_max_mm", "imu_rms_mps2", "kkf_
 need(len(s["runs"]) == 2, f"{len(s['runs'])} runs, expected 2")
 for run in s["runs"]:
     need(set(run) >= run_keys, f"run keys {sorted(run)}")
-need(set(r["estimation"]) == {"kkf_em_tcp_rms_mm", "motor_tcp_rms_mm"}, "estimation keys")
+need(set(r["estimation"]) >= {"kkf_em_tcp_rms_mm", "motor_tcp_rms_mm"},
+     f"estimation keys {sorted(r['estimation'])}: expected kkf_em_tcp_rms_mm and motor_tcp_rms_mm")
 r0, r1 = s["runs"]
 need(r0["ok"] and r0["failure"] is None, f"run 0: {r0}")
 for k in ("tcp_rms_mm", "tcp_max_mm", "imu_rms_mps2", "kkf_tcp_rms_mm", "motor_tcp_rms_mm"):

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -27,6 +28,10 @@
 #include "ilcan/study/run_analysis.hpp"
 
 namespace ilcan::study {
+
+//! A reporting-only figure that needs the simulator's truth, where the run had none (a vcan run:
+//! `ilcan sim` is another process): NaN, written as null in results.json, never 0.
+inline constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
 
 struct ExperimentOptions {
   std::vector<ilc::Setting> settings;  //!< empty: all four, in the paper's order
@@ -87,11 +92,11 @@ struct RunSummary {
   //! (inside tcp_rms_mm) and of the true joints (inside kkf_ and motor_tcp_rms_mm); and the
   //! three figures scored through the true kinematics instead of the nominal ones (what
   //! joint-space learning and estimation can act on).
-  double tcp_kinematic_floor_mm = 0;
-  double estimate_kinematic_floor_mm = 0;
-  double tcp_rms_true_kinematics_mm = 0;
-  double kkf_tcp_rms_true_kinematics_mm = 0;
-  double motor_tcp_rms_true_kinematics_mm = 0;
+  double tcp_kinematic_floor_mm = kUnknown;
+  double estimate_kinematic_floor_mm = kUnknown;
+  double tcp_rms_true_kinematics_mm = kUnknown;
+  double kkf_tcp_rms_true_kinematics_mm = kUnknown;
+  double motor_tcp_rms_true_kinematics_mm = kUnknown;
   double gamma_u = 0;       //!< mean over joints of the gains used to learn from this run
   double gamma_r = 0;
   double wall_s = 0;        //!< run + analysis + learn [s]
@@ -117,9 +122,9 @@ struct ExperimentResult {
   double identification_tcp_rms_mm = 0;  //!< TCP RMS of the identification run (nominal tables)
   double kkf_em_tcp_rms_mm = 0;  //!< estimation quality at iteration 0 (first setting)
   double motor_tcp_rms_mm = 0;
-  double estimate_kinematic_floor_mm = 0;  //!< RunSummary's, same run [mm]
-  double kkf_em_tcp_rms_true_kinematics_mm = 0;
-  double motor_tcp_rms_true_kinematics_mm = 0;
+  double estimate_kinematic_floor_mm = kUnknown;  //!< RunSummary's, same run [mm]
+  double kkf_em_tcp_rms_true_kinematics_mm = kUnknown;
+  double motor_tcp_rms_true_kinematics_mm = kUnknown;
   std::string estimator_json;  //!< the estimator's diagnostics at iteration 0 (first setting)
   double wall_s = 0;
 };
