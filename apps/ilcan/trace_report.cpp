@@ -6,6 +6,7 @@
 // TPDO1 latency per node (min/p50/p99/max), RPDO coherence (every joint's setpoint of a cycle
 // inside one SYNC window; split cycles flagged), bus load per 100 ms and error frames.
 #include <algorithm>
+#include <limits>
 #include <array>
 #include <cinttypes>
 #include <cmath>
@@ -36,6 +37,13 @@
 
 namespace ilcan::app {
 namespace {
+
+// dt − T for a SYNC interval dt [ns], saturating: after a step back from a stamp past 2262
+// (saturated to INT64_MAX) an interval is near INT64_MIN, and dt − T or |dt − T| would overflow.
+std::int64_t minus_period(std::int64_t dt, std::int64_t period_ns) {
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min() + 1;
+  return dt < kMin + period_ns ? kMin : dt - period_ns;
+}
 
 namespace co = drivers::canopen;
 
@@ -528,7 +536,7 @@ void run_report(const ReportOptions& o) {
         // |dt - T| as bins (ascending after the sort).
         std::vector<drivers::ValueHistogram::Bin> absdev;
         for (const auto& b : sync) {
-          const std::int64_t d = b.value - static_cast<std::int64_t>(period_ns);
+          const std::int64_t d = minus_period(b.value, static_cast<std::int64_t>(period_ns));
           absdev.push_back({d < 0 ? -d : d, b.count, 0, 0});
         }
         std::sort(absdev.begin(), absdev.end(),
@@ -543,7 +551,7 @@ void run_report(const ReportOptions& o) {
         // Histogram of dt - T in 10 us bins, clamped to +-100 us.
         std::array<std::uint64_t, 22> hist{};
         for (const auto& b : sync) {
-          const std::int64_t d = b.value - static_cast<std::int64_t>(period_ns);
+          const std::int64_t d = minus_period(b.value, static_cast<std::int64_t>(period_ns));
           const long bin = std::clamp(
               static_cast<long>(std::floor(static_cast<double>(d) / 10'000.0)), -11L, 10L);
           hist[static_cast<std::size_t>(bin + 11)] += b.count;
