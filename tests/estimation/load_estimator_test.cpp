@@ -133,6 +133,14 @@ std::array<model::ElasticJoint, kJoints> misidentified(
   return est;
 }
 
+// The TCP of the true load-side joints, sample by sample.
+model::PointSeries true_tcp(const model::RobotModel& m, const model::JointSeries& q_l) {
+  model::ModelWorkspace ws(m);
+  model::PointSeries p(3, q_l.cols());
+  for (Eigen::Index j = 0; j < q_l.cols(); ++j) p.col(j) = model::pose_WE(m, ws, q_l.col(j)).translation();
+  return p;
+}
+
 double rms_tcp_error(const model::PointSeries& p, const model::PointSeries& truth,
                      Eigen::Index skip) {
   const Eigen::Index n = p.cols() - 2 * skip;
@@ -280,9 +288,7 @@ TEST(LoadEstimator, ImuLatencyIsEstimatedAndCompensated) {
   EXPECT_NEAR(late.imu.latency_s, 3e-3, 0.5e-3);
   EXPECT_FALSE(late.imu.compensated);
   EXPECT_TRUE(comp.imu.compensated);
-  model::ModelWorkspace ws(m);
-  model::PointSeries p_true(3, n);
-  for (Eigen::Index j = 0; j < n; ++j) p_true.col(j) = model::pose_WE(m, ws, s.q_l.col(j)).translation();
+  const model::PointSeries p_true = true_tcp(m, s.q_l);
   const double e_sync = rms_tcp_error(sync.p_WE, p_true, 100);
   const double e_late = rms_tcp_error(late.p_WE, p_true, 100);
   const double e_comp = rms_tcp_error(comp.p_WE, p_true, 100);
@@ -320,9 +326,7 @@ TEST(LoadEstimator, KnownImuFilterDelayIsCompensated) {
   const EstimatorResult comp = estimate_load_states(m, s.truth, s.input, known);
   EXPECT_EQ(comp.imu_known_delay_s, 4e-3);
   EXPECT_NEAR(comp.imu.latency_s, 0.0, 0.5e-3) << "nothing left for the alignment to find";
-  model::ModelWorkspace ws(m);
-  model::PointSeries p_true(3, n);
-  for (Eigen::Index j = 0; j < n; ++j) p_true.col(j) = model::pose_WE(m, ws, s.q_l.col(j)).translation();
+  const model::PointSeries p_true = true_tcp(m, s.q_l);
   const double e_sync = rms_tcp_error(sync.p_WE, p_true, 100);
   const double e_late = rms_tcp_error(late.p_WE, p_true, 100);
   const double e_comp = rms_tcp_error(comp.p_WE, p_true, 100);
