@@ -224,6 +224,16 @@ void BusExchange::receive(std::int64_t now_ns) noexcept {
   }
 }
 
+bool BusExchange::heartbeats_heard_since(std::int64_t t_ns) const noexcept {
+  const auto nodes = heartbeats_.nodes();
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const std::size_t b = i < n_joints_ ? joint_bus_[i] : imu_bus_;
+    if (bus_lost(b) || nodes[i].lost) continue;
+    if (nodes[i].last_ns < t_ns) return false;
+  }
+  return true;
+}
+
 void BusExchange::set_command(std::size_t j, std::uint16_t controlword,
                               std::int16_t torque) noexcept {
   if (j >= n_joints_) return;

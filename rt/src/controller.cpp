@@ -240,7 +240,10 @@ PhaseInputs Controller::inputs() const noexcept {
   switch (phase_) {
     case Phase::kSettling: in.phase_done = phase_cycles_ > options_.settle_cycles; break;
     case Phase::kPlaying: in.phase_done = table_finished_; break;
-    case Phase::kHolding: in.phase_done = phase_cycles_ > options_.final_hold_cycles; break;
+    case Phase::kHolding:  // and every device heard after the hold's time (file comment)
+      in.phase_done = phase_cycles_ > options_.final_hold_cycles &&
+                      exchange_.heartbeats_heard_since(hold_over_ns_);
+      break;
     case Phase::kHalting: in.phase_done = phase_cycles_ > options_.halt_cycles; break;
     case Phase::kDisableOperation:
       in.phase_done = answered && drives_in([](co::DriveState s) {
@@ -357,6 +360,8 @@ CycleInfo Controller::cycle(std::int64_t now_ns, std::uint32_t periods) noexcept
   measure(periods);
   supervise_bus();
   ++phase_cycles_;
+  if (phase_ == Phase::kHolding && phase_cycles_ == options_.final_hold_cycles + 1)
+    hold_over_ns_ = now_ns;
   if (phase_ == Phase::kEnabling) enabling_step();
   if (phase_ == Phase::kDisableOperation && phase_cycles_ > options_.stop_timeout_cycles) {
     std::size_t j = 0;

@@ -296,6 +296,34 @@ TEST(ControllerFaults, HeartbeatLoss) {
   EXPECT_GE(r.ctl->reason().value, 300.0);  // silent for at least the consumer time [ms]
 }
 
+// A heartbeat that stops shortly before the final hold ends (less than the consumer time
+// before): the hold is not the normal end until every device has been heard after it, so the
+// loss is found while the drives still hold the arm, not after a "completed" run.
+TEST(ControllerFaults, HeartbeatLossJustBeforeTheEnd) {
+  FaultRun r(default_config(), default_move(default_config()));
+  const rt::ControllerOptions o;
+  std::uint64_t hold_start = 0;
+  r.run([&](std::uint64_t k) {
+    if (hold_start == 0 && r.ctl->phase() == Phase::kHolding) hold_start = k;
+    if (hold_start != 0 && k == hold_start + o.final_hold_cycles - 50)
+      r.rig.drive(3).comm_faults().heartbeat_silent = true;
+  });
+  ASSERT_NE(hold_start, 0U);
+  expect_safe_stop(r, StopCause::kHeartbeatLost, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 3);
+  EXPECT_GT(r.ctl->reason().cycle, hold_start + o.final_hold_cycles);  // found after the hold
+}
+
+// With every heartbeat going, the end waits at most a heartbeat period past the hold.
+TEST(ControllerFaults, TheNormalEndWaitsForOneHeartbeatOfEachDevice) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.run([&](std::uint64_t) {});
+  ASSERT_TRUE(r.ctl->completed()) << rt::describe(r.ctl->reason(), r.cfg);
+  const rt::ControllerOptions o;
+  EXPECT_GE(r.cycles_in(Phase::kHolding), o.final_hold_cycles);
+  EXPECT_LE(r.cycles_in(Phase::kHolding), o.final_hold_cycles + 110);  // heartbeat 100 ms
+}
+
 TEST(ControllerFaults, DriveFaultWithEmcy) {
   FaultRun r(default_config(), default_move(default_config()));
   r.run([&](std::uint64_t k) {

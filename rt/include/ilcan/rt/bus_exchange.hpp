@@ -132,6 +132,10 @@ class BusExchange {
 
   //! Starts watching heartbeats from now (after boot), for devices that must be heard.
   void arm_heartbeats(std::int64_t now_ns) noexcept { heartbeats_.arm(now_ns); }
+  //! Every watched device on a bus not lost has been heard at or after t_ns (poll time) or
+  //! is already declared lost (then its kHeartbeatLost event was raised). True when none is
+  //! watched.
+  [[nodiscard]] bool heartbeats_heard_since(std::int64_t t_ns) const noexcept;
 
   [[nodiscard]] const JointFeedback& joint(std::size_t j) const noexcept { return joints_[j]; }
   [[nodiscard]] const ImuFeedback& imu() const noexcept { return imu_; }

@@ -17,8 +17,12 @@
 //   kPlaying    one table sample per cycle (a skipped period delays the rest of the table by
 //               one period: the table is never played faster than it was written; the
 //               velocity and the PID use the real elapsed time).
-//   kHolding    after the last sample: hold the final reference for final_hold_cycles, then
-//               the normal end, kDisableOperation.
+//   kHolding    after the last sample: hold the final reference for final_hold_cycles and
+//               until every watched device (drives, IMU) has sent a heartbeat after that time,
+//               then the normal end, kDisableOperation. A heartbeat that stopped less than the
+//               consumer time before the end is so found while the drives still hold the arm
+//               (heartbeat lost, immediate stop), never after a "completed" run. The wait is
+//               at most one producer period normally (the consumer time if a device is silent).
 //   kHalting    controlled halt (supervisor.hpp): hold the motor positions the stop began at
 //               with that sample's feedforward for halt_cycles (the PIDs rebased: no derivative
 //               kick), then kDisableOperation. Any cause found meanwhile escalates to kQuickStop.
@@ -202,6 +206,7 @@ class Controller {
   std::size_t sample_ = 0;
   bool table_finished_ = false;   //!< the player passed the last sample
   bool hold_done_ = false;        //!< the final hold ran to its end (normal end)
+  std::int64_t hold_over_ns_ = 0;  //!< when the final hold's time was over [ns]
   bool enable_requested_ = false; //!< the start check passed and enable() was requested
   bool completed_ = false;
   bool nonfinite_ = false;
