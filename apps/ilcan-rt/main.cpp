@@ -254,6 +254,9 @@ Configured configure(const Options& o) {
     throw std::invalid_argument("--time-scale: expected 1..100, found " +
                                 std::to_string(o.time_scale));
   check_safety_knobs(o, c.interfaces);
+  // The configuration as run: every message (stop reasons, the dry run's bus) names the
+  // interface a bus is really on, "can1 (vcan1)" under --bus.
+  for (std::size_t b = 0; b < c.interfaces.size(); ++b) c.cfg.buses[b].interface = c.interfaces[b];
   if (o.trace_capacity < 2 || (o.trace_capacity & (o.trace_capacity - 1)) != 0)
     throw std::invalid_argument("--trace-capacity: expected a power of two >= 2, found " +
                                 std::to_string(o.trace_capacity));

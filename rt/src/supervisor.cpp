@@ -95,6 +95,17 @@ std::string_view to_string(StopCategory c) noexcept {
   return "?";
 }
 
+namespace {
+//! Bus b by its configured name, and the interface it runs on when that differs (ilcan-rt's
+//! --bus maps the buses onto other interfaces): "can1", "can1 (vcan1)".
+std::string bus_label(const config::RobotConfig& cfg, std::size_t b) {
+  if (b >= cfg.buses.size()) return "?";
+  const auto& bus = cfg.buses[b];
+  return bus.interface.empty() || bus.interface == bus.name ? bus.name
+                                                            : bus.name + " (" + bus.interface + ")";
+}
+}  // namespace
+
 std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
   if (!r.stopped()) return "no stop";
   std::string who;
@@ -105,7 +116,7 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
   } else if (r.cause == StopCause::kBusOff || r.cause == StopCause::kErrorPassive ||
              r.cause == StopCause::kBusDown || r.cause == StopCause::kTxRefused ||
              r.cause == StopCause::kForeignFrame) {
-    who = r.bus < cfg.buses.size() ? " on bus " + cfg.buses[r.bus].interface : "";
+    who = r.bus < cfg.buses.size() ? " on bus " + bus_label(cfg, r.bus) : "";
   } else if (r.cause == StopCause::kHeartbeatLost || r.cause == StopCause::kEmcy ||
              r.cause == StopCause::kDeviceReset || r.cause == StopCause::kNmtStateLost) {
     who = " of the IMU";
@@ -242,7 +253,7 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
     static constexpr std::array<const char*, 4> kReaction{"no action", "fault", "disable voltage",
                                                            "quick stop"};
     const auto a = static_cast<std::size_t>(cfg.master.abort_connection);
-    text += " on the other buses; unreachable on " + cfg.buses[r.bus].interface + ": " +
+    text += " on the other buses; unreachable on " + bus_label(cfg, r.bus) + ": " +
             (devices.empty() ? std::string("no configured device") : devices) +
             " — nothing more is sent there; each stops itself when the master heartbeat stops "
             "(0x1016 consumer time " +

@@ -322,6 +322,19 @@ TEST(Supervisor, BusOffErrorFrameIsAnImmediateStopNamingTheBus) {
             "heartbeat stops (0x1016 consumer time 20 ms, then 0x6007 = 1: fault)");
 }
 
+// Under ilcan-rt --bus the buses run on other interfaces: the stop names both.
+TEST(Supervisor, ALostBusIsNamedWithTheInterfaceItRunsOn) {
+  Fixture f;
+  feed_all(f.bus, f.cfg);
+  f.bus.push(drivers::make_error_frame(drivers::kErrBusOff, 0, 0, 0), 1);
+  f.bus_cycle(44);
+  config::RobotConfig mapped = f.cfg;
+  mapped.buses[1].interface = "vcan1";
+  const std::string text = rt::describe(f.sup.reason(), mapped);
+  EXPECT_TRUE(has(text, "bus-off on bus can1 (vcan1): error classes 0x040")) << text;
+  EXPECT_TRUE(has(text, "unreachable on can1 (vcan1): j4 (node 4), j5 (node 5), j6")) << text;
+}
+
 TEST(Supervisor, ErrorPassiveIsAControlledHaltAndAWarningIsNothing) {
   Fixture f;
   feed_all(f.bus, f.cfg);

@@ -203,7 +203,7 @@ stop_case nmt
 # --- an interface down -----------------------------------------------------------------------
 start_case linkdown
 ip link set vcan1 down
-end_rt 1 120 "bus refuses frames on bus can1: interface down" linkdown
+end_rt 1 120 "bus refuses frames on bus can1 (vcan1): interface down" linkdown
 ip link set vcan1 up
 sleep $(awk -v ms="$((consumer_ms * time_scale))" 'BEGIN { print 2 * ms / 1000 + 1 }')
 check_drives linkdown any-but-enabled
@@ -212,8 +212,8 @@ stop_case linkdown
 # --- bus-off: an error frame as the CAN controller sends it (vcan passes CAN_ERR_FLAG frames) --
 start_case busoff
 cansend vcan1 20000040#0000000000007F80
-end_rt 1 120 "bus-off on bus can1: error classes 0x040" busoff
-grep -q "unreachable on can1: j4 (node 4), j5 (node 5), j6 (node 6)" "$work/busoff/rt.out" ||
+end_rt 1 120 "bus-off on bus can1 (vcan1): error classes 0x040" busoff
+grep -q "unreachable on can1 (vcan1): j4 (node 4), j5 (node 5), j6 (node 6)" "$work/busoff/rt.out" ||
   fail "busoff: the unreachable drives are not named: $(grep STOPPED "$work/busoff/rt.out")"
 grep -q "report: bus can1 (vcan1) lost: link now n/a (virtual link)" "$work/busoff/rt.out" ||
   fail "busoff: no link report for the lost bus"
