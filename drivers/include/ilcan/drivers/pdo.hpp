@@ -171,7 +171,7 @@ namespace detail {
 
 //! Unpacks a PDO into values[0..count) (sign-extended for signed entries); values untouched
 //! unless kOk.
-[[nodiscard]] constexpr PdoStatus decode_pdo(const PdoMapping& m, const CanFrame& f,
+[[nodiscard, gnu::always_inline]] constexpr PdoStatus decode_pdo(const PdoMapping& m, const CanFrame& f,
                                              std::span<std::int64_t> values) noexcept {
   if (!m.valid()) return PdoStatus::kBadMapping;
   // FD data frames pass: a CAN FD bus carries the same layouts (<= 8 bytes) with BRS.
