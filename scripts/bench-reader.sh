@@ -113,7 +113,7 @@ echo "targets: >= 20 M frames/s: wall $(target "$ours_frames_per_s >= 20e6"), CP
 # (examples/robot-1khz.log tiled in time, config/default.yaml); ASC and TRC 2.1 read by
 # `trace stats` against python-can's ASCReader/TRCReader (files python-can wrote). Peak memory
 # (max RSS) of each command is shown: candump logs stream (the entries are never all in
-# memory); ASC and TRC files are still read whole (≈ 100 B per frame).
+# memory); ASC and TRC files stream in batches of 8192 entries.
 # Environment: ILCAN (default build/apps/ilcan; skipped when missing), E2E_REPEAT (3),
 # TEXT_FRAMES (ASC/TRC size, 200000).
 ilcan=${ILCAN:-$root/build/apps/ilcan}

@@ -347,6 +347,10 @@ CandumpLog read_asc_file(const std::string& path, ReadOptions opts) {
   return read_text_trace<AscParser>(path, opts, 40);  // "<t> 1  123  Rx d 0" is 40 bytes with its padding
 }
 
+CandumpLog stream_asc_file(const std::string& path, ReadOptions opts, const EntrySink& on_batch) {
+  return stream_text_trace<AscParser>(path, opts, on_batch);
+}
+
 }  // namespace detail
 
 CandumpLog parse_asc(std::string_view text, std::string_view name, ReadOptions opts) {

@@ -268,6 +268,8 @@ TraceFormat detect_trace_format(std::string_view path, std::string_view head) no
 namespace detail {
 CandumpLog read_asc_file(const std::string& path, ReadOptions opts);
 CandumpLog read_trc_file(const std::string& path, ReadOptions opts);
+CandumpLog stream_asc_file(const std::string& path, ReadOptions opts, const EntrySink& on_batch);
+CandumpLog stream_trc_file(const std::string& path, ReadOptions opts, const EntrySink& on_batch);
 }  // namespace detail
 
 namespace {
@@ -309,12 +311,8 @@ CandumpLog stream_trace_file(const std::string& path, const EntrySink& on_batch,
   const TraceFormat f = format_of(path);
   if (format != nullptr) *format = f;
   if (f == TraceFormat::kCandump) return stream_candump_file(path, on_batch, opts);
-  CandumpLog log = f == TraceFormat::kAsc ? detail::read_asc_file(path, opts)
-                                          : detail::read_trc_file(path, opts);
-  on_batch(log);
-  log.entries.clear();
-  log.entries.shrink_to_fit();
-  return log;
+  return f == TraceFormat::kAsc ? detail::stream_asc_file(path, opts, on_batch)
+                                : detail::stream_trc_file(path, opts, on_batch);
 }
 
 }  // namespace ilcan::drivers

@@ -145,4 +145,36 @@ template <class Parser>
   return log;
 }
 
+//! Entries a streamed ASC or TRC file hands on per batch (≈ 0.4 MB of LogEntry).
+inline constexpr std::size_t kTextBatchEntries = 8192;
+
+//! A file read in chunks through a TextTraceParser, its entries handed to on_batch every
+//! kTextBatchEntries lines' worth (and the rest at the end) instead of kept: memory stays at
+//! one batch whatever the file's size. Returns the log without its entries.
+template <class Parser>
+CandumpLog stream_text_trace(const std::string& path, const ReadOptions& opts,
+                             const EntrySink& on_batch) {
+  CandumpLog log;
+  log.entries.reserve(kTextBatchEntries);
+  Parser p(log, path, opts);
+  struct Batches final : LineHandler {
+    Batches(LineHandler& i, CandumpLog& l, const EntrySink& s) : inner(i), log(l), sink(s) {}
+    void line(std::string_view text, std::size_t no) override {
+      inner.line(text, no);
+      if (log.entries.size() >= kTextBatchEntries) {
+        sink(log);
+        log.entries.clear();
+      }
+    }
+    LineHandler& inner;
+    CandumpLog& log;
+    const EntrySink& sink;
+  } batches(p, log, on_batch);
+  read_lines(path, batches);
+  if (!log.entries.empty()) on_batch(log);
+  log.entries.clear();
+  log.entries.shrink_to_fit();
+  return log;
+}
+
 }  // namespace ilcan::drivers::detail

@@ -288,6 +288,10 @@ CandumpLog read_trc_file(const std::string& path, ReadOptions opts) {
   return read_text_trace<TrcParser>(path, opts, 40);  // a record without data is about 40 bytes
 }
 
+CandumpLog stream_trc_file(const std::string& path, ReadOptions opts, const EntrySink& on_batch) {
+  return stream_text_trace<TrcParser>(path, opts, on_batch);
+}
+
 }  // namespace detail
 
 CandumpLog parse_trc(std::string_view text, std::string_view name, ReadOptions opts) {

@@ -94,6 +94,53 @@ TEST(StreamTrace, AMalformedLineStopsTheStreamWithItsLine) {
   EXPECT_GT(before, 0U);
 }
 
+// ASC and TRC stream too (a 2 GB ASC file needs no more memory than a candump log): their
+// batches, put together, are what the whole reader returns, and no batch is the whole file.
+void expect_streams_like_whole(const std::string& name, const std::string& text) {
+  const std::string path = write_log(name, text);
+  TraceFormat f = TraceFormat::kCandump;
+  const CandumpLog whole = read_trace_file(path, {}, &f);
+  ASSERT_NE(f, TraceFormat::kCandump) << name;
+  std::vector<LogEntry> streamed;
+  std::size_t batches = 0, largest = 0;
+  const CandumpLog rest = stream_trace_file(path, [&](const CandumpLog& b) {
+    ++batches;
+    largest = std::max(largest, b.entries.size());
+    for (const LogEntry& e : b.entries) {
+      ASSERT_LT(e.iface, b.interfaces.size());
+      streamed.push_back(e);
+    }
+  });
+  std::filesystem::remove(path);
+  ASSERT_EQ(streamed.size(), whole.entries.size()) << name;
+  for (std::size_t i = 0; i < streamed.size(); ++i) ASSERT_EQ(streamed[i], whole.entries[i]) << i;
+  EXPECT_EQ(rest.interfaces, whole.interfaces);
+  EXPECT_EQ(rest.ignored_lines, whole.ignored_lines);
+  EXPECT_TRUE(rest.entries.empty());
+  EXPECT_GE(batches, 4U) << name;
+  EXPECT_LE(largest, 16384U) << name;
+}
+
+TEST(StreamTrace, AscAndTrcStreamInBatches) {
+  std::string asc = "date Mon Dec 25 10:00:00.000 am 2026\nbase hex  timestamps absolute\n"
+                    "internal events logged\nBegin Triggerblock Mon Dec 25 10:00:00.000 am 2026\n";
+  std::string trc = ";$FILEVERSION=2.1\n;$STARTTIME=46016.4166666667\n"
+                    ";$COLUMNS=N,O,T,B,I,d,R,L,D\n";
+  char line[160];
+  for (int i = 0; i < 60000; ++i) {
+    std::snprintf(line, sizeof line, "%d.%06d %d  %X             Rx   d 2 %02X 11\n", i / 1000,
+                  (i % 1000) * 1000, 1 + i % 2, 0x180 + i % 7, i & 0xFF);
+    asc += line;
+    if (i % 5000 == 0) asc += std::to_string(i / 1000) + ".000500 1 Statistic: D 0 R 0 XD 0\n";
+    std::snprintf(line, sizeof line, "%7d %13.3f DT %d %08X Rx - 2    %02X 11\n", i + 1,
+                  i * 1.0, 1 + i % 3, 0x180 + i % 7, i & 0xFF);
+    trc += line;
+  }
+  asc += "End TriggerBlock\n";
+  expect_streams_like_whole("s.asc", asc);
+  expect_streams_like_whole("s.trc", trc);
+}
+
 }  // namespace
 
 namespace {

@@ -75,8 +75,8 @@ enum class TraceFormat : std::uint8_t { kCandump, kAsc, kTrc };
 
 //! Streams a candump, ASC or TRC file like read_trace_file, its entries handed to on_batch
 //! in batches instead of kept (stream_candump_file); returns the log without its entries.
-//! Candump logs stream in ≈ 256 KiB batches, whatever their size; ASC and TRC files are read
-//! whole and handed on as one batch (their readers are not chunked).
+//! Candump logs stream in ≈ 256 KiB batches, ASC and TRC files in batches of 8192 entries,
+//! whatever their size.
 //! @throws as read_trace_file, and what on_batch throws.
 CandumpLog stream_trace_file(const std::string& path, const EntrySink& on_batch,
                              ReadOptions opts = {}, TraceFormat* format = nullptr);
