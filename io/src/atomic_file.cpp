@@ -2,6 +2,7 @@
 #include "ilcan/io/atomic_file.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -26,6 +27,7 @@ AtomicFile::AtomicFile(const std::string& path) : path_(path) {
   if (base_.empty() || base_ == "." || base_ == "..")
     throw std::invalid_argument("writing '" + path + "': expected a file path");
   dir_ = target.has_parent_path() ? target.parent_path().string() : std::string(".");
+  remove_stale_temporaries();
   fd_ = ::open(dir_.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);
   if (fd_ >= 0) {
     unnamed_ = true;
@@ -51,6 +53,28 @@ AtomicFile::AtomicFile(const std::string& path) : path_(path) {
     ::close(fd_);  // a throwing constructor runs no destructor: clean up here
     if (!named_.empty()) ::unlink(named_.c_str());
     fail("fchmod", err);
+  }
+}
+
+void AtomicFile::remove_stale_temporaries() const {
+  // ".<base>.tmp.<pid>.<n>" of a writer killed between linkat and rename: removed when that
+  // process is gone (kill(pid, 0): ESRCH). Best effort: a directory that cannot be listed,
+  // or a name that cannot be removed, is left as it is.
+  const std::string prefix = "." + base_ + ".tmp.";
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(dir_, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::size_t dot = name.find('.', prefix.size());
+    if (dot == std::string::npos || dot == prefix.size()) continue;
+    long pid = 0;
+    bool digits = true;
+    for (std::size_t i = prefix.size(); i < dot; ++i) {
+      if (name[i] < '0' || name[i] > '9' || pid > 4'194'304) digits = false;
+      else pid = pid * 10 + (name[i] - '0');
+    }
+    if (!digits || pid <= 0 || dot + 1 >= name.size()) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) ::unlink(it->path().c_str());
   }
 }
 
@@ -85,7 +109,18 @@ void AtomicFile::commit() {
   if (committed_) return;
   if (::fsync(fd_) != 0) fail("fsync", errno);
   if (unnamed_) {
-    // Give the unnamed file a hidden name, then rename that over the target at once.
+    // No file there yet: the unnamed file gets the target's name in one step (nothing can be
+    // left behind). linkat does not replace a file, so one that exists (or appeared since)
+    // takes two: a hidden name, at once renamed over the target.
+    if (::linkat(AT_FDCWD, temp_path_.c_str(), AT_FDCWD, path_.c_str(), AT_SYMLINK_FOLLOW) == 0) {
+      const int fd = fd_;
+      fd_ = -1;
+      committed_ = true;
+      if (::close(fd) != 0) fail("close", errno);
+      sync_directory();
+      return;
+    }
+    if (errno != EEXIST) fail("linkat of the temporary file", errno);
     for (int attempt = 0; attempt < 100 && named_.empty(); ++attempt) {
       const std::string name = hidden_name();
       if (::linkat(AT_FDCWD, temp_path_.c_str(), AT_FDCWD, name.c_str(), AT_SYMLINK_FOLLOW) == 0)
@@ -100,6 +135,10 @@ void AtomicFile::commit() {
   if (::close(fd) != 0) fail("close", errno);
   if (::rename(named_.c_str(), path_.c_str()) != 0) fail("rename", errno);
   committed_ = true;
+  sync_directory();
+}
+
+void AtomicFile::sync_directory() const {
   const int dfd = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd < 0) fail("opening the directory", errno);
   const int rc = ::fsync(dfd);

@@ -5,6 +5,9 @@
 #include "ilcan/io/atomic_file.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/inotify.h>
+
+#include <algorithm>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -103,6 +106,57 @@ TEST(AtomicFile, AWriterKilledMidWriteLeavesTheOldFileAndNoTemporary) {
   EXPECT_EQ(slurp(p), "old\n");
   if (c != 'u') GTEST_SKIP() << "this file system has no O_TMPFILE: the named temporary stays";
   EXPECT_EQ(d.entries(), std::vector<std::string>{"tables.csv"});
+}
+
+// A new file gets its name in one step (linkat to the target): no hidden name ever exists, so
+// no kill at any moment can leave one (cli.outputs kills `ilcan learn` at random moments).
+TEST(AtomicFile, ANewFileIsLinkedUnderItsNameDirectly) {
+  TempDir d;
+  const std::string p = d.file("T1.csv");
+  AtomicFile f(p);
+  if (!f.unnamed()) GTEST_SKIP() << "this file system has no O_TMPFILE";
+  f.write("new\n");
+  // Every name that appears in the directory during the commit (inotify).
+  const int in = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  ASSERT_GE(in, 0);
+  ASSERT_GE(::inotify_add_watch(in, d.path.c_str(), IN_CREATE | IN_MOVED_TO), 0);
+  f.commit();
+  std::vector<std::string> appeared;
+  alignas(inotify_event) char buf[4096];
+  for (ssize_t n; (n = ::read(in, buf, sizeof buf)) > 0;)
+    for (char* q = buf; q < buf + n;) {
+      const auto* ev = reinterpret_cast<const inotify_event*>(q);
+      appeared.emplace_back(ev->len > 0 ? ev->name : "");
+      q += sizeof(inotify_event) + ev->len;
+    }
+  ::close(in);
+  EXPECT_EQ(appeared, std::vector<std::string>{"T1.csv"});
+  EXPECT_EQ(slurp(p), "new\n");
+  EXPECT_EQ(d.entries(), std::vector<std::string>{"T1.csv"});
+}
+
+// What a writer killed between linkat and rename leaves (".<name>.tmp.<pid>.<n>") is removed
+// by the next write of that name once its process is gone; a live writer's is not touched,
+// nor another file's.
+TEST(AtomicFile, TheNextWriteRemovesADeadWritersTemporary) {
+  TempDir d;
+  const std::string p = d.file("T1.csv");
+  write_file_atomically(p, "old\n");
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ::waitpid(child, &status, 0);  // its pid is now unused
+  const std::string dead = d.file(".T1.csv.tmp." + std::to_string(child) + ".0");
+  const std::string live = d.file(".T1.csv.tmp." + std::to_string(::getpid()) + ".7");
+  const std::string other = d.file(".T2.csv.tmp." + std::to_string(child) + ".0");
+  for (const std::string& q : {dead, live, other}) std::ofstream(q) << "partial";
+  write_file_atomically(p, "new\n");
+  EXPECT_EQ(slurp(p), "new\n");
+  std::vector<std::string> want{".T1.csv.tmp." + std::to_string(::getpid()) + ".7",
+                                ".T2.csv.tmp." + std::to_string(child) + ".0", "T1.csv"};
+  std::sort(want.begin(), want.end());
+  EXPECT_EQ(d.entries(), want);
 }
 
 // A write that fails part-way (here the file size limit, EFBIG, as ENOSPC on a full disk) is a

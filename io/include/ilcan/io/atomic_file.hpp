@@ -2,11 +2,13 @@
 // failed or killed write leaves the old one in place.
 //
 // AtomicFile: the new contents go into an unnamed temporary in the target's directory
-// (open(2) O_TMPFILE), are written and fsync'ed, then get a hidden name (linkat(2)) that is at
-// once renamed over the target, and the directory is fsync'ed. A process killed while writing
-// leaves nothing behind (the unnamed file vanishes with it); only a kill in the microseconds
-// between linkat and rename leaves a `.<name>.tmp.<pid>.<n>`. On a file system without
-// O_TMPFILE the temporary is that named file from the start (a kill then leaves it behind).
+// (open(2) O_TMPFILE), are written and fsync'ed, then get the target's name (linkat(2)) when
+// there is no file of that name yet, or else a hidden name that is at once renamed over the
+// target; then the directory is fsync'ed. A process killed while writing leaves nothing behind
+// (the unnamed file vanishes with it); only a kill in the microseconds between linkat and
+// rename, when a file is replaced, leaves a `.<name>.tmp.<pid>.<n>`, and the next AtomicFile of
+// that name removes it (its process is gone). On a file system without O_TMPFILE the temporary
+// is that named file from the start (a kill then leaves it, until the next write removes it).
 // Every failed system call is a std::system_error (errno), so callers tell a failed write (disk
 // full, no permission) from a refusal of what was to be written; what() reads e.g.
 // "writing 'T1.csv': write failed: No space left on device".
@@ -50,6 +52,8 @@ class AtomicFile {
  private:
   [[noreturn]] void fail(const char* step, int err) const;
   [[nodiscard]] std::string hidden_name() const;
+  void remove_stale_temporaries() const;
+  void sync_directory() const;
 
   std::string path_, dir_, base_;
   std::string temp_path_;  //!< opens the temporary
