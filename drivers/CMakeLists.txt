@@ -9,7 +9,9 @@ target_include_directories(ilcan_drivers PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(ilcan_drivers PUBLIC cxx_std_20)
 # libsocketcan (netlink link setup) is a plain C library found by the linker.
-target_link_libraries(ilcan_drivers PRIVATE $<BUILD_INTERFACE:ilcan_warnings> PUBLIC socketcan)
+# zlib inflates BLF containers (blf_log.cpp).
+find_package(ZLIB REQUIRED)
+target_link_libraries(ilcan_drivers PRIVATE $<BUILD_INTERFACE:ilcan_warnings> PUBLIC socketcan ZLIB::ZLIB)
 install(TARGETS ilcan_drivers EXPORT ilcanTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -9,7 +9,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git clang clang-format clang-tidy
   libclang-rt-14-dev
   # libraries
-  libeigen3-dev liborocos-kdl-dev liburdfdom-dev libyaml-cpp-dev libsocketcan-dev
+  libeigen3-dev liborocos-kdl-dev liburdfdom-dev libyaml-cpp-dev libsocketcan-dev zlib1g-dev
   googletest libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libfmt-dev
   # CAN tools and the VM that gives this kernel-less machine a real SocketCAN
   can-utils iproute2 qemu-system-x86 busybox-static cpio xz-utils

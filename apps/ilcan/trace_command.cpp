@@ -132,15 +132,16 @@ void add_trace_commands(CLI::App& app) {
   static TraceOptions o;
   auto* trace = app.add_subcommand(
       "trace",
-      "Read CAN traces: candump -l logs, Vector ASC (.asc) and PEAK TRC 1.x/2.x (.trc), by name "
-      "or by their first line.");
+      "Read CAN traces: candump -l logs, Vector ASC (.asc), PEAK TRC 1.x/2.x (.trc) and Vector BLF "
+      "(.blf), by name "
+      "or by their first bytes.");
   trace->require_subcommand(1);
 
   auto* stats = trace->add_subcommand(
       "stats",
       "Frames per interface and id, rates, duration, gaps, estimated bus load (worst-case bit "
       "stuffing at the given bit rates), error frames and dropped frames of a trace.");
-  stats->add_option("file", o.file, "trace file (candump log, .asc or .trc)")->required()->check(CLI::ExistingFile);
+  stats->add_option("file", o.file, "trace file (candump log, .asc, .trc or .blf)")->required()->check(CLI::ExistingFile);
   stats->add_option("--bitrate", o.bitrate, "nominal bit rate for the load estimate [bit/s]")
       ->capture_default_str();
   stats->add_option("--fd-data-bitrate", o.fd_data_bitrate,
@@ -157,9 +158,9 @@ void add_trace_commands(CLI::App& app) {
   auto* cat = trace->add_subcommand(
       "cat",
       "Re-emit a trace in canonical candump text (what candump -l itself writes); a valid "
-      "candump log comes out byte for byte as it went in, an ASC or TRC file as a candump log "
+      "candump log comes out byte for byte as it went in, an ASC, TRC or BLF file as a candump log "
       "(channel n as can<n-1>, Rx/Tx as R/T). With --skip-bad, malformed lines are dropped.");
-  cat->add_option("file", o.file, "trace file (candump log, .asc or .trc)")->required()->check(CLI::ExistingFile);
+  cat->add_option("file", o.file, "trace file (candump log, .asc, .trc or .blf)")->required()->check(CLI::ExistingFile);
   cat->add_option("-o,--output", o.out, "write here instead of standard output");
   cat->add_flag("--skip-bad", o.skip_bad, "skip and count malformed lines instead of failing");
   cat->callback([] { cat_log(o); });

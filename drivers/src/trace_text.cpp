@@ -51,19 +51,16 @@ void emit(std::string_view name, std::string_view text, std::size_t& no, LineHan
   }
 }
 
-struct Fd {
-  int fd = -1;
-  ~Fd() {
-    if (fd >= 0) ::close(fd);
-  }
-};
+}  // namespace
 
-[[noreturn]] void throw_errno(const char* what, const std::string& path, int err) {
+Fd::~Fd() {
+  if (fd >= 0) ::close(fd);
+}
+
+void throw_errno(const char* what, const std::string& path, int err) {
   throw std::runtime_error(std::string("trace: cannot ") + what + " '" + path +
                            "': " + errno_text(err));
 }
-
-}  // namespace
 
 void split_lines(std::string_view text, std::string_view name, LineHandler& h) {
   std::size_t no = 0;
@@ -237,6 +234,8 @@ std::string_view trace_format_name(TraceFormat f) noexcept {
       return "ASC";
     case TraceFormat::kTrc:
       return "TRC";
+    case TraceFormat::kBlf:
+      return "BLF";
     case TraceFormat::kCandump:
       break;
   }
@@ -253,6 +252,7 @@ TraceFormat detect_trace_format(std::string_view path, std::string_view head) no
   };
   if (ends_with(".asc")) return TraceFormat::kAsc;
   if (ends_with(".trc")) return TraceFormat::kTrc;
+  if (ends_with(".blf") || head.starts_with("LOGG")) return TraceFormat::kBlf;
   std::size_t i = 0;
   while (i < head.size() &&
          (head[i] == ' ' || head[i] == '\t' || head[i] == '\r' || head[i] == '\n'))
@@ -270,6 +270,8 @@ CandumpLog read_asc_file(const std::string& path, ReadOptions opts);
 CandumpLog read_trc_file(const std::string& path, ReadOptions opts);
 CandumpLog stream_asc_file(const std::string& path, ReadOptions opts, const EntrySink& on_batch);
 CandumpLog stream_trc_file(const std::string& path, ReadOptions opts, const EntrySink& on_batch);
+CandumpLog read_blf_file(const std::string& path, ReadOptions opts);
+CandumpLog stream_blf_file(const std::string& path, ReadOptions opts, const EntrySink& on_batch);
 }  // namespace detail
 
 namespace {
@@ -300,6 +302,8 @@ CandumpLog read_trace_file(const std::string& path, ReadOptions opts, TraceForma
       return detail::read_asc_file(path, opts);
     case TraceFormat::kTrc:
       return detail::read_trc_file(path, opts);
+    case TraceFormat::kBlf:
+      return detail::read_blf_file(path, opts);
     case TraceFormat::kCandump:
       break;
   }
@@ -311,6 +315,7 @@ CandumpLog stream_trace_file(const std::string& path, const EntrySink& on_batch,
   const TraceFormat f = format_of(path);
   if (format != nullptr) *format = f;
   if (f == TraceFormat::kCandump) return stream_candump_file(path, on_batch, opts);
+  if (f == TraceFormat::kBlf) return detail::stream_blf_file(path, opts, on_batch);
   return f == TraceFormat::kAsc ? detail::stream_asc_file(path, opts, on_batch)
                                 : detail::stream_trc_file(path, opts, on_batch);
 }

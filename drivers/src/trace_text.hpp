@@ -16,6 +16,18 @@ namespace ilcan::drivers::detail {
 //! 128-bit integer (GCC and Clang) for exact time arithmetic.
 __extension__ using Int128 = __int128;
 
+//! A file descriptor closed with its owner.
+struct Fd {
+  int fd = -1;
+  Fd() = default;
+  Fd(const Fd&) = delete;
+  Fd& operator=(const Fd&) = delete;
+  ~Fd();
+};
+
+//! std::runtime_error "trace: cannot <what> '<path>': <errno text>".
+[[noreturn]] void throw_errno(const char* what, const std::string& path, int err);
+
 //! Receives the lines of a text, without their '\n' (and a '\r' before it).
 class LineHandler {
  public:

@@ -1,10 +1,11 @@
 #!/usr/bin/python3
-"""Issue 20, item 3: `ilcan trace cat` reads Vector ASC and PEAK TRC files as python-can writes
+"""Issue 20, item 3: `ilcan trace cat` reads Vector ASC, PEAK TRC and BLF files as python-can writes
 and reads them (Debian's python3-can).
 
 Seeded random frames (11/29-bit, remote, error, CAN FD with BRS/ESI, three channels, Rx/Tx) are
 written with python-can's ASCWriter and TRCWriter (TRC 2.1 and 1.0), and as TRC 1.1 by this
-script (python-can reads 1.1 but does not write it). Each file goes through
+script (python-can reads 1.1 but does not write it), and BLF with its BLFWriter (zlib containers; four
+damaged copies must be refused with the object and byte). Each file goes through
 `ilcan trace cat FILE -o OUT.log` and the candump text is compared frame by frame with what
 python-can's ASCReader/TRCReader read from the same file, and with the frames written: id,
 29-bit, remote, error, FD, BRS, ESI, length, data, channel, direction and the time since the
@@ -201,7 +202,33 @@ def main():
     compare("TRC 1.1", ours, python_frames(can.TRCReader(trc)), "python-can's TRCReader",
             channel_offset=1)
     total += len(ours)
-    print(f"ok: {total} frames of ASC, TRC 2.1, 1.0 and 1.1 files read as python-can reads them")
+    # BLF (zlib containers of 128 KiB, objects spanning them), every kind of frame.
+    msgs = random_messages(rng, 20000, True)
+    blf = os.path.join(work, "python-can.blf")
+    with can.BLFWriter(blf) as w:
+        for m in msgs:
+            w.on_message_received(m)
+    ours, stats = ilcan_cat(ilcan, blf, work)
+    theirs = python_frames(can.BLFReader(blf))
+    compare("BLF", ours, theirs, "python-can's BLFReader", absolute=True)
+    if f"{len(msgs)} frames" not in stats:
+        raise SystemExit(f"BLF: trace stats does not count {len(msgs)} frames:\n{stats}")
+    total += len(ours)
+    # A broken file is an error naming the file, the object and the byte, never a crash.
+    data = open(blf, "rb").read()
+    for what, bad, expect in (
+            ("cut off", data[:len(data) // 2], "expected an object of"),
+            ("a bad signature", data[:144] + b"LOBX" + data[148:], "expected an object signature 'LOBJ'"),
+            ("zlib data damaged", data[:200] + bytes(64) + data[264:], "expected zlib data of"),
+            ("no file header", b"LOGG" + bytes(20), "expected the signature 'LOGG' of a BLF file header")):
+        path = os.path.join(work, "bad.blf")
+        open(path, "wb").write(bad)
+        r = subprocess.run([ilcan, "trace", "stats", path], capture_output=True, text=True)
+        if r.returncode == 0 or "bad.blf:" not in r.stderr or expect not in r.stderr:
+            raise SystemExit(f"BLF {what}: exit {r.returncode}, expected an error with "
+                             f"'{expect}': {r.stderr.strip()}")
+    print(f"ok: {total} frames of ASC, TRC 2.1, 1.0, 1.1 and BLF files read as python-can reads "
+          "them; four broken BLF files refused with their object and byte")
 
 
 if __name__ == "__main__":

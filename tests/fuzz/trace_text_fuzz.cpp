@@ -1,8 +1,9 @@
-// libFuzzer target for the Vector ASC and PEAK TRC readers (issue 20). The first byte picks the
-// reader (even: ASC, odd: TRC), the rest is the file. Beyond "no crash, no UB, no leak":
-//  - strict parse throws CandumpError with a line number, or succeeds with no bad lines;
-//  - skip_bad parse throws only on binary data (NUL or control bytes), and equals the strict result
-//  when that succeeded;
+// libFuzzer target for the Vector ASC, PEAK TRC and BLF readers (issue 20). The first byte picks
+// the reader (% 3: ASC, TRC, BLF), the rest is the file. Beyond "no crash, no UB, no leak":
+//  - strict parse throws CandumpError with a line (BLF: object) number, or succeeds with no bad
+//  lines;
+//  - skip_bad parse throws only on binary data (NUL or control bytes; BLF: a broken chain of
+//  objects, which no skipping can get past), and equals the strict result when that succeeded;
 //  - what was read is valid candump: format_candump re-parses to the same entries.
 #include <cstddef>
 #include <cstdint>
@@ -38,31 +39,40 @@ bool same_frames(const CandumpLog& a, const CandumpLog& b) {
   return true;
 }
 
-CandumpLog parse(bool trc, std::string_view text, ReadOptions o) {
-  return trc ? ilcan::drivers::parse_trc(text, "fuzz", o)
-             : ilcan::drivers::parse_asc(text, "fuzz", o);
+enum class Format { kAsc, kTrc, kBlf };
+
+CandumpLog parse(Format f, std::string_view text, ReadOptions o) {
+  switch (f) {
+    case Format::kTrc:
+      return ilcan::drivers::parse_trc(text, "fuzz", o);
+    case Format::kBlf:
+      return ilcan::drivers::parse_blf(text, "fuzz", o);
+    case Format::kAsc:
+      break;
+  }
+  return ilcan::drivers::parse_asc(text, "fuzz", o);
 }
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  const bool trc = (data[0] & 1U) != 0;
+  const Format format = static_cast<Format>(data[0] % 3U);
   const std::string_view text(reinterpret_cast<const char*>(data) + 1, size - 1);
   std::optional<CandumpLog> strict;
   try {
-    strict = parse(trc, text, {});
+    strict = parse(format, text, {});
     if (strict->bad_lines != 0) broken("strict parse counted bad lines", text);
   } catch (const CandumpError& e) {
-    if (e.line() == 0) broken("error without a line", e.what());
+    if (e.line() == 0 && format != Format::kBlf) broken("error without a line", e.what());
   }
   ReadOptions o;
   o.skip_bad = true;
   CandumpLog log;
   try {
-    log = parse(trc, text, o);
+    log = parse(format, text, o);
   } catch (const CandumpError& e) {  // binary data is refused even with skip_bad, nothing else
-    if (std::string_view(e.what()).find("binary data") == std::string_view::npos)
+    if (format != Format::kBlf && std::string_view(e.what()).find("binary data") == std::string_view::npos)
       broken("skip_bad parse threw", e.what());
     if (strict) broken("skip_bad refused what a strict parse read", e.what());
     return 0;

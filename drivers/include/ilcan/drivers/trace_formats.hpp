@@ -47,14 +47,15 @@
 namespace ilcan::drivers {
 
 //! The trace formats read.
-enum class TraceFormat : std::uint8_t { kCandump, kAsc, kTrc };
+enum class TraceFormat : std::uint8_t { kCandump, kAsc, kTrc, kBlf };
 
-//! "candump", "ASC" or "TRC".
+//! "candump", "ASC", "TRC" or "BLF".
 [[nodiscard]] std::string_view trace_format_name(TraceFormat f) noexcept;
 
-//! The format of a file: by its name's extension (.asc, .trc, any case), else by its first
-//! bytes `head` ('(' or DROPCOUNT: candump; ';': TRC; date/base/Begin/internal/no internal/"//":
-//! ASC), else candump (whose reader then names what is wrong).
+//! The format of a file: by its name's extension (.asc, .trc, .blf, any case), else by its
+//! first bytes `head` ("LOGG": BLF; '(' or DROPCOUNT: candump; ';': TRC;
+//! date/base/Begin/internal/no internal/"//": ASC), else candump (whose reader then names what
+//! is wrong).
 [[nodiscard]] TraceFormat detect_trace_format(std::string_view path,
                                               std::string_view head) noexcept;
 
@@ -66,17 +67,26 @@ enum class TraceFormat : std::uint8_t { kCandump, kAsc, kTrc };
 [[nodiscard]] CandumpLog parse_trc(std::string_view text, std::string_view name = "<memory>",
                                    ReadOptions opts = {});
 
-//! Reads a candump, ASC or TRC file (detect_trace_format on its name and first bytes; a pipe
+//! Parses a whole Vector BLF file held in memory (blf_log.cpp has the layout): CAN, CAN FD and
+//! error-frame objects in stored or zlib-compressed containers; other objects are counted in
+//! ignored_lines. Errors are CandumpError "name:N: byte B: expected ... but found ...", N the
+//! object's number. A malformed CAN object is skipped with ReadOptions::skip_bad; a broken
+//! chain of objects (signature, size, zlib data that does not inflate to its size, an object
+//! cut off at the end) is always an error: nothing after it can be trusted.
+[[nodiscard]] CandumpLog parse_blf(std::string_view data, std::string_view name = "<memory>",
+                                   ReadOptions opts = {});
+
+//! Reads a candump, ASC, TRC or BLF file (detect_trace_format on its name and first bytes; a pipe
 //! without a .asc/.trc name is read as candump), in chunks. Sets *format when given.
 //! @throws std::runtime_error naming the path when it cannot be read, CandumpError on a
 //! malformed line unless opts.skip_bad.
 [[nodiscard]] CandumpLog read_trace_file(const std::string& path, ReadOptions opts = {},
                                          TraceFormat* format = nullptr);
 
-//! Streams a candump, ASC or TRC file like read_trace_file, its entries handed to on_batch
+//! Streams a candump, ASC, TRC or BLF file like read_trace_file, its entries handed to on_batch
 //! in batches instead of kept (stream_candump_file); returns the log without its entries.
-//! Candump logs stream in ≈ 256 KiB batches, ASC and TRC files in batches of 8192 entries,
-//! whatever their size.
+//! Candump logs stream in ≈ 256 KiB batches, ASC, TRC and BLF files in batches of 8192
+//! entries, whatever their size.
 //! @throws as read_trace_file, and what on_batch throws.
 CandumpLog stream_trace_file(const std::string& path, const EntrySink& on_batch,
                              ReadOptions opts = {}, TraceFormat* format = nullptr);
