@@ -87,7 +87,7 @@ struct SimOptions {
   std::vector<std::string> bus;
   std::uint64_t seed = 1;
   double mismatch = 1.0;
-  std::string realism = "paper";  // README "How real the virtual robot is": why not real yet
+  std::string realism = "real";  // issue 17: the realistic robot, as `ilcan experiment`
   RealismEffectFlags effects;
   std::string tracker_path;
   double duration_s = 0;
@@ -452,8 +452,9 @@ void add_sim_command(CLI::App& app) {
                   "true vs nominal parameters scale (0 = the nominal robot)")
       ->capture_default_str();
   cmd->add_option("--realism", o.realism,
-                  "how real the virtual robot is: ideal, paper (the study's robot) or real (backlash, "
-                  "stiction, an ADIS16400-class IMU, kinematic errors; README)")
+                  "how real the virtual robot is: real (the default: backlash, stiction, an "
+                  "ADIS16400-class IMU, kinematic errors), paper (the robot of the study before "
+                  "issue 17) or ideal (the nominal robot up to --mismatch); README")
       ->capture_default_str()
       ->check(CLI::IsMember({"ideal", "paper", "real"}));
   o.effects.add_to(cmd);

@@ -474,7 +474,7 @@ void add_study_commands(CLI::App& app) {
     std::uint32_t time_scale = 1;
     std::uint64_t seed = 1;
     double mismatch = 1.0, run_timeout_s = 300;
-    std::string realism = "paper";  // README "How real the virtual robot is": why not real yet
+    std::string realism = "real";  // issue 17: the realistic robot; `paper` is the study before it
     RealismEffectFlags effects;
     std::optional<double> imu_delay_ms;
     bool force = false;
@@ -490,9 +490,10 @@ void add_study_commands(CLI::App& app) {
   ex->add_option("--mismatch", xa->mismatch, "True-vs-nominal mismatch scale (0 = nominal)")
       ->capture_default_str();
   ex->add_option("--realism", xa->realism,
-                 "How real the virtual robot is: ideal, paper (the study's robot, the default) "
-                 "or real (backlash, stiction, an ADIS16400-class IMU, kinematic errors; "
-                 "README, \"How real the virtual robot is\")")
+                 "How real the virtual robot is: real (the default: backlash, stiction, "
+                 "an ADIS16400-class IMU, kinematic errors), paper (the paper-like robot of the "
+                 "study before issue 17) or ideal (the nominal robot up to --mismatch); README, "
+                 "\"How real the virtual robot is\"")
       ->capture_default_str()
       ->check(CLI::IsMember({"ideal", "paper", "real"}));
   xa->effects.add_to(ex);
