@@ -44,6 +44,10 @@ def main():
     if not settings:
         sys.exit("plot_study: results.json has no settings")
     written = []
+    # The preset of the virtual robot (results.json of issue 17 on; older files have none).
+    robot = f", --realism {res['realism']}" if res.get("realism") else ""
+    if robot and res.get("realism_off"):
+        robot += " − " + ",".join(res["realism_off"])
 
     # Fig. 3: the path of run 0.
     first = next((s for s in settings if s["name"] == a.setting), settings[0])
@@ -57,7 +61,7 @@ def main():
         ax.set_xlabel("Y [mm]")
         ax.set_ylabel("Z [mm]")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"TCP path, run 0, {first['name']}")
+        ax.set_title(f"TCP path, run 0, {first['name']}{robot}")
         ax.legend(loc="best", fontsize=8)
         ax.grid(True, alpha=0.3)
         written.append(save(fig, a.dir, "fig3_tcp_path.png"))
@@ -75,7 +79,7 @@ def main():
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-        ax.set_title(f"seed {res['seed']}, mismatch {res['mismatch']}")
+        ax.set_title(f"seed {res['seed']}, mismatch {res['mismatch']}{robot}")
         written.append(save(fig, a.dir, name))
 
     # Fig. 6 and 7: time-domain errors, run 0 vs the last run.

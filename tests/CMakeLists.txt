@@ -100,6 +100,10 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
     "--realism-off: realism: unknown effect 'imu-fir'; expected one of tool, payload, kinematics, backlash"
     experiment --realism real --realism-off kinematics,imu-fir --iterations 0
     --out ${PROJECT_BINARY_DIR}/never-study)
+  # Issue 17's done-when: the realistic robot is the default of the study and of `ilcan sim`
+  # (the vcan tests' sim and the lockstep study must get the same one).
+  ilcan_cli_test(experiment_realism_default "--realism TEXT:\\{ideal,paper,real\\}=real"
+    experiment --help)
   ilcan_cli_test(experiment_realism_off_and_only "--realism-off and --realism-only together; give one"
     experiment --realism real --realism-off backlash --realism-only kinematics --iterations 0
     --out ${PROJECT_BINARY_DIR}/never-study)
@@ -116,6 +120,7 @@ if(ILCAN_BUILD_TESTS AND ILCAN_BUILD_APPS)
   # any bus is opened (these run without SocketCAN); each error says what, where, expected.
   if(TARGET ilcan::sim)
     ilcan_cli_test(sim_help_start_from "--start-from.*first motor-side reference" sim --help)
+    ilcan_cli_test(sim_realism_default "--realism TEXT:\\{ideal,paper,real\\}=real" sim --help)
     ilcan_cli_test(sim_start_from_missing
       "--start-from: tests/data/no-such-tables.csv: cannot open the tables file: No such file or directory"
       sim --config config/default.yaml --start-from tests/data/no-such-tables.csv)
