@@ -20,6 +20,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 
@@ -77,6 +78,11 @@ def main():
         ax.set_xlabel("iteration")
         ax.set_ylabel(ylabel)
         ax.set_yscale("log")
+        lo, hi = ax.get_ylim()
+        if hi / lo < 20:  # about a decade or less: plain ticks at round values, not powers of 10
+            ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(8))
+            ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
         ax.set_title(f"seed {res['seed']}, mismatch {res['mismatch']}{robot}")
