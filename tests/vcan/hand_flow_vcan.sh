@@ -158,9 +158,11 @@ print(f"TCP at the start ({p[0][0]:.4f}, {p[0][1]:.4f}, {p[0][2]:.4f}) m: {1000 
       f"from the square's first corner, {1000 * math.dist(p[0], home):.1f} mm from home")
 if d0 > 0.005:
     sys.exit("FAIL: the TCP did not start at the square's first corner (expected within 5 mm)")
-# Run 0 on the initial tables tracks the square to within 14.08 mm (README, the lockstep study
-# of the same seed-1 robot; 13.6 mm from the outline measured here): every tracker sample within
-# 20 mm of the square's outline, each corner passed within 10 mm, the end back at the start.
+# Run 0 on the initial tables tracks the square to within 14.08 mm on `--realism paper` (README,
+# the lockstep study of the same seed-1 robot; 13.6 mm from the outline measured here, stop 24)
+# and 2.83 mm on `real`, `ilcan sim`'s default since stop 25 (lockstep; not yet measured here):
+# every tracker sample within 20 mm of the square's outline, each corner passed within 10 mm,
+# the end back at the start. The bounds are paper's, kept: they hold for both presets.
 def off_outline(q, yc=0.0, zc=1.295, h=0.05):
     dy, dz = abs(q[1] - yc), abs(q[2] - zc)
     d = h - max(dy, dz) if dy <= h and dz <= h else math.hypot(max(dy - h, 0), max(dz - h, 0))
