@@ -11,7 +11,9 @@
 #     from the sim's tracker CSV;
 #   - run 0's numbers (TCP rms/max, IMU, KKF-EM and motor-only estimates) equal those of the
 #     same study in the in-process lockstep (`--bus sim`): the simulator steps per SYNC, so an
-#     analysable capture over real sockets must give the very same robot, to 1e-9.
+#     analysable capture over real sockets must give the very same robot, to 1e-9. Both studies
+#     run the default preset (`--realism real` since stop 25; the study hands its preset to
+#     `ilcan sim` as --realism), and both results.json must name the same one.
 # What is accepted under VM stalls (the guest stalls for 20-780 ms at times, measured; seconds
 # when the host is overloaded): run 1 may end in a supervisor stop reported with its reason
 # ("run stopped: cycle N: ..."), or its analysis may refuse a few samples the stalled sim
@@ -183,12 +185,15 @@ print("ok - the learn step on candump's capture wrote new tables and its state")
 
 # The lockstep study of the same robot, trajectory and seed.
 lock = json.load(open(os.path.join(out, "lockstep", "results.json")))
+need(r.get("realism") == lock.get("realism") and r.get("realism_off") == lock.get("realism_off"),
+     f"realism over vcan {r.get('realism')} {r.get('realism_off')}, in the lockstep "
+     f"{lock.get('realism')} {lock.get('realism_off')}")
 l0 = lock["settings"][0]["runs"][0]
 for k in ("tcp_rms_mm", "tcp_max_mm", "imu_rms_mps2", "kkf_tcp_rms_mm", "motor_tcp_rms_mm"):
     need(l0[k] is not None and abs(r0[k] - l0[k]) <= 1e-9 * max(1.0, abs(l0[k])),
          f"run 0 {k}: {r0[k]} over vcan, {l0[k]} in the lockstep")
-print(f"ok - run 0 over vcan equals the lockstep run 0 (TCP rms {l0['tcp_rms_mm']:.6f} mm, "
-      f"KKF-EM {l0['kkf_tcp_rms_mm']:.6f} mm)")
+print(f"ok - run 0 over vcan equals the lockstep run 0 on --realism {lock.get('realism')} "
+      f"(TCP rms {l0['tcp_rms_mm']:.6f} mm, KKF-EM {l0['kkf_tcp_rms_mm']:.6f} mm)")
 
 vm = os.environ.get("ILCAN_VCAN_RUNNER") == "vm"
 if r1["ok"]:
