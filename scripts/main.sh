@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main job, with no hardware: the paper's four-setting study on the virtual robot
-# (`ilcan experiment`, lockstep on the in-process bus), its table on the terminal, results.json
-# and the plots in ${ILCAN_STUDY_DIR:-ilcan-study}/. Extra arguments go to `ilcan experiment`
-# (e.g. --seed 3 --mismatch 0.5 --iterations 5).
+# (`ilcan experiment`, lockstep on the in-process bus; the default robot is `--realism real`,
+# issue 17), its table on the terminal, results.json and the plots in
+# ${ILCAN_STUDY_DIR:-ilcan-study}/. Extra arguments go to `ilcan experiment` (e.g. --seed 3
+# --mismatch 0.5 --iterations 5, or --realism paper for the robot of the study up to stop 24).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=${ILCAN_JOBS:-$(nproc)}
