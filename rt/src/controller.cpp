@@ -176,7 +176,10 @@ bool Controller::drives_in(bool (*ok)(co::DriveState)) const noexcept {
 }
 
 void Controller::supervise_bus() noexcept {
-  if (phase_ >= Phase::kQuickStop) return;
+  // Also in the stop phases: what happens there (an EMCY, a bus-off, a heartbeat lost) is
+  // recorded, so that a normal end it spoils is not reported completed. Only kEnabling to
+  // kDisableOperation act on it (next_phase).
+  if (phase_ == Phase::kDone) return;
   supervisor_.check_bus(cycle_, exchange_.events(), exchange_,
                         std::span<const bool>(enabled_.data(), n_));
   supervisor_.check_events_dropped(cycle_, exchange_.events_dropped_last());
@@ -312,6 +315,15 @@ void Controller::enter(Phase next) noexcept {
       for (auto& m : master_) m.disable_voltage();
       break;
     case Phase::kDone:
+      // Every drive we can reach must have ended in switch on disabled: one in fault (its EMCY
+      // lost) or still switched on after the timeout is named, and the run is not completed.
+      for (std::size_t j = 0; j < n_; ++j) {
+        if (exchange_.bus_lost(exchange_.joint_bus(j))) continue;  // stops itself
+        const std::uint16_t sw = exchange_.joint(j).statusword;
+        if (co::decode_statusword(sw) != co::DriveState::kSwitchOnDisabled)
+          supervisor_.trip({StopCause::kEndState, static_cast<std::uint8_t>(j), 0,
+                            static_cast<double>(sw), 0, cycle_});
+      }
       completed_ = hold_done_ && !supervisor_.stopped();
       send_nmt_stop();
       break;

@@ -34,6 +34,7 @@ StopCategory category_of(StopCause c) noexcept {
     case StopCause::kLateCycle:
     case StopCause::kOperatorImmediate:
     case StopCause::kDisableTimeout: return StopCategory::kImmediate;
+    case StopCause::kEndState: return StopCategory::kImmediate;
     case StopCause::kFollowingError:
     case StopCause::kVelocityLimit:
     case StopCause::kTorqueLimit:
@@ -71,6 +72,7 @@ std::string_view to_string(StopCause c) noexcept {
     case StopCause::kLateCycle: return "cycle far too late";
     case StopCause::kOperatorImmediate: return "operator stop, second signal";
     case StopCause::kDisableTimeout: return "drive did not disable operation in time";
+    case StopCause::kEndState: return "drive not disabled at the end";
     case StopCause::kOverrunRate: return "overrun rate";
     case StopCause::kPositionLimit: return "position beyond limit";
     case StopCause::kSaturation: return "torque command saturated";
@@ -135,6 +137,7 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
                     static_cast<unsigned>(r.value), static_cast<unsigned>(r.limit));
       break;
     case StopCause::kDriveLeftOperation:
+    case StopCause::kEndState:
       std::snprintf(buf, sizeof buf, ": statusword 0x%04X (%s)", static_cast<unsigned>(r.value),
                     std::string(drivers::canopen::to_string(drivers::canopen::decode_statusword(
                                     static_cast<std::uint16_t>(r.value))))
@@ -283,6 +286,13 @@ Supervisor::Supervisor(const config::RobotConfig& cfg, const SupervisorOptions& 
 
 void Supervisor::trip(const StopReason& r) noexcept {
   if (reason_.stopped()) {
+    // A condition that stays true through the halt by its nature (the IMU still silent, the
+    // overrun window still above its rate, the held position still beyond its limit) is the
+    // latched finding again, not a new one. A following error, velocity, torque or saturation
+    // found again means the halt does not hold the robot: that still escalates.
+    const bool persists = r.cause == StopCause::kImuLost || r.cause == StopCause::kOverrunRate ||
+                          r.cause == StopCause::kPositionLimit;
+    if (persists && r.cause == reason_.cause && r.joint == reason_.joint) return;
     ++later_;
     if (!escalation_.stopped() && reason_.category() == StopCategory::kControlled &&
         (r.category() == StopCategory::kImmediate || halting_))

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -322,6 +323,58 @@ TEST(ControllerFaults, TheNormalEndWaitsForOneHeartbeatOfEachDevice) {
   const rt::ControllerOptions o;
   EXPECT_GE(r.cycles_in(Phase::kHolding), o.final_hold_cycles);
   EXPECT_LE(r.cycles_in(Phase::kHolding), o.final_hold_cycles + 110);  // heartbeat 100 ms
+}
+
+// Faults in the last phase of a normal end (disable voltage): the run is not "completed".
+// (The stop phases skipped the bus events and took a drive in fault as disabled.)
+TEST(ControllerFaults, ADriveFaultDuringTheFinalDisableIsNotACompletedRun) {
+  FaultRun r(default_config(), default_move(default_config()));
+  bool done = false;
+  r.run([&](std::uint64_t) {
+    if (!done && r.ctl->phase() == Phase::kDisabling) {
+      r.rig.drive(2).inject_fault(0x7121);
+      done = true;
+    }
+  });
+  ASSERT_TRUE(done);
+  ASSERT_TRUE(r.ctl->done());
+  EXPECT_FALSE(r.ctl->completed());
+  EXPECT_EQ(r.ctl->reason().cause, StopCause::kEmcy) << rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_EQ(r.ctl->reason().joint, 2);
+}
+
+// The same with the EMCY lost: the drive's fault statusword at the end names it.
+TEST(ControllerFaults, ADriveInFaultAtTheEndIsNamedWithoutItsEmcy) {
+  FaultRun r(default_config(), default_move(default_config()));
+  r.bus.drop = [](const drivers::RxFrame& f) { return f.frame.id == 0x080 + 3; };
+  bool done = false;
+  r.run([&](std::uint64_t) {
+    if (!done && r.ctl->phase() == Phase::kDisabling) {
+      r.rig.drive(2).inject_fault(0x7121);
+      done = true;
+    }
+  });
+  ASSERT_TRUE(done);
+  EXPECT_FALSE(r.ctl->completed());
+  EXPECT_EQ(r.ctl->reason().cause, StopCause::kEndState) << rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_EQ(r.ctl->reason().joint, 2);
+  const std::string text = rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_NE(text.find("fault"), std::string::npos) << text;
+}
+
+// A bus-off in the final disable: the drives there stop on the master heartbeat; not completed.
+TEST(ControllerFaults, ABusOffDuringTheFinalDisableIsNotACompletedRun) {
+  FaultRun r(default_config(), default_move(default_config()));
+  bool done = false;
+  r.run([&](std::uint64_t) {
+    if (!done && r.ctl->phase() == Phase::kDisabling) {
+      r.bus.inject(drivers::make_error_frame(drivers::kErrBusOff, 0, 0, 0), 1);
+      done = true;
+    }
+  });
+  ASSERT_TRUE(done);
+  EXPECT_FALSE(r.ctl->completed());
+  EXPECT_EQ(r.ctl->reason().cause, StopCause::kBusOff) << rt::describe(r.ctl->reason(), r.cfg);
 }
 
 TEST(ControllerFaults, DriveFaultWithEmcy) {
@@ -735,6 +788,12 @@ TEST(ControllerFaults, ImuLossIsAControlledHalt) {
   });
   expect_safe_stop(r, StopCause::kImuLost, StopCategory::kControlled);
   EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 5);
+  // The IMU stays silent every cycle of the halt: that is the same cause, not a new one, so
+  // the halt runs its time (it escalated to a quick stop one cycle in).
+  EXPECT_FALSE(r.ctl->supervisor().escalation().stopped())
+      << rt::describe(r.ctl->supervisor().escalation(), r.cfg);
+  EXPECT_EQ(r.cycles_in(Phase::kQuickStop), 0U);
+  EXPECT_GE(r.cycles_in(Phase::kHalting), rt::ControllerOptions{}.halt_cycles);
 }
 
 TEST(ControllerFaults, DriveAtItsInternalLimitTooLongIsAControlledHalt) {
@@ -837,6 +896,12 @@ TEST(ControllerFaults, TimingRulesOfTheLoop) {
     r.run([&](std::uint64_t k) { tc.inject(*r.ctl, k); });
     expect_safe_stop(r, tc.cause, rt::category_of(tc.cause));
     EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 600);
+    if (rt::category_of(tc.cause) == StopCategory::kControlled) {
+      // The window stays above the rate during the halt: the same cause, no escalation.
+      EXPECT_FALSE(r.ctl->supervisor().escalation().stopped())
+          << rt::describe(r.ctl->supervisor().escalation(), r.cfg);
+      EXPECT_EQ(r.cycles_in(Phase::kQuickStop), 0U);
+    }
   }
 }
 

@@ -432,6 +432,26 @@ TEST(Supervisor, VelocityIsCheckedOnTheLoadSide) {
   EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
 }
 
+// A controlled halt holds where the stop found the robot: a position beyond its limit stays
+// beyond it through the halt. Found again, it is the same finding (no escalation, not a later
+// cause); a following error in the halt is new: the halt does not hold, that escalates.
+TEST(Supervisor, APositionBeyondItsLimitFoundAgainInTheHaltDoesNotEscalate) {
+  Fixture f;
+  auto j = quiet_joints();
+  j[1].reference_rad = j[1].position_rad = 1000.0;  // motor side: 8.3 rad load side, beyond
+  f.sup.check_control(1, j);
+  ASSERT_EQ(f.sup.reason().cause, StopCause::kPositionLimit) << f.text();
+  EXPECT_EQ(f.sup.reason().category(), StopCategory::kControlled);
+  f.sup.set_halting(true);
+  for (std::uint64_t c = 2; c < 50; ++c) f.sup.check_control(c, j);
+  EXPECT_FALSE(f.sup.escalation().stopped()) << rt::describe(f.sup.escalation(), f.cfg);
+  EXPECT_EQ(f.sup.later_causes(), 0U);
+  j[1].position_rad = 1010.0;  // 10 rad from the hold reference (limit 3)
+  f.sup.check_control(50, j);
+  EXPECT_EQ(f.sup.escalation().cause, StopCause::kFollowingError)
+      << rt::describe(f.sup.escalation(), f.cfg);
+}
+
 TEST(Supervisor, TorqueActualMayExceedItsLimitOnlyByTheMargin) {
   Fixture f;
   auto j = quiet_joints();

@@ -31,8 +31,12 @@
 //               stop (SIGINT, SIGTERM, SIGHUP, SIGQUIT).
 // Overruns below the limits are counted (telemetry) and survived. A stop is latched: the first
 // cause wins and stays; later causes only count — except escalation(): the first immediate
-// cause after a controlled one, or any cause at all while the halt runs (set_halting(true)):
+// cause after a controlled one, or any other cause while the halt runs (set_halting(true)):
 // the halt could not hold the robot, so the controller cuts it short with an immediate stop.
+// The latched cause found again where it stays true by its nature through a halt (the IMU
+// still silent, the overrun window still above its rate, the held position still beyond its
+// limit) is the same finding, not a new one: it neither escalates nor counts as a later cause.
+// A following error, velocity, torque or saturation found again still escalates.
 //
 // Cyclic calls are noexcept, allocation-free and lock-free.
 #pragma once
@@ -72,6 +76,8 @@ enum class StopCause : std::uint8_t {
   kLateCycle,         //!< value: lateness [periods], limit: allowed [periods]
   kOperatorImmediate, //!< a second stop signal (value: signal number)
   kDisableTimeout,    //!< value: statusword of the first drive not disabled, limit: [cycles]
+  kEndState,          //!< a drive not in switch on disabled when the stop phases ended
+                      //!< (value: its statusword; fault, or it ignored the commands)
   // control works → kControlled
   kFollowingError,    //!< value, limit: |q̄_md − q_m| [rad] (motor side)
   kVelocityLimit,     //!< value, limit: |q̇_m / N| [rad/s] (load side)
