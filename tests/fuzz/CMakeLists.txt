@@ -51,6 +51,10 @@ ilcan_add_fuzzer(ilcan_trace_text_fuzz SOURCES trace_text_fuzz.cpp LIBS ilcan::d
 # reader's time_steps, trace stats, trace report's bus-load windows).
 ilcan_add_fuzzer(ilcan_trace_analysis_fuzz SOURCES trace_analysis_fuzz.cpp LIBS ilcan::drivers
   CORPUS ${corpus}/trace_analysis DICT ${CMAKE_CURRENT_SOURCE_DIR}/candump.dict)
+# trace report's analysis (drivers::TraceReportBuilder) with config/default.yaml's directory:
+# its counts, percentiles and histogram against recounts, one batch against two.
+ilcan_add_fuzzer(ilcan_trace_report_fuzz SOURCES trace_report_fuzz.cpp LIBS ilcan::rt
+  CORPUS ${corpus}/trace_report DICT ${CMAKE_CURRENT_SOURCE_DIR}/candump.dict)
 ilcan_add_fuzzer(ilcan_sdo_client_fuzz SOURCES sdo_client_fuzz.cpp LIBS ilcan::drivers
   CORPUS ${corpus}/sdo_client)
 ilcan_add_fuzzer(ilcan_robot_config_fuzz SOURCES robot_config_fuzz.cpp LIBS ilcan::config ilcan::rt

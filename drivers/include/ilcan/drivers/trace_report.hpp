@@ -62,6 +62,7 @@ struct TraceReportSetup {
 struct TraceEvent {
   std::int64_t t_ns = 0;  //!< frame time [ns since the epoch]
   std::string text;
+  bool operator==(const TraceEvent&) const = default;
 };
 
 //! The distribution of an integer series [ns]. Percentiles are elements of the sorted values,
@@ -73,6 +74,7 @@ struct TraceSeries {
   std::int64_t p99 = 0;
   std::int64_t max = 0;
   std::vector<std::int64_t> values;  //!< every value in order (TraceReportSetup::keep_series)
+  bool operator==(const TraceSeries&) const = default;
 };
 
 //! SYNC of one bus.
@@ -91,6 +93,7 @@ struct SyncReport {
   std::uint64_t fast = 0;  //!< intervals shorter than T/2
   //! More than a tenth of the intervals are fast: two SYNC producers.
   bool second_producer = false;
+  bool operator==(const SyncReport&) const = default;
 };
 
 //! Bus load per window of one bus (LoadWindows).
@@ -104,6 +107,7 @@ struct LoadReport {
   std::size_t max_window = 0;   //!< its index (the first such)
   std::uint64_t outside = 0;    //!< frames in no window (LoadWindows::outside)
   std::uint64_t before = 0;     //!< of which before the bus's first frame
+  bool operator==(const LoadReport&) const = default;
 };
 
 //! The master's heartbeat on one bus.
@@ -112,6 +116,7 @@ struct MasterReport {
   TraceSeries gaps;  //!< between consecutive beats [ns]
   //! The median gap is under half the configured period: two producers with its node id.
   bool too_fast = false;
+  bool operator==(const MasterReport&) const = default;
 };
 
 //! Frames per FrameRole (indexed by the enum's value).
@@ -132,6 +137,7 @@ struct BusReport {
   BusCondition worst = BusCondition::kUnknown;  //!< the worst condition the error frames name
   std::vector<TraceEvent> errors;  //!< one per error frame
   MasterReport master;
+  bool operator==(const BusReport&) const = default;
 };
 
 //! One device.
@@ -153,6 +159,7 @@ struct NodeReport {
   bool expected_from_sdo = false;
   std::uint64_t late_beats = 0;
   std::vector<TraceEvent> nmt_states;  //!< heartbeat state changes ("operational", ...)
+  bool operator==(const NodeReport&) const = default;
 };
 
 //! Heartbeats of a node id on a bus that is neither a device there nor the master.
@@ -160,6 +167,7 @@ struct ForeignHeartbeat {
   std::size_t bus = 0;
   std::uint8_t node = 0;
   std::uint64_t count = 0;
+  bool operator==(const ForeignHeartbeat&) const = default;
 };
 
 //! Everything the report says. Frame counts add up: every frame entry of the trace is in
@@ -180,6 +188,7 @@ struct TraceReport {
   //! Any sign of a second master: a SYNC second producer is not one of them (reported per
   //! bus), a master heartbeat too_fast or a foreign heartbeat is.
   bool second_master = false;
+  bool operator==(const TraceReport&) const = default;
 };
 
 class TraceReportBuilder {
