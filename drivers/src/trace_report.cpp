@@ -120,7 +120,8 @@ struct TraceReportBuilder::State {
   struct Bus {
     explicit Bus(const TraceReportBus& b) : wire(b.timing) {}
     BusReport r;
-    std::int64_t last_sync = -1;
+    std::int64_t last_sync = -1;  // the last SYNC in file order [ns]; -1: none yet
+    std::int64_t prev_sync = -1;  // the one before it
     Series sync_intervals;
     LoadWindows load_windows{LoadReport::kWindowNs};
     WireTimes wire;
@@ -149,6 +150,7 @@ struct TraceReportBuilder::State {
       buses.back().r.name = b.name;
       buses.back().r.interface = b.interface;
       buses.back().sync_intervals.keep_values(setup.keep_series);
+      buses.back().master_gaps.keep_values(setup.keep_series);
       names.push_back(b.interface);
     }
     auto add_node = [&](const TraceReportDevice& d, bool drive) {
@@ -158,6 +160,7 @@ struct TraceReportBuilder::State {
       n.r.node = d.node;
       n.r.drive = drive;
       n.latency.keep_values(setup.keep_series);
+      n.beat_gaps.keep_values(setup.keep_series);
       nodes.push_back(std::move(n));
     };
     for (const TraceReportDevice& d : setup.drives) add_node(d, true);
@@ -247,6 +250,7 @@ void TraceReportBuilder::add(const CandumpLog& log) {
         // Both stamps are in [0, INT64_MAX]: the difference cannot overflow (it is negative
         // when time steps back).
         if (bus.last_sync >= 0) bus.sync_intervals.add(t - bus.last_sync);
+        bus.prev_sync = bus.last_sync;
         bus.last_sync = t;
         // Close the RPDO window.
         if (bus.window_mask != 0) {
@@ -286,8 +290,13 @@ void TraceReportBuilder::add(const CandumpLog& log) {
           n->r.states.push_back({t, statusword_event(p.statusword, "TPDO1")});
           n->last_state = s;
         }
-        if (bus.last_sync >= 0 && static_cast<double>(t - bus.last_sync) < st.period_ns)
-          n->latency.add(t - bus.last_sync);
+        // The latency from the later of the bus's last two SYNCs stamped at or before the
+        // TPDO1, if less than T: a TPDO1 stamped before the SYNC that precedes it in the file
+        // (time stepping back; a second SYNC producer's frame written ahead of it) is measured
+        // from the one before, or not at all, never as a negative latency.
+        const std::int64_t sync = t >= bus.last_sync ? bus.last_sync : bus.prev_sync;
+        if (sync >= 0 && t >= sync && static_cast<double>(t - sync) < st.period_ns)
+          n->latency.add(t - sync);
         break;
       }
       case FrameRole::kSdoResponse:

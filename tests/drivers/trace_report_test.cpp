@@ -140,6 +140,16 @@ TEST(TraceReport, ATpdo1StampedBeforeItsSyncIsNoLatency) {
   EXPECT_EQ(r.nodes[0].statuswords, 2U);
 }
 
+TEST(TraceReport, ATpdo1WrittenAfterALaterSyncIsMeasuredFromItsOwn) {
+  // A second SYNC producer's frame (300 us) written ahead of a TPDO1 stamped 211 us after the
+  // first SYNC (cli.trace_report's two-sync.log): 211 us, not -89 us.
+  const d::TraceReport r = report(at_us(0, "can0 080#") + at_us(300, "can0 080#") +
+                                  at_us(211, "can0 181#3702000000000000") +
+                                  at_us(1000, "can0 080#") + at_us(1300, "can0 080#") +
+                                  at_us(1350, "can0 181#3702000000000000"));  // 50 us after 1300
+  EXPECT_EQ(r.nodes[0].latency.values, (std::vector<std::int64_t>{211 * kUs, 50 * kUs}));
+}
+
 TEST(TraceReport, Cia402StateTimeline) {
   const d::TraceReport r =
       report(at_us(0, "can0 181#5002000000000000") +      // switch on disabled

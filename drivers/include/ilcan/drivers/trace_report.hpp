@@ -54,7 +54,8 @@ struct TraceReportSetup {
   std::uint8_t master_node = 0;           //!< the master's node id (its heartbeat)
   std::uint32_t master_heartbeat_ms = 0;  //!< the master's configured heartbeat period [ms]
   std::uint32_t sync_period_us = 0;       //!< the configured SYNC (control) period T [us], > 0
-  //! Keep every SYNC interval and TPDO1 latency in order (TraceSeries::values, for CSV files).
+  //! Keep every value of every series in order (TraceSeries::values: the SYNC intervals and
+  //! TPDO1 latencies for --out's CSV files; heartbeat gaps).
   bool keep_series = false;
 };
 
@@ -150,7 +151,9 @@ struct NodeReport {
   //! CiA 402 state changes: "<state> (statusword 0xHHHH, TPDO1|SDO)".
   std::vector<TraceEvent> states;
   std::vector<TraceEvent> emcy;  //!< describe_emcy's text
-  TraceSeries latency;  //!< SYNC -> TPDO1 [ns], of each TPDO1 less than T after a SYNC
+  //! SYNC -> TPDO1 [ns], in [0, T): of each TPDO1 from the later of its bus's last two SYNCs
+  //! stamped at or before it, when less than T after it.
+  TraceSeries latency;
   std::uint64_t beats = 0;
   TraceSeries beat_gaps;  //!< between consecutive heartbeats [ns]
   //! What a gap is judged against [ms]: 0x1017 as the master wrote it by SDO, else the median
