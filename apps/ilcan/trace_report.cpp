@@ -2,6 +2,8 @@
 // passively: the analysis is drivers::TraceReportBuilder (drivers/trace_report.hpp), fed batch
 // by batch as the trace streams; this file parses the options, prints the report and writes
 // --out's summary and CSV series.
+#include "ilcan/drivers/trace_report.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cinttypes>
@@ -13,14 +15,13 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "trace_buses.hpp"
-#include "trace_time_steps.hpp"
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/load_windows.hpp"
 #include "ilcan/drivers/trace_formats.hpp"
-#include "ilcan/drivers/trace_report.hpp"
 #include "ilcan/io/atomic_file.hpp"
 #include "ilcan/rt/trace_report_setup.hpp"
+#include "trace_buses.hpp"
+#include "trace_time_steps.hpp"
 
 namespace ilcan::app {
 namespace {
@@ -107,8 +108,8 @@ void print_bus(std::FILE* out, const ReportOptions& o, const d::BusReport& bus,
     for (std::size_t i = 0; i < sync.histogram.size(); ++i) {
       if (sync.histogram[i] == 0) continue;
       const long lo = (static_cast<long>(i) - 11) * 10;
-      const int bar = static_cast<int>(std::lround(40.0 * static_cast<double>(sync.histogram[i]) /
-                                                   static_cast<double>(peak)));
+      const int bar = static_cast<int>(
+          std::lround(40.0 * static_cast<double>(sync.histogram[i]) / static_cast<double>(peak)));
       std::fprintf(out, "    %s%5ld..%-5ld us %8" PRIu64 " %s\n",
                    i == 0 ? "<" : (i == 21 ? ">" : " "), lo, lo + 10, sync.histogram[i],
                    std::string(static_cast<std::size_t>(std::max(bar, 1)), '#').c_str());
@@ -125,8 +126,7 @@ void print_bus(std::FILE* out, const ReportOptions& o, const d::BusReport& bus,
     std::fprintf(
         out, "  load (exact wire time, 100 ms windows): mean %.1f %%, max %.1f %% at %s\n",
         100 * load.mean, 100 * load.max,
-        at(load.start_ns + static_cast<std::int64_t>(load.max_window) * kLoadWindowNs, t0)
-            .c_str());
+        at(load.start_ns + static_cast<std::int64_t>(load.max_window) * kLoadWindowNs, t0).c_str());
   if (load.outside > 0)
     std::fprintf(out,
                  "  load: %" PRIu64 " frame(s) in no window, not counted: %" PRIu64
@@ -167,14 +167,14 @@ void print_node(std::FILE* out, const ReportOptions& o, const d::NodeReport& n,
     std::fprintf(out, "  heartbeat: none seen\n");
     return;
   }
-  std::fprintf(out,
-               "  heartbeat: %" PRIu64
-               " beats, max gap %.1f ms against %.0f ms %s; %zu gap(s) "
-               "> 1.5x\n",
-               n.beats, ms(n.beat_gaps.max), n.expected_beat_ms,
-               n.expected_from_sdo ? "(0x1017 written by SDO)"
-                                   : "(the median: 0x1017 not in the trace)",
-               static_cast<std::size_t>(n.late_beats));
+  std::fprintf(
+      out,
+      "  heartbeat: %" PRIu64
+      " beats, max gap %.1f ms against %.0f ms %s; %zu gap(s) "
+      "> 1.5x\n",
+      n.beats, ms(n.beat_gaps.max), n.expected_beat_ms,
+      n.expected_from_sdo ? "(0x1017 written by SDO)" : "(the median: 0x1017 not in the trace)",
+      static_cast<std::size_t>(n.late_beats));
   std::fprintf(out, "  NMT states:");
   for (const d::TraceEvent& ev : n.nmt_states)
     std::fprintf(out, " %s at %s;", ev.text.c_str(), at(ev.t_ns, t0).c_str());
@@ -186,13 +186,13 @@ void print_report(std::FILE* out, const ReportOptions& o, const config::RobotCon
   const std::int64_t t0 = r.t0_ns;
   std::fprintf(out, "trace report: %s (%s), %zu entries, %.3f s, configuration %s\n",
                o.file.c_str(), std::string(d::trace_format_name(format)).c_str(),
-               static_cast<std::size_t>(r.entries),
-               static_cast<double>(r.t_last_ns - t0) * 1e-9, o.config.c_str());
+               static_cast<std::size_t>(r.entries), static_cast<double>(r.t_last_ns - t0) * 1e-9,
+               o.config.c_str());
   std::fputs(time_steps_warning(o.file, steps, ": intervals below are not reliable").c_str(), out);
   if (r.unknown_interface_frames > 0)
-    std::fprintf(out,
-                 "note: %" PRIu64 " frame(s) on interfaces that are no configured bus (see --bus)\n",
-                 r.unknown_interface_frames);
+    std::fprintf(
+        out, "note: %" PRIu64 " frame(s) on interfaces that are no configured bus (see --bus)\n",
+        r.unknown_interface_frames);
   for (const d::BusReport& bus : r.buses) print_bus(out, o, bus, cfg.control_period_us, t0);
   for (const d::NodeReport& n : r.nodes) print_node(out, o, n, r.buses, t0);
 
@@ -218,9 +218,9 @@ void print_report(std::FILE* out, const ReportOptions& o, const config::RobotCon
                  h.node, r.buses[h.bus].name.c_str(), h.count);
   if (!r.second_master) std::fprintf(out, "second master: none seen\n");
   if (r.unmapped > 0)
-    std::fprintf(out,
-                 "note: %" PRIu64 " frame(s) not part of the configuration or of the wrong length\n",
-                 r.unmapped);
+    std::fprintf(
+        out, "note: %" PRIu64 " frame(s) not part of the configuration or of the wrong length\n",
+        r.unmapped);
 }
 
 // --out DIR: the summary (summary.txt) and the series behind it as CSV, each written
@@ -260,8 +260,8 @@ void write_outputs(const ReportOptions& o, const d::TraceReport& r, const Print&
     const std::string name = csv_text(n.name);
     for (const std::int64_t v : n.latency.values) lat += name + "," + fixed(us(v), 3) + "\n";
     for (const d::TraceEvent& e : n.states)
-      states += name + "," + s_of(e.t_ns) + "," + csv_text(e.text.substr(0, e.text.find(" ("))) +
-                "\n";
+      states +=
+          name + "," + s_of(e.t_ns) + "," + csv_text(e.text.substr(0, e.text.find(" ("))) + "\n";
     for (const d::TraceEvent& e : n.emcy)
       events += "EMCY," + name + "," + s_of(e.t_ns) + "," + csv_text(e.text) + "\n";
     for (const d::TraceEvent& e : n.nmt_states)

@@ -71,7 +71,8 @@ class Series {
 class WireTimes {
  public:
   explicit WireTimes(const BusTiming& timing) : timing_(timing) {
-    for (std::uint32_t n = 0; n < ns_of_bits_.size(); ++n) ns_of_bits_[n] = bits_to_ns({n, 0}, timing);
+    for (std::uint32_t n = 0; n < ns_of_bits_.size(); ++n)
+      ns_of_bits_[n] = bits_to_ns({n, 0}, timing);
   }
   std::int64_t operator()(const CanFrame& f) {
     if (f.fd() || f.error() || f.len > 8) return ns(exact_bits(f));
@@ -170,7 +171,7 @@ struct TraceReportBuilder::State {
 
   std::vector<Bus> buses;
   std::vector<Node> nodes;
-  std::vector<std::string> names;  // the buses' trace interfaces
+  std::vector<std::string> names;   // the buses' trace interfaces
   std::vector<std::size_t> bus_of;  // trace interface → bus, as the interfaces appear
   std::vector<TraceEvent> nmt;
   std::map<std::pair<std::size_t, std::uint8_t>, std::uint64_t> foreign_heartbeats;
@@ -414,9 +415,10 @@ TraceReport TraceReportBuilder::finish() {
     // dt - T in 10 us bins, clamped to +-100 us.
     for (const ValueHistogram::Bin& b : sync) {
       const std::int64_t d = minus_period(b.value, period);
-      const long bin = std::clamp(
-          static_cast<long>(std::floor(static_cast<double>(d) / static_cast<double>(SyncReport::kBinNs))),
-          -11L, 10L);
+      const long bin =
+          std::clamp(static_cast<long>(std::floor(static_cast<double>(d) /
+                                                  static_cast<double>(SyncReport::kBinNs))),
+                     -11L, 10L);
       s.histogram[static_cast<std::size_t>(bin + 11)] += b.count;
       if (static_cast<double>(b.value) < 0.5 * st.period_ns) s.fast += b.count;
     }
@@ -454,8 +456,8 @@ TraceReport TraceReportBuilder::finish() {
     const std::vector<ValueHistogram::Bin> gaps = node.beat_gaps.bins();
     r.beat_gaps = node.beat_gaps.finish(gaps);
     r.expected_from_sdo = node.producer_ms != 0;
-    r.expected_beat_ms = r.expected_from_sdo ? node.producer_ms
-                                             : static_cast<double>(r.beat_gaps.p50) * 1e-6;
+    r.expected_beat_ms =
+        r.expected_from_sdo ? node.producer_ms : static_cast<double>(r.beat_gaps.p50) * 1e-6;
     for (const ValueHistogram::Bin& g : gaps)
       if (r.expected_beat_ms > 0 && static_cast<double>(g.value) * 1e-6 > 1.5 * r.expected_beat_ms)
         r.late_beats += g.count;

@@ -14,10 +14,11 @@ drivers::TraceReportSetup make_trace_report_setup(const config::RobotConfig& cfg
                                 " configured bus(es)");
   drivers::TraceReportSetup s;
   for (std::size_t b = 0; b < cfg.buses.size(); ++b)
-    s.buses.push_back({cfg.buses[b].name, interfaces[b],
-                       {cfg.buses[b].bitrate, cfg.buses[b].fd_data_bitrate}});
+    s.buses.push_back(
+        {cfg.buses[b].name, interfaces[b], {cfg.buses[b].bitrate, cfg.buses[b].fd_data_bitrate}});
   for (const auto& j : cfg.joints) s.drives.push_back({j.name, cfg.bus_index(j.bus), j.node});
-  if (cfg.imu) s.imu = drivers::TraceReportDevice{"imu", cfg.bus_index(cfg.imu->bus), cfg.imu->node};
+  if (cfg.imu)
+    s.imu = drivers::TraceReportDevice{"imu", cfg.bus_index(cfg.imu->bus), cfg.imu->node};
   s.master_node = cfg.master.node;
   s.master_heartbeat_ms = cfg.master.heartbeat_ms;
   s.sync_period_us = cfg.control_period_us;

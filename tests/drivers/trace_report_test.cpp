@@ -4,6 +4,8 @@
 // heartbeat gaps and NMT states, NMT commands, RPDO coherence, bus load per window, error
 // frames, the master's heartbeat and foreign heartbeats; frames classified once; a stream in
 // batches; and timestamps that step back or saturate past 2262.
+#include "ilcan/drivers/trace_report.hpp"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -18,7 +20,6 @@
 #include "ilcan/drivers/bus_load.hpp"
 #include "ilcan/drivers/candump_log.hpp"
 #include "ilcan/drivers/frame_directory.hpp"
-#include "ilcan/drivers/trace_report.hpp"
 
 namespace d = ilcan::drivers;
 
@@ -51,7 +52,8 @@ d::FrameDirectory directory() {
 // A candump line `rest` ("can0 080#") at kT0 + t_us.
 std::string at_us(std::int64_t t_us, const std::string& rest) {
   char b[40];
-  std::snprintf(b, sizeof b, "(%lld.%06lld) ", static_cast<long long>(1'700'000'000 + t_us / 1'000'000),
+  std::snprintf(b, sizeof b, "(%lld.%06lld) ",
+                static_cast<long long>(1'700'000'000 + t_us / 1'000'000),
                 static_cast<long long>(t_us % 1'000'000));
   return b + rest + "\n";
 }
@@ -74,7 +76,8 @@ TEST(TraceReport, SyncPeriodJitterAndHistogram) {
   EXPECT_EQ(s.intervals.min, 980 * kUs);
   EXPECT_EQ(s.intervals.p50, 1010 * kUs);  // sorted 980 1000 1010 1010: element round(1.5) = 2
   EXPECT_EQ(s.intervals.max, 1010 * kUs);
-  EXPECT_EQ(s.intervals.values, (std::vector<std::int64_t>{1000 * kUs, 1010 * kUs, 980 * kUs, 1010 * kUs}));
+  EXPECT_EQ(s.intervals.values,
+            (std::vector<std::int64_t>{1000 * kUs, 1010 * kUs, 980 * kUs, 1010 * kUs}));
   // |dt - T| sorted 0 10 10 20 us: p50 element 2, p99 element round(2.97) = 3.
   EXPECT_EQ(s.jitter_p50, 10 * kUs);
   EXPECT_EQ(s.jitter_p99, 20 * kUs);
@@ -94,7 +97,9 @@ TEST(TraceReport, SyncPeriodJitterAndHistogram) {
 TEST(TraceReport, HistogramClampsBeyondHundredMicroseconds) {
   // dt - T = -400 us (fast, bin 0) and +1000 us (bin 21).
   const d::SyncReport s =
-      report(at_us(0, "can0 080#") + at_us(600, "can0 080#") + at_us(2600, "can0 080#")).buses[0].sync;
+      report(at_us(0, "can0 080#") + at_us(600, "can0 080#") + at_us(2600, "can0 080#"))
+          .buses[0]
+          .sync;
   EXPECT_EQ(s.histogram[0], 1U);
   EXPECT_EQ(s.histogram[21], 1U);
   EXPECT_EQ(s.fast, 0U);  // 600 us is not under T/2
@@ -115,12 +120,12 @@ TEST(TraceReport, ASecondSyncProducer) {
 }
 
 TEST(TraceReport, SyncToTpdo1Latency) {
-  const std::string tpdo = "can0 181#3702000000000000";  // operation enabled
-  const d::TraceReport r = report(at_us(0, "can0 080#") + at_us(120, tpdo) +           // 120 us
-                                  at_us(1000, "can0 080#") + at_us(1150, tpdo) +       // 150 us
-                                  at_us(1200, "can0 182#3702000000000000") +           // j2 200 us
-                                  at_us(2000, "can0 080#") + at_us(3500, tpdo) +       // none: > T
-                                  at_us(3600, "can1 184#3702000000000000"));           // no SYNC on can1
+  const std::string tpdo = "can0 181#3702000000000000";                       // operation enabled
+  const d::TraceReport r = report(at_us(0, "can0 080#") + at_us(120, tpdo) +  // 120 us
+                                  at_us(1000, "can0 080#") + at_us(1150, tpdo) +  // 150 us
+                                  at_us(1200, "can0 182#3702000000000000") +      // j2 200 us
+                                  at_us(2000, "can0 080#") + at_us(3500, tpdo) +  // none: > T
+                                  at_us(3600, "can1 184#3702000000000000"));      // no SYNC on can1
   EXPECT_EQ(r.nodes[0].latency.values, (std::vector<std::int64_t>{120 * kUs, 150 * kUs}));
   EXPECT_EQ(r.nodes[0].latency.min, 120 * kUs);
   EXPECT_EQ(r.nodes[0].latency.p50, 150 * kUs);  // element round(0.5) = 1
@@ -134,8 +139,9 @@ TEST(TraceReport, SyncToTpdo1Latency) {
 TEST(TraceReport, ATpdo1StampedBeforeItsSyncIsNoLatency) {
   // Time steps back: the TPDO1 is 500 us before the SYNC that precedes it in the file (found
   // by ilcan_trace_report_fuzz: a latency of -500 us, printed as the minimum).
-  const d::TraceReport r = report(at_us(1000, "can0 080#") + at_us(500, "can0 181#3702000000000000") +
-                                  at_us(2000, "can0 080#") + at_us(2300, "can0 181#3702000000000000"));
+  const d::TraceReport r =
+      report(at_us(1000, "can0 080#") + at_us(500, "can0 181#3702000000000000") +
+             at_us(2000, "can0 080#") + at_us(2300, "can0 181#3702000000000000"));
   EXPECT_EQ(r.nodes[0].latency.values, (std::vector<std::int64_t>{300 * kUs}));
   EXPECT_EQ(r.nodes[0].statuswords, 2U);
 }
@@ -152,13 +158,13 @@ TEST(TraceReport, ATpdo1WrittenAfterALaterSyncIsMeasuredFromItsOwn) {
 
 TEST(TraceReport, Cia402StateTimeline) {
   const d::TraceReport r =
-      report(at_us(0, "can0 181#5002000000000000") +      // switch on disabled
-             at_us(10, "can0 181#5002000000000000") +     // the same: no event
-             at_us(20, "can0 581#4B41600021020000") +     // SDO upload of 0x6041: ready
-             at_us(30, "can0 181#3702000000000000") +     // operation enabled
-             at_us(40, "can0 181#1802000000000000") +     // fault
-             at_us(50, "can0 581#4B41600018020000") +     // SDO: fault again, no event
-             at_us(60, "can0 581#4B42600018020000"));     // 0x6042: not a statusword
+      report(at_us(0, "can0 181#5002000000000000") +   // switch on disabled
+             at_us(10, "can0 181#5002000000000000") +  // the same: no event
+             at_us(20, "can0 581#4B41600021020000") +  // SDO upload of 0x6041: ready
+             at_us(30, "can0 181#3702000000000000") +  // operation enabled
+             at_us(40, "can0 181#1802000000000000") +  // fault
+             at_us(50, "can0 581#4B41600018020000") +  // SDO: fault again, no event
+             at_us(60, "can0 581#4B42600018020000"));  // 0x6042: not a statusword
   const d::NodeReport& n = r.nodes[0];
   EXPECT_EQ(n.statuswords, 6U);
   ASSERT_EQ(n.states.size(), 4U);
@@ -245,18 +251,20 @@ TEST(TraceReport, BusLoadPerWindow) {
   // Frames at 0, 50 ms (window 0), 150 ms (window 1), 290 ms (window 2, 90 ms of it); the
   // busy time is each frame's exact wire time at 1 Mbit/s.
   const d::BusTiming timing{1'000'000, 0};
-  const d::CandumpLog log = parse(at_us(0, "can0 080#") + at_us(50'000, "can0 181#3702000000000000") +
-                                  at_us(150'000, "can0 701#05") + at_us(290'000, "can0 080#"));
+  const d::CandumpLog log =
+      parse(at_us(0, "can0 080#") + at_us(50'000, "can0 181#3702000000000000") +
+            at_us(150'000, "can0 701#05") + at_us(290'000, "can0 080#"));
   std::vector<std::int64_t> wire;
   for (const d::LogEntry& e : log.entries) wire.push_back(d::exact_wire_time_ns(e.frame, timing));
   const double w = 100.0 * kMs;
   const std::vector<double> expect = {static_cast<double>(wire[0] + wire[1]) / w,
                                       static_cast<double>(wire[2]) / w,
                                       static_cast<double>(wire[3]) / w * w / (90.0 * kMs)};
-  const d::LoadReport l = report(at_us(0, "can0 080#") + at_us(50'000, "can0 181#3702000000000000") +
-                                 at_us(150'000, "can0 701#05") + at_us(290'000, "can0 080#"))
-                              .buses[0]
-                              .load;
+  const d::LoadReport l =
+      report(at_us(0, "can0 080#") + at_us(50'000, "can0 181#3702000000000000") +
+             at_us(150'000, "can0 701#05") + at_us(290'000, "can0 080#"))
+          .buses[0]
+          .load;
   ASSERT_EQ(l.windows.size(), 3U);
   for (std::size_t i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(l.windows[i], expect[i]) << i;
   EXPECT_EQ(l.start_ns, kT0);
@@ -310,9 +318,10 @@ TEST(TraceReport, ForeignHeartbeatsAreASecondMaster) {
 
 TEST(TraceReport, EveryFrameClassifiedOnce) {
   const d::TraceReport r =
-      report(at_us(0, "can0 080#") + at_us(1, "can0 201#0F000000") + at_us(2, "can0 181#3702000000000000") +
-             at_us(3, "vcan9 080#") + at_us(4, "can1 20000004#0010000000000000") +
-             at_us(5, "can1 185#3702000000000000") + at_us(6, "can0 12345678#00"));
+      report(at_us(0, "can0 080#") + at_us(1, "can0 201#0F000000") +
+             at_us(2, "can0 181#3702000000000000") + at_us(3, "vcan9 080#") +
+             at_us(4, "can1 20000004#0010000000000000") + at_us(5, "can1 185#3702000000000000") +
+             at_us(6, "can0 12345678#00"));
   EXPECT_EQ(r.frames, 7U);
   EXPECT_EQ(r.entries, 7U);
   EXPECT_EQ(r.unknown_interface_frames, 1U);
@@ -325,7 +334,7 @@ TEST(TraceReport, EveryFrameClassifiedOnce) {
   EXPECT_EQ(role(0, d::FrameRole::kSync), 1U);
   EXPECT_EQ(role(0, d::FrameRole::kDriveRpdo1), 1U);
   EXPECT_EQ(role(0, d::FrameRole::kDriveTpdo1), 1U);
-  EXPECT_EQ(role(0, d::FrameRole::kUnknown), 1U);  // the 29-bit id
+  EXPECT_EQ(role(0, d::FrameRole::kUnknown), 1U);      // the 29-bit id
   EXPECT_EQ(role(1, d::FrameRole::kForeignNode), 1U);  // a TPDO1 of node 5: no device
   EXPECT_EQ(r.t0_ns, kT0);
   EXPECT_EQ(r.t_last_ns, kT0 + 6 * kUs);
@@ -359,9 +368,9 @@ TEST(TraceReport, BatchesGiveTheReportOfOne) {
 TEST(TraceReport, IntervalsOfStampsThatStepBackOrSaturate) {
   // A stamp past 2262 saturates to INT64_MAX; the step back to 0 after it is an interval of
   // INT64_MIN + 1: dt - T saturates (it overflowed before minus_period).
-  const d::TraceReport r = report(std::string("(0000000000.000000) can0 080#\n") +
-                                  "(18446744073709551615.999999) can0 080#\n" +
-                                  "(0000000000.000000) can0 080#\n");
+  const d::TraceReport r =
+      report(std::string("(0000000000.000000) can0 080#\n") +
+             "(18446744073709551615.999999) can0 080#\n" + "(0000000000.000000) can0 080#\n");
   const d::SyncReport& s = r.buses[0].sync;
   constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
   EXPECT_EQ(s.intervals.values, (std::vector<std::int64_t>{kMax, -kMax}));

@@ -62,8 +62,7 @@ const std::vector<std::string>& interfaces() {
 
 std::int64_t nth(const std::vector<std::int64_t>& sorted, double p) {
   if (sorted.empty()) return 0;
-  return sorted[static_cast<std::size_t>(
-      std::lround(p * static_cast<double>(sorted.size() - 1)))];
+  return sorted[static_cast<std::size_t>(std::lround(p * static_cast<double>(sorted.size() - 1)))];
 }
 
 // A series' figures are the elements of its kept values they name.

@@ -1,6 +1,8 @@
 // The trace report's setup of the default configuration: its buses with the trace's
 // interfaces, the six drives and the IMU at their bus and node id, the master, the period; and
 // the builder it makes classifies by the configuration's frame directory.
+#include "ilcan/rt/trace_report_setup.hpp"
+
 #include <gtest/gtest.h>
 
 #include <stdexcept>
@@ -9,7 +11,6 @@
 
 #include "ilcan/config/robot_config.hpp"
 #include "ilcan/drivers/candump_log.hpp"
-#include "ilcan/rt/trace_report_setup.hpp"
 
 using namespace ilcan;
 
@@ -48,9 +49,10 @@ TEST(TraceReportSetup, TheBuilderUsesTheConfigurationsDirectory) {
   const std::vector<std::string> ifaces = {"can0", "can1", "can2"};
   drivers::TraceReportBuilder b = rt::make_trace_report_builder(cfg, ifaces, true);
   // j4's TPDO1 (node 4) on can1 100 us after a SYNC; the IMU's heartbeat (node 20) on can2.
-  b.add(drivers::parse_candump("(1.000000) can1 080#\n(1.000100) can1 184#3702000000000000\n"
-                               "(1.000200) can2 714#05\n",
-                               "t.log"));
+  b.add(
+      drivers::parse_candump("(1.000000) can1 080#\n(1.000100) can1 184#3702000000000000\n"
+                             "(1.000200) can2 714#05\n",
+                             "t.log"));
   const drivers::TraceReport r = b.finish();
   EXPECT_EQ(r.nodes[3].latency.values, (std::vector<std::int64_t>{100'000}));
   EXPECT_EQ(r.nodes[6].name, "imu");

@@ -80,10 +80,10 @@ struct TraceSeries {
 
 //! SYNC of one bus.
 struct SyncReport {
-  static constexpr std::size_t kBins = 22;  //!< histogram bins
+  static constexpr std::size_t kBins = 22;        //!< histogram bins
   static constexpr std::int64_t kBinNs = 10'000;  //!< histogram bin width [ns]
-  std::uint64_t frames = 0;  //!< SYNC frames
-  TraceSeries intervals;     //!< dt between consecutive SYNCs [ns] (p50: the period median)
+  std::uint64_t frames = 0;                       //!< SYNC frames
+  TraceSeries intervals;  //!< dt between consecutive SYNCs [ns] (p50: the period median)
   //! |dt - T| [ns], saturated for intervals near INT64_MIN (a step back from a stamp past 2262).
   std::int64_t jitter_p50 = 0;
   std::int64_t jitter_p99 = 0;
@@ -99,8 +99,8 @@ struct SyncReport {
 
 //! Bus load per window of one bus (LoadWindows).
 struct LoadReport {
-  static constexpr std::int64_t kWindowNs = 100'000'000;    //!< window [ns]
-  static constexpr std::int64_t kMinLastNs = 10'000'000;    //!< a shorter last window: dropped
+  static constexpr std::int64_t kWindowNs = 100'000'000;  //!< window [ns]
+  static constexpr std::int64_t kMinLastNs = 10'000'000;  //!< a shorter last window: dropped
   std::vector<double> windows;  //!< busy time / window, window i from start_ns + i kWindowNs
   std::int64_t start_ns = -1;   //!< the bus's first frame [ns]; -1: none
   double mean = 0;              //!< over windows; 0 when none
@@ -125,18 +125,18 @@ inline constexpr std::size_t kFrameRoles = static_cast<std::size_t>(FrameRole::k
 
 //! One bus.
 struct BusReport {
-  std::string name;       //!< TraceReportBus::name
-  std::string interface;  //!< TraceReportBus::interface
+  std::string name;          //!< TraceReportBus::name
+  std::string interface;     //!< TraceReportBus::interface
   std::uint64_t frames = 0;  //!< every frame on this bus: error_frames + sum of roles
   std::array<std::uint64_t, kFrameRoles> roles{};  //!< data/remote frames per FrameRole
   SyncReport sync;
   LoadReport load;
-  std::uint64_t rpdo_cycles = 0;  //!< SYNC windows that closed with at least one setpoint
+  std::uint64_t rpdo_cycles = 0;   //!< SYNC windows that closed with at least one setpoint
   std::uint64_t split_cycles = 0;  //!< of which split: a setpoint missing, or one twice
   std::vector<TraceEvent> splits;  //!< one per split cycle, at the SYNC that closed it
   std::uint64_t error_frames = 0;
   BusCondition worst = BusCondition::kUnknown;  //!< the worst condition the error frames name
-  std::vector<TraceEvent> errors;  //!< one per error frame
+  std::vector<TraceEvent> errors;               //!< one per error frame
   MasterReport master;
   bool operator==(const BusReport&) const = default;
 };
@@ -146,7 +146,7 @@ struct NodeReport {
   std::string name;
   std::size_t bus = 0;
   std::uint8_t node = 0;
-  bool drive = true;  //!< false: the IMU
+  bool drive = true;              //!< false: the IMU
   std::uint64_t statuswords = 0;  //!< statuswords seen (TPDO1, SDO upload of 0x6041)
   //! CiA 402 state changes: "<state> (statusword 0xHHHH, TPDO1|SDO)".
   std::vector<TraceEvent> states;
@@ -177,14 +177,14 @@ struct ForeignHeartbeat {
 //! unknown_interface_frames or in exactly one BusReport::frames, and there either an error
 //! frame or in exactly one role.
 struct TraceReport {
-  std::uint64_t entries = 0;  //!< every entry (frames and DROPCOUNT lines)
-  std::uint64_t frames = 0;   //!< frame entries
-  std::int64_t t0_ns = 0;     //!< the first frame's time (0 when none)
-  std::int64_t t_last_ns = 0; //!< the latest frame time (0 when none)
+  std::uint64_t entries = 0;                   //!< every entry (frames and DROPCOUNT lines)
+  std::uint64_t frames = 0;                    //!< frame entries
+  std::int64_t t0_ns = 0;                      //!< the first frame's time (0 when none)
+  std::int64_t t_last_ns = 0;                  //!< the latest frame time (0 when none)
   std::uint64_t unknown_interface_frames = 0;  //!< on interfaces no bus has
   //! Frames of a configured role that do not decode (wrong length), or of no device.
   std::uint64_t unmapped = 0;
-  std::vector<BusReport> buses;  //!< in setup order
+  std::vector<BusReport> buses;   //!< in setup order
   std::vector<NodeReport> nodes;  //!< the drives in order, then the IMU
   std::vector<TraceEvent> nmt;    //!< NMT commands, "<command> to node N on <bus>"
   std::vector<ForeignHeartbeat> foreign_heartbeats;  //!< ascending by (bus, node)
