@@ -45,7 +45,7 @@ d::CandumpLog parse(std::string_view text) {
       return d::parse_asc(text, "fuzz", opts);
     case d::TraceFormat::kTrc:
       return d::parse_trc(text, "fuzz", opts);
-    case d::TraceFormat::kCandump:
+    default:  // candump; any other format is fuzzed by its reader's target
       break;
   }
   return d::parse_candump(text, "fuzz", opts);
