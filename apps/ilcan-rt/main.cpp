@@ -634,6 +634,10 @@ int run(const Options& o, Configured& c) {
   if (controller.supervisor().later_causes() > 0)
     std::printf("report: %" PRIu64 " later stop cause(s) after the first\n",
                 controller.supervisor().later_causes());
+  // The cause that cut a controlled halt short (a drive fault in the halt, a second signal).
+  if (controller.supervisor().escalation().stopped())
+    std::printf("report: the halt escalated: %s\n",
+                rt::describe(controller.supervisor().escalation(), cfg).c_str());
   if (controller.completed()) {
     std::printf("report: completed: the table played to its end, drives disabled, NMT stopped\n");
   } else {

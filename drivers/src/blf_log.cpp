@@ -75,8 +75,12 @@ class BlfParser {
 
   //! The file header (at least its first kFileHeaderMin bytes); returns its size, 0 on error.
   std::size_t header(std::string_view h) {
-    if (h.size() < kFileHeaderMin || h.substr(0, 4) != "LOGG") {
+    if (h.substr(0, 4) != "LOGG") {
       fatal(0, "the signature 'LOGG' of a BLF file header", h.substr(0, 4));
+      return 0;
+    }
+    if (h.size() < kFileHeaderMin) {
+      fatal(0, "a BLF file header of at least 72 bytes", std::to_string(h.size()) + " bytes");
       return 0;
     }
     const std::uint32_t size = u32(bytes(h) + 4);

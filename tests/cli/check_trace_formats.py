@@ -4,7 +4,7 @@ and reads them (Debian's python3-can).
 
 Seeded random frames (11/29-bit, remote, error, CAN FD with BRS/ESI, three channels, Rx/Tx) are
 written with python-can's ASCWriter and TRCWriter (TRC 2.1 and 1.0), and as TRC 1.1 by this
-script (python-can reads 1.1 but does not write it), and BLF with its BLFWriter (zlib containers; four
+script (python-can reads 1.1 but does not write it), and BLF with its BLFWriter (zlib containers; five
 damaged copies must be refused with the object and byte). Each file goes through
 `ilcan trace cat FILE -o OUT.log` and the candump text is compared frame by frame with what
 python-can's ASCReader/TRCReader read from the same file, and with the frames written: id,
@@ -220,7 +220,8 @@ def main():
             ("cut off", data[:len(data) // 2], "expected an object of"),
             ("a bad signature", data[:144] + b"LOBX" + data[148:], "expected an object signature 'LOBJ'"),
             ("zlib data damaged", data[:200] + bytes(64) + data[264:], "expected zlib data of"),
-            ("no file header", b"LOGG" + bytes(20), "expected the signature 'LOGG' of a BLF file header")):
+            ("a file header cut off", b"LOGG" + bytes(20), "expected a BLF file header of at least 72 bytes but found '24 bytes'"),
+            ("no file header", b"LOGX" + data[4:], "expected the signature 'LOGG' of a BLF file header")):
         path = os.path.join(work, "bad.blf")
         open(path, "wb").write(bad)
         r = subprocess.run([ilcan, "trace", "stats", path], capture_output=True, text=True)
@@ -228,7 +229,7 @@ def main():
             raise SystemExit(f"BLF {what}: exit {r.returncode}, expected an error with "
                              f"'{expect}': {r.stderr.strip()}")
     print(f"ok: {total} frames of ASC, TRC 2.1, 1.0, 1.1 and BLF files read as python-can reads "
-          "them; four broken BLF files refused with their object and byte")
+          "them; five broken BLF files refused with their object and byte")
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ d::CandumpLog parse(std::string_view text) {
       return d::parse_asc(text, "fuzz", opts);
     case d::TraceFormat::kTrc:
       return d::parse_trc(text, "fuzz", opts);
+    case d::TraceFormat::kBlf:  // binary: fuzzed by ilcan_trace_text_fuzz; read here as text
     case d::TraceFormat::kCandump:
       break;
   }

@@ -236,6 +236,8 @@ sleep 0.3
 kill -HUP "$rt_pid" 2>/dev/null || true  # the second: an immediate stop
 end_rt 1 120 "operator stop: signal 1" sighup
 grep -q "later stop cause" "$work/sighup/rt.out" || fail "sighup: the second signal was not seen"
+grep -q "report: the halt escalated: cycle [0-9]*: operator stop, second signal: signal 1" \
+  "$work/sighup/rt.out" || fail "sighup: the escalation is not reported: $(grep '^report:' "$work/sighup/rt.out" | tail -4)"
 check_drives sighup any-but-enabled
 stop_case sighup
 
