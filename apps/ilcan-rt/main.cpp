@@ -280,9 +280,7 @@ Configured configure(const Options& o) {
   c.controller.heartbeat_timeout_ms = 3U * o.heartbeat_ms;  // three heartbeats missed
   c.controller.supervisor.feedback_timeout_cycles = o.feedback_timeout;
   c.controller.supervisor.max_consecutive_overruns = o.max_overruns;
-  const auto& co = c.controller;
-  c.max_cycles = c.tables.header.samples + co.enable_timeout_cycles + co.settle_cycles +
-                 co.final_hold_cycles + co.halt_cycles + 2ULL * co.stop_timeout_cycles + 100;
+  c.max_cycles = rt::max_run_cycles(c.controller, c.tables.header.samples);
 
   // Everything the controller checks (tables vs configuration, sizes), before any socket.
   NullBus null_bus(c.cfg);

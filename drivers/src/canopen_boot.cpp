@@ -450,6 +450,14 @@ DriveBootInfo boot_drive(SdoRunner& runner, const DriveBootConfig& c) {
     }
     runner.download_value<std::uint16_t>(c.iface, c.node, kControlword, 0, kCwDisableVoltage, to);
     info.fault_was_reset = true;
+    // Said, not silent: whoever stands at the arm learns that a drive came up in fault.
+    std::string note =
+        who + ": drive was in fault at boot, statusword " + statusword_text(info.fault_statusword);
+    if (info.fault_error_code != 0)
+      note += ", error code 0x603F = " + detail::hex(info.fault_error_code, 4) + " " +
+              std::string(emcy_code_text(info.fault_error_code));
+    note += "; one fault reset cleared it";
+    info.notes.push_back(std::move(note));
   }
   info.statusword = sw;
 

@@ -119,6 +119,13 @@ void BusExchange::on_frame(const drivers::RxFrame& rx, std::size_t b) noexcept {
       if (k.role == FrameRole::kImuAccel) {
         if (imu_.seen) {
           const std::uint16_t step = static_cast<std::uint16_t>(p.counter - imu_.counter);
+          if (step == 0) {
+            // The same sample again (a frozen IMU, a duplicated frame): not a new sample, so
+            // the IMU counts as missing this cycle (kImuLost after feedback_timeout_cycles).
+            ++imu_.repeats;
+            push({BusEventKind::kImuGap, kImuDevice, bus8, f.id, 0, 0, cycle_});
+            return;
+          }
           if (step != 1) {
             const std::uint16_t missed = static_cast<std::uint16_t>(step - 1U);
             imu_.gaps += missed;
@@ -327,7 +334,8 @@ std::string describe(const BusEvent& e, const config::RobotConfig& cfg) {
              " bytes) is from no configured device (unknown node id)";
       break;
     case BusEventKind::kImuGap:
-      what = "sample counter skipped " + std::to_string(e.value) + " sample(s)";
+      what = e.value == 0 ? std::string("the same sample counter again (a repeated sample)")
+                          : "sample counter skipped " + std::to_string(e.value) + " sample(s)";
       break;
     case BusEventKind::kErrorFrame: {
       drivers::CanFrame f = drivers::make_error_frame(

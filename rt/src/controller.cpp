@@ -65,6 +65,11 @@ Phase next_phase(Phase p, const PhaseInputs& in) noexcept {
   return Phase::kQuickStop;
 }
 
+std::uint64_t max_run_cycles(const ControllerOptions& o, std::uint64_t samples) noexcept {
+  return samples + o.enable_timeout_cycles + o.settle_cycles + o.final_hold_cycles +
+         o.halt_cycles + 2ULL * o.stop_timeout_cycles + o.quick_stop_timeout_cycles + 100;
+}
+
 Controller::Controller(const config::RobotConfig& cfg, const control::Tables& tables,
                        drivers::CanBus& bus, std::vector<std::size_t> bus_iface,
                        const ControllerOptions& options)
@@ -135,17 +140,20 @@ void Controller::measure(std::uint32_t periods) noexcept {
   }
 }
 
+void Controller::compute_joint(std::size_t j, double reference, double feedforward,
+                               double periods) noexcept {
+  u_[j] = pid_[j].step(reference, q_[j], feedforward, periods);
+  last_ff_[j] = feedforward;
+  if (pid_[j].status() == control::PidStatus::kNonFinite) nonfinite_ = true;
+  const std::uint16_t sw = exchange_.joint(j).statusword;
+  checks_[j] = {reference, q_[j], qd_[j],
+                static_cast<double>(exchange_.joint(j).torque) * torque_per_unit_[j],
+                pid_[j].saturated() || (sw & co::kSwInternalLimit) != 0};
+}
+
 void Controller::compute(std::span<const double> reference, std::span<const double> feedforward,
                          double periods) noexcept {
-  for (std::size_t j = 0; j < n_; ++j) {
-    u_[j] = pid_[j].step(reference[j], q_[j], feedforward[j], periods);
-    last_ff_[j] = feedforward[j];
-    if (pid_[j].status() == control::PidStatus::kNonFinite) nonfinite_ = true;
-    const std::uint16_t sw = exchange_.joint(j).statusword;
-    checks_[j] = {reference[j], q_[j], qd_[j],
-                  static_cast<double>(exchange_.joint(j).torque) * torque_per_unit_[j],
-                  pid_[j].saturated() || (sw & co::kSwInternalLimit) != 0};
-  }
+  for (std::size_t j = 0; j < n_; ++j) compute_joint(j, reference[j], feedforward[j], periods);
 }
 
 void Controller::send_nmt_stop() noexcept {
@@ -173,6 +181,31 @@ bool Controller::drives_in(bool (*ok)(co::DriveState)) const noexcept {
     if (!ok(co::decode_statusword(exchange_.joint(j).statusword))) return false;
   }
   return true;
+}
+
+bool Controller::quick_stops_finished() const noexcept {
+  for (std::size_t j = 0; j < n_; ++j) {
+    if (exchange_.bus_lost(exchange_.joint_bus(j))) continue;  // unreachable: stops itself
+    const std::uint16_t sw = exchange_.joint(j).statusword;
+    switch (co::decode_statusword(sw)) {
+      case co::DriveState::kSwitchOnDisabled:
+      case co::DriveState::kFault:
+        continue;
+      case co::DriveState::kQuickStopActive:
+        if ((sw & co::kSwTargetReached) != 0 || still_[j] >= kStandstillCycles) continue;
+        return false;
+      default:
+        return false;
+    }
+  }
+  return true;
+}
+
+void Controller::track_standstill() noexcept {
+  for (std::size_t j = 0; j < n_; ++j) {
+    if (!exchange_.joint(j).fresh) continue;
+    still_[j] = std::abs(qd_[j]) <= options_.standstill_rad_s ? still_[j] + 1 : 0;
+  }
 }
 
 void Controller::supervise_bus() noexcept {
@@ -217,8 +250,10 @@ void Controller::enabling_step() noexcept {
   }
   for (std::size_t j = 0; j < n_; ++j)
     if (!enabled_[j] && exchange_.joint(j).fresh &&
-        co::decode_statusword(exchange_.joint(j).statusword) == co::DriveState::kOperationEnabled)
+        co::decode_statusword(exchange_.joint(j).statusword) == co::DriveState::kOperationEnabled) {
       enabled_[j] = true;
+      pid_[j].reset();  // this joint holds sample 0 from now on (law): a clean PID
+    }
   if (phase_cycles_ > options_.enable_timeout_cycles) {
     std::size_t j = 0;
     while (j < n_ && enabled_[j]) ++j;
@@ -255,11 +290,8 @@ PhaseInputs Controller::inputs() const noexcept {
       });
       break;
     case Phase::kQuickStop:
-      in.phase_done = answered && drives_in([](co::DriveState s) {
-        return s == co::DriveState::kQuickStopActive || s == co::DriveState::kSwitchOnDisabled ||
-               s == co::DriveState::kFault;
-      });
-      in.phase_timeout = phase_cycles_ > options_.stop_timeout_cycles;
+      in.phase_done = answered && quick_stops_finished();
+      in.phase_timeout = phase_cycles_ > options_.quick_stop_timeout_cycles;
       break;
     case Phase::kDisabling:
       in.phase_done = answered && drives_in([](co::DriveState s) {
@@ -279,8 +311,7 @@ void Controller::enter(Phase next) noexcept {
   phase_ = next;
   phase_cycles_ = 0;
   switch (next) {
-    case Phase::kSettling:
-      for (std::size_t j = 0; j < n_; ++j) pid_[j].reset();  // the first law step: a clean PID
+    case Phase::kSettling:  // each PID runs since its drive was enabled (enabling_step)
       break;
     case Phase::kPlaying:
       player_.start();
@@ -309,6 +340,7 @@ void Controller::enter(Phase next) noexcept {
     case Phase::kQuickStop:
       supervisor_.set_halting(false);
       enabled_.fill(false);
+      still_.fill(0);
       for (auto& m : master_) m.quick_stop();
       break;
     case Phase::kDisabling:
@@ -335,7 +367,22 @@ void Controller::enter(Phase next) noexcept {
 
 void Controller::law(double periods) noexcept {
   switch (phase_) {
-    case Phase::kEnabling:
+    case Phase::kEnabling: {
+      // Each drive holds sample 0 from the cycle it is seen enabled: its brake is released
+      // then, and 0 Nm would let the joint fall while another drive is still on its way.
+      const control::TableSample s = player_.step();  // not started: sample 0
+      for (std::size_t j = 0; j < n_; ++j) {
+        if (enabled_[j]) {
+          compute_joint(j, s.reference_rad[j], s.feedforward_Nm[j], periods);
+          continue;
+        }
+        u_[j] = 0.0;  // not enabled (yet): its brake holds, the drive takes no torque
+        checks_[j] = {q_[j], q_[j], qd_[j],
+                      static_cast<double>(exchange_.joint(j).torque) * torque_per_unit_[j],
+                      false};
+      }
+      return;
+    }
     case Phase::kQuickStop:
     case Phase::kDisabling:
     case Phase::kDone:
@@ -372,6 +419,7 @@ CycleInfo Controller::cycle(std::int64_t now_ns, std::uint32_t periods) noexcept
   measure(periods);
   supervise_bus();
   ++phase_cycles_;
+  if (phase_ == Phase::kQuickStop) track_standstill();
   if (phase_ == Phase::kHolding && phase_cycles_ == options_.final_hold_cycles + 1)
     hold_over_ns_ = now_ns;
   if (phase_ == Phase::kEnabling) enabling_step();
@@ -396,7 +444,8 @@ CycleInfo Controller::cycle(std::int64_t now_ns, std::uint32_t periods) noexcept
       return info;
     }
     law(dt_periods);
-    if (phase_ >= Phase::kSettling && phase_ <= Phase::kHalting) {
+    if ((phase_ == Phase::kEnabling && enable_requested_) ||
+        (phase_ >= Phase::kSettling && phase_ <= Phase::kHalting)) {
       supervisor_.check_control(cycle_, {checks_.data(), n_});
       if (nonfinite_) supervisor_.trip({StopCause::kNonFinite, kNoJoint, 0, 0, 0, cycle_});
     }

@@ -218,7 +218,7 @@ std::string describe(const StopReason& r, const config::RobotConfig& cfg) {
       break;
     case StopCause::kImuLost:
       if (r.limit > 0) {
-        std::snprintf(buf, sizeof buf, ": no sample for %.0f cycles (limit %.0f)", r.value,
+        std::snprintf(buf, sizeof buf, ": no new sample for %.0f cycles (limit %.0f)", r.value,
                       r.limit);
       } else if (r.limit < 0) {
         std::snprintf(buf, sizeof buf, ": EMCY 0x%04X", static_cast<unsigned>(r.value));

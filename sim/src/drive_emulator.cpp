@@ -505,6 +505,9 @@ void DriveEmulator::update_outputs() noexcept {
   if (!voltage_) sw |= co::kSwWarning;
   if (limited_) sw |= co::kSwInternalLimit;
   if (s == DriveState::kOperationEnabled && cst) sw |= 0x1000;  // drive follows the command value
+  // CiA 402 statusword bit 10 in quick stop active: set once the quick stop is over and the
+  // drive halted (options 5–8 stay there; 1–4 leave for switch on disabled at that moment).
+  if (s == DriveState::kQuickStopActive && !braking_) sw |= co::kSwTargetReached;
   od.set(statusword_, sw);
 
   const double cpr = static_cast<double>(config_.counts_per_rev);

@@ -107,7 +107,10 @@ void RobotPhysics::update(std::span<DriveEmulator* const> drives, ImuNode* imu) 
   for (std::size_t j = 0; j < drives.size(); ++j) {
     const DriveEmulator& d = *drives[j];
     const DriveState s = d.state();
-    plant_.set_brake(j, s != DriveState::kOperationEnabled && s != DriveState::kQuickStopActive);
+    // Quick stop active after its ramp (options 5–8 stay there): the drive holds the motor at
+    // rest, modelled as the brake (an ideal zero-speed hold), not a coasting motor.
+    plant_.set_brake(j, s != DriveState::kOperationEnabled &&
+                            !(s == DriveState::kQuickStopActive && d.quick_stop_braking()));
     syncs = std::min(syncs, d.device().stats().syncs);
   }
   if (imu != nullptr) syncs = std::min(syncs, imu->device().stats().syncs);

@@ -20,9 +20,7 @@ LockstepResult run_lockstep(const config::RobotConfig& cfg, const control::Table
   const std::uint64_t max_cycles =
       options.max_cycles > 0
           ? options.max_cycles
-          : tables.header.samples + options.controller.enable_timeout_cycles +
-                options.controller.settle_cycles + options.controller.final_hold_cycles +
-                options.controller.halt_cycles + 2 * options.controller.stop_timeout_cycles + 100;
+          : rt::max_run_cycles(options.controller, tables.header.samples);
 
   sim::RigOptions ro;
   ro.physics = options.physics;

@@ -230,6 +230,9 @@ TEST(BootDrive, DriveInFaultIsResetOnce) {
   EXPECT_EQ(info.fault_statusword, kSwFault);
   EXPECT_EQ(info.fault_error_code, 0x2310);
   EXPECT_EQ(info.statusword, kSwSod);
+  ASSERT_FALSE(info.notes.empty());
+  EXPECT_NE(info.notes[0].find("drive was in fault at boot"), std::string::npos) << info.notes[0];
+  EXPECT_NE(info.notes[0].find("0x2310"), std::string::npos) << info.notes[0];
   ASSERT_TRUE(info.last_emcy.has_value());
   EXPECT_EQ(info.last_emcy->code, 0x2310);
   ASSERT_GE(d.node.writes.size(), 3U);

@@ -219,6 +219,10 @@ TEST(ConformanceBoot, DriveBootingInFaultIsReset) {
   const co::DriveBootInfo info = co::boot_drive(b.runner, cfg);
   EXPECT_TRUE(info.fault_was_reset);
   EXPECT_EQ(info.fault_error_code, 0x5000);
+  ASSERT_EQ(info.notes.size(), 1U);  // said in ilcan-rt's output ("activate: note: ...")
+  EXPECT_NE(info.notes[0].find("node 3: drive was in fault at boot"), std::string::npos)
+      << info.notes[0];
+  EXPECT_NE(info.notes[0].find("0x5000"), std::string::npos) << info.notes[0];
   ASSERT_TRUE(info.last_emcy.has_value());
   EXPECT_EQ(info.last_emcy->code, 0x0000) << "the error reset came after the fault's EMCY";
   EXPECT_EQ(b.drive.state(), sim::DriveState::kSwitchOnDisabled);

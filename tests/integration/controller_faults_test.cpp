@@ -796,6 +796,32 @@ TEST(ControllerFaults, ImuLossIsAControlledHalt) {
   EXPECT_GE(r.cycles_in(Phase::kHalting), rt::ControllerOptions{}.halt_cycles);
 }
 
+// The IMU keeps sending, but always the same sample (a frozen sensor: its counter stands).
+// Before stop 26 a repeated counter was counted as a gap of 65535 samples and the run went on.
+TEST(ControllerFaults, AFrozenImuIsAControlledHalt) {
+  const auto cfg = default_config();
+  ASSERT_TRUE(cfg.imu.has_value());
+  const std::uint32_t accel_id = 0x180 + cfg.imu->node;
+  FaultRun r(cfg, default_move(cfg));
+  bool on = false;
+  std::array<std::uint8_t, 8> frozen{};
+  bool captured = false;
+  r.bus.mutate = [&](drivers::RxFrame& f) {
+    if (!on || f.frame.id != accel_id || f.tx_echo) return;
+    if (!captured) {
+      std::copy_n(f.frame.data.begin(), 8, frozen.begin());
+      captured = true;
+    }
+    std::copy_n(frozen.begin(), 8, f.frame.data.begin());  // data and counter as then
+  };
+  r.run([&](std::uint64_t k) { on = k >= kFaultCycle; });
+  expect_safe_stop(r, StopCause::kImuLost, StopCategory::kControlled);
+  EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 6);
+  EXPECT_GT(r.ctl->exchange().imu().repeats, 2U);
+  const std::string text = rt::describe(r.ctl->reason(), r.cfg);
+  EXPECT_NE(text.find("no new sample"), std::string::npos) << text;
+}
+
 TEST(ControllerFaults, DriveAtItsInternalLimitTooLongIsAControlledHalt) {
   // Joint 4's drive reports its internal limit (statusword bit 11: the target torque clamped by
   // 0x6072) from kFaultCycle on: the command is not what the robot gets.
@@ -836,18 +862,116 @@ TEST(ControllerFaults, StartFarFromTheTableIsRefusedBeforeAnythingIsEnabled) {
   EXPECT_NE(text.find("joint 3"), std::string::npos) << text;
 }
 
-TEST(ControllerFaults, ZeroTorqueUntilEveryDriveIsEnabled) {
+TEST(ControllerFaults, NoTorqueBeforeEveryDriveIsSeenEnabled) {
   FaultRun r(default_config(), default_move(default_config()));
   std::uint64_t enabling = 0;
-  bool nonzero = false;
+  bool torque_before_enabled = false;
   r.run([&](std::uint64_t) {
     if (r.ctl->phase() != Phase::kEnabling) return;
     ++enabling;
-    for (std::size_t j = 0; j < 6; ++j) nonzero = nonzero || r.ctl->command_Nm(j) != 0.0;
+    for (std::size_t j = 0; j < 6; ++j)
+      if (co::decode_statusword(r.ctl->statusword(j)) != co::DriveState::kOperationEnabled)
+        torque_before_enabled = torque_before_enabled || r.ctl->command_Nm(j) != 0.0;
   });
   EXPECT_TRUE(r.ctl->completed()) << rt::describe(r.ctl->reason(), r.cfg);
   EXPECT_GT(enabling, 3U);
-  EXPECT_FALSE(nonzero);
+  EXPECT_FALSE(torque_before_enabled);
+}
+
+// Joint 1's drive cannot enable (no DC link; its EMCY is lost on the way). The other five are
+// enabled, their brakes released (sim/robot_physics.hpp): each must hold the table's start
+// against gravity from the cycle it is enabled until the enable timeout stops the robot, not
+// sit at 0 Nm and let its link fall (stop 25's review, deployment.md's first known gap).
+TEST(ControllerFaults, ADriveThatCannotEnableLeavesTheOthersHoldingUntilTheTimeout) {
+  const auto cfg = default_config();
+  const control::Tables tables = default_move(cfg);
+  rt::ControllerOptions o;
+  o.enable_timeout_cycles = 1000;
+  FaultRun r(cfg, tables, o);
+  r.bus.drop = [](const drivers::RxFrame& f) { return f.frame.id == 0x080 + 1; };
+  r.rig.drive(0).set_main_voltage(false);
+  std::array<double, 6> worst{};  // largest |q_m − q̄_md(0)| while enabled and enabling [rad]
+  std::array<std::uint64_t, 6> held{};
+  std::array<double, 6> ff_seen{};
+  bool joint1_torque = false;
+  r.run([&](std::uint64_t) {
+    if (r.ctl->phase() != Phase::kEnabling) return;
+    joint1_torque = joint1_torque || r.ctl->command_Nm(0) != 0.0;
+    for (std::size_t j = 1; j < 6; ++j) {
+      if (r.rig.drive(j).state() != co::DriveState::kOperationEnabled) continue;
+      ++held[j];
+      const double ref0 = tables.reference_rad[tables.at(0, j)];
+      worst[j] = std::max(worst[j], std::abs(r.ctl->position_rad(j) - ref0));
+      ff_seen[j] = r.ctl->command_Nm(j);
+    }
+  });
+  expect_safe_stop(r, StopCause::kEnableTimeout, StopCategory::kImmediate);
+  EXPECT_EQ(r.ctl->reason().joint, 0);
+  EXPECT_FALSE(joint1_torque);
+  for (std::size_t j = 1; j < 6; ++j) {
+    SCOPED_TRACE("joint " + std::to_string(j + 1));
+    EXPECT_GT(held[j], 900U);
+    // Held: within 1 rad on the motor side (< 0.5° at the link; the PID's integral takes up
+    // the payload the feedforward does not know, as while settling: 0.61 rad on joint 3) for
+    // the whole second; at 0 Nm joints 2, 3 and 5 fell 42, 98 and 64 rad (stop 26, measured).
+    EXPECT_LT(worst[j], 1.0);
+  }
+  // Joints 2 and 3 carry the arm: a torque of the feedforward's sign, at least half of it.
+  for (std::size_t j : {1U, 2U}) {
+    const double ff0 = tables.feedforward_Nm[tables.at(0, j)];
+    ASSERT_GT(std::abs(ff0), 0.1) << j;
+    EXPECT_GT(ff_seen[j] * std::copysign(1.0, ff0), 0.5 * std::abs(ff0)) << j;
+  }
+}
+
+// An immediate stop mid-move, the drives braking on their own slow ramp (0x6087 at 2x rated
+// torque per second) and staying in quick stop active after it (option 5): disable voltage
+// must wait for each drive's standstill — sent 3 cycles after the quick stop as before, it
+// switched the power stage off with the motors still turning (stop 25's review).
+TEST(ControllerFaults, DisableVoltageWaitsForEachDrivesQuickStopRamp) {
+  auto cfg = default_config();
+  for (auto& jc : cfg.joints) {
+    jc.quick_stop.option = 5;
+    jc.quick_stop.torque_slope_permille_s = 2000;
+  }
+  FaultRun r(cfg, default_move(cfg));
+  drivers::SimPort& other = intruder(r);
+  std::array<double, 6> speed_at_stop{};   // |θ̇_m| when the quick stop began [rad/s]
+  std::array<double, 6> speed_at_leave{};  // |θ̇_m| in its last cycle in quick stop active
+  std::array<double, 6> speed_in_qsa{};    // (the brake zeroes it once the power stage is off)
+  std::array<bool, 6> left{};
+  std::array<bool, 6> halted{};  // statusword bit 10 seen in quick stop active
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) {  // a second master's SYNC: an immediate stop
+      drivers::CanFrame f;
+      f.id = co::kSyncId;
+      (void)other.send(1, std::span(&f, 1));
+      for (std::size_t j = 0; j < 6; ++j)
+        speed_at_stop[j] = std::abs(r.rig.physics()->motor(j)->velocity_rad_s());
+    }
+    for (std::size_t j = 0; j < 6; ++j) {
+      const co::DriveState s = r.rig.drive(j).state();
+      if (s == co::DriveState::kQuickStopActive) {
+        if ((r.ctl->statusword(j) & co::kSwTargetReached) != 0) halted[j] = true;
+        speed_in_qsa[j] = std::abs(r.rig.physics()->motor(j)->velocity_rad_s());
+      }
+      if (k > kFaultCycle && !left[j] && s == co::DriveState::kSwitchOnDisabled) {
+        left[j] = true;
+        speed_at_leave[j] = speed_in_qsa[j];
+      }
+    }
+  });
+  expect_safe_stop(r, StopCause::kForeignFrame, StopCategory::kImmediate);
+  for (std::size_t j = 0; j < 6; ++j) {
+    SCOPED_TRACE("joint " + std::to_string(j + 1));
+    EXPECT_GT(speed_at_stop[j], 2.0);  // the move was under way: there was something to brake
+    ASSERT_TRUE(left[j]);
+    EXPECT_TRUE(halted[j]);
+    EXPECT_LT(speed_at_leave[j], 0.2);
+  }
+  // The ramps took more than the 3 cycles the old rule waited, less than the timeout.
+  EXPECT_GT(r.cycles_in(Phase::kQuickStop), 10U);
+  EXPECT_LT(r.cycles_in(Phase::kQuickStop), rt::ControllerOptions{}.quick_stop_timeout_cycles);
 }
 
 TEST(ControllerFaults, ASkippedPeriodDoesNotDoubleTheVelocity) {

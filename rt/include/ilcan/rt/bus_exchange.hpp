@@ -51,6 +51,7 @@ struct ImuFeedback {
   bool accel_fresh = false;             //!< accelerometer TPDO since the last receive()
   bool gyro_fresh = false;              //!< gyroscope TPDO since the last receive()
   std::uint32_t gaps = 0;               //!< samples missed so far (counter jumps)
+  std::uint32_t repeats = 0;            //!< samples received again with the same counter
   bool seen = false;                    //!< any IMU sample yet
   std::uint32_t missing_cycles = 0;     //!< consecutive cycles without an accelerometer TPDO
 };
@@ -63,7 +64,8 @@ enum class BusEventKind : std::uint8_t {
   kEmcy,            //!< EMCY (value: error code, expected: error register)
   kPdoLength,       //!< a PDO of the wrong length (value: length, expected: mapped length)
   kUnknownFrame,    //!< a frame no configured device sends (id, value: length)
-  kImuGap,          //!< IMU sample counter jumped (value: samples missed)
+  kImuGap,          //!< IMU sample counter jumped (value: samples missed; 0: the same counter
+                    //!< again, a repeated sample, not taken as new)
   kErrorFrame,      //!< an error frame (value: error classes, expected: ctrl<<16|tx<<8|rx)
   kTxRefused,       //!< the bus refused frames (value: BusStatus)
   kForeignFrame,    //!< a master's frame (SYNC, NMT, RPDO, SDO request, heartbeat) not ours

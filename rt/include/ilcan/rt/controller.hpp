@@ -10,9 +10,11 @@
 //   kEnabling   every drive's first TPDO is awaited; then each joint's motor position is checked
 //               against the table's first reference (start_tolerance_rad: farther → immediate
 //               stop kStartPosition, nothing is enabled); then the CiA 402 masters walk every
-//               drive to operation enabled. The command is 0 Nm and no PID runs until the last
-//               drive is enabled; then every PID starts from a clean state. Timeout →
-//               immediate stop.
+//               drive to operation enabled. Each joint holds sample 0 (its PID, clean, on the
+//               first reference, plus the first feedforward) from the cycle its drive is seen
+//               in operation enabled — its brake is released then — and gets 0 Nm before; the
+//               supervisor's checks run from the enable request on (a joint not yet enabled
+//               has no following error). Timeout → immediate stop.
 //   kSettling   hold sample 0 (reference and feedforward) for settle_cycles.
 //   kPlaying    one table sample per cycle (a skipped period delays the rest of the table by
 //               one period: the table is never played faster than it was written; the
@@ -29,8 +31,13 @@
 //   kDisableOperation  the hold law still on; disable operation 0x07 until every drive is at
 //               most switched on (the drive's brake logic takes over), then kDisabling; a drive
 //               that does not follow within stop_timeout_cycles → immediate stop.
-//   kQuickStop  zero torque + quick stop on every drive until each is in quick stop active or
-//               switch on disabled (or stop_timeout_cycles), then
+//   kQuickStop  zero torque + quick stop on every drive until each has finished its own stop:
+//               switch on disabled (options 1–4 go there after their ramp), fault, or quick
+//               stop active at a standstill — statusword bit 10 (target reached: CiA 402 sets
+//               it when the quick stop is over, options 5–8) or the motor measured below
+//               standstill_rad_s for kStandstillCycles TPDOs. Disable voltage before that would
+//               switch the power stage off mid-ramp. At most quick_stop_timeout_cycles (the
+//               brake stops what is still moving then), then
 //   kDisabling  disable voltage until every drive is switch on disabled (or the timeout), then
 //               NMT stop to every node and
 //   kDone       nothing more is sent. A stop is never silent: reason() says why.
@@ -92,13 +99,27 @@ struct ControllerOptions {
   std::uint32_t settle_cycles = 200;         //!< hold sample 0 this long before playing [cycles]
   std::uint32_t final_hold_cycles = 300;     //!< hold the last sample this long [cycles]
   std::uint32_t halt_cycles = 100;           //!< controlled halt lasts this long [cycles]
-  std::uint32_t stop_timeout_cycles = 200;   //!< kQuickStop / kDisabling wait at most [cycles]
+  std::uint32_t stop_timeout_cycles = 200;   //!< kDisableOperation / kDisabling wait [cycles]
+  //! kQuickStop waits at most this long for every drive's own quick-stop ramp [cycles]
+  std::uint32_t quick_stop_timeout_cycles = 1000;
+  //! A drive in quick stop active whose motor turns slower than this is at a standstill
+  //! [rad/s, motor side] (20-bit encoder at 1 kHz: 0.006 rad/s per count)
+  double standstill_rad_s = 0.1;
   bool master_heartbeat = true;              //!< send cfg.master's heartbeat from the loop
   //! NMT start each configured node (000#01nn, per node, not a broadcast) in the first cycle,
   //! before its RPDOs and SYNC: right before cyclic operation, after the real-time setup of
   //! the thread that runs the loop (device_boot.hpp leaves every node pre-operational).
   bool start_nodes = true;
 };
+
+//! The most cycles a run of a table of `samples` samples can take with these options: every
+//! phase to its timeout (the callers' loop bound, e.g. `ilcan-rt`'s).
+[[nodiscard]] std::uint64_t max_run_cycles(const ControllerOptions& o,
+                                           std::uint64_t samples) noexcept;
+
+//! Quick stop active with the motor below standstill_rad_s for this many TPDOs in a row is a
+//! finished quick stop (kQuickStop).
+inline constexpr std::uint32_t kStandstillCycles = 3;
 
 //! What one cycle did (for telemetry and the caller's loop).
 struct CycleInfo {
@@ -161,6 +182,8 @@ class Controller {
 
  private:
   void measure(std::uint32_t periods) noexcept;
+  void compute_joint(std::size_t j, double reference, double feedforward,
+                     double periods) noexcept;
   void compute(std::span<const double> reference, std::span<const double> feedforward,
                double periods) noexcept;
   void send_nmt_stop() noexcept;
@@ -170,6 +193,8 @@ class Controller {
   [[nodiscard]] PhaseInputs inputs() const noexcept;
   void enter(Phase next) noexcept;
   void law(double periods) noexcept;
+  [[nodiscard]] bool quick_stops_finished() const noexcept;
+  void track_standstill() noexcept;
   [[nodiscard]] bool drives_in(bool (*ok)(drivers::canopen::DriveState)) const noexcept;
 
   const config::RobotConfig* cfg_;
@@ -193,6 +218,7 @@ class Controller {
   std::array<std::uint64_t, kMaxJoints> seen_period_{};  //!< period of the last TPDO1
   std::array<double, kMaxJoints> ref0_{};             //!< the table's first reference [rad]
   std::array<bool, kMaxJoints> enabled_{};
+  std::array<std::uint32_t, kMaxJoints> still_{};     //!< TPDOs below standstill (kQuickStop)
   std::array<double, kMaxJoints> u_{};                //!< command [Nm]
   std::array<double, kMaxJoints> hold_ref_{};         //!< controlled halt reference [rad]
   std::array<double, kMaxJoints> hold_ff_{};          //!< controlled halt feedforward [Nm]

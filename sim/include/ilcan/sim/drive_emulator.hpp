@@ -9,8 +9,9 @@
 // I32), 0x606C = round(ω · cpr / 2π) [counts/s], 0x6077 = τ applied [0.1 % of rated].
 //
 // Statusword: the state bits | 0x0010 voltage enabled (main voltage present) | 0x0080 warning
-// (main voltage missing) | 0x0200 remote (always) | 0x0800 internal limit (target clamped by
-// 0x6072) | 0x1000 "drive follows the command value" (operation enabled in CST).
+// (main voltage missing) | 0x0200 remote (always) | 0x0400 target reached (in quick stop
+// active once its brake reached a standstill, CiA 402) | 0x0800 internal limit (target clamped
+// by 0x6072) | 0x1000 "drive follows the command value" (operation enabled in CST).
 // E.g. switch on disabled 0x0250, ready 0x0231, switched on 0x0233, operation enabled in CST
 // 0x1237, quick stop active 0x0217, fault reaction active 0x021F, fault 0x0218.
 //
@@ -177,6 +178,8 @@ class DriveEmulator final : private DeviceApplication {
   [[nodiscard]] std::int8_t mode_display() const noexcept;             //!< 0x6061 as reported
   [[nodiscard]] std::uint16_t error_code() const noexcept;             //!< 0x603F
   [[nodiscard]] double torque_Nm() const noexcept { return tau_Nm_; }  //!< applied now [Nm]
+  //! In quick stop active: the quick stop's brake still runs (false once at a standstill).
+  [[nodiscard]] bool quick_stop_braking() const noexcept { return braking_; }
   [[nodiscard]] std::int32_t position_counts() const noexcept;         //!< 0x6064 [counts]
   [[nodiscard]] const MotorModel& motor() const noexcept { return *motor_; }
   [[nodiscard]] const DriveConfig& config() const noexcept { return config_; }

@@ -13,7 +13,9 @@
 // SYNC the physics stands still (a paused simulation). Brakes: a
 // joint's holding brake is engaged whenever its drive is not in operation enabled (and not
 // braking in quick stop active), as on a real arm; so the robot does not fall while the
-// controller boots the drives, and a stop leaves it held.
+// controller boots the drives, and a stop leaves it held. A drive in quick stop active whose
+// ramp is over holds its motor at rest: that too is the brake (an ideal zero-speed hold; before
+// stop 26 the motor coasted there, wound by the elastic link).
 //
 // Configure time: the constructor allocates and throws. update() is noexcept, allocation-free.
 #pragma once
