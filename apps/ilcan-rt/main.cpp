@@ -280,7 +280,8 @@ Configured configure(const Options& o) {
   c.controller.heartbeat_timeout_ms = 3U * o.heartbeat_ms;  // three heartbeats missed
   c.controller.supervisor.feedback_timeout_cycles = o.feedback_timeout;
   c.controller.supervisor.max_consecutive_overruns = o.max_overruns;
-  c.max_cycles = rt::max_run_cycles(c.controller, c.tables.header.samples);
+  c.max_cycles =
+      rt::max_run_cycles(c.controller, c.tables.header.samples, c.cfg.control_period_us);
 
   // Everything the controller checks (tables vs configuration, sizes), before any socket.
   NullBus null_bus(c.cfg);

@@ -65,9 +65,15 @@ Phase next_phase(Phase p, const PhaseInputs& in) noexcept {
   return Phase::kQuickStop;
 }
 
-std::uint64_t max_run_cycles(const ControllerOptions& o, std::uint64_t samples) noexcept {
+std::uint64_t max_run_cycles(const ControllerOptions& o, std::uint64_t samples,
+                             std::uint32_t control_period_us) noexcept {
+  // The final hold waits for one heartbeat of each device, at most the consumer time.
+  const std::uint64_t heartbeat_wait =
+      (std::uint64_t{o.heartbeat_timeout_ms} * 1000 + std::max(1U, control_period_us) - 1) /
+      std::max(1U, control_period_us);
   return samples + o.enable_timeout_cycles + o.settle_cycles + o.final_hold_cycles +
-         o.halt_cycles + 2ULL * o.stop_timeout_cycles + o.quick_stop_timeout_cycles + 100;
+         heartbeat_wait + o.halt_cycles + 2ULL * o.stop_timeout_cycles +
+         o.quick_stop_timeout_cycles + 100;
 }
 
 Controller::Controller(const config::RobotConfig& cfg, const control::Tables& tables,

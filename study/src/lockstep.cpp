@@ -20,7 +20,7 @@ LockstepResult run_lockstep(const config::RobotConfig& cfg, const control::Table
   const std::uint64_t max_cycles =
       options.max_cycles > 0
           ? options.max_cycles
-          : rt::max_run_cycles(options.controller, tables.header.samples);
+          : rt::max_run_cycles(options.controller, tables.header.samples, cfg.control_period_us);
 
   sim::RigOptions ro;
   ro.physics = options.physics;

@@ -48,7 +48,8 @@ TruthRun run_with_truth(const config::RobotConfig& cfg, const control::Tables& t
   const std::int64_t period_ns = static_cast<std::int64_t>(cfg.control_period_us) * 1000;
   const double T = static_cast<double>(period_ns) * 1e-9;
   rt::ControllerOptions co_opt;
-  const std::uint64_t max_cycles = rt::max_run_cycles(co_opt, tables.header.samples);
+  const std::uint64_t max_cycles =
+      rt::max_run_cycles(co_opt, tables.header.samples, cfg.control_period_us);
   sim::RigOptions ro;
   ro.physics = physics;
   if (ro.physics->tracker.capacity == 0) ro.physics->tracker.capacity = max_cycles + 16;

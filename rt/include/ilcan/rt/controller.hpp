@@ -112,10 +112,11 @@ struct ControllerOptions {
   bool start_nodes = true;
 };
 
-//! The most cycles a run of a table of `samples` samples can take with these options: every
-//! phase to its timeout (the callers' loop bound, e.g. `ilcan-rt`'s).
-[[nodiscard]] std::uint64_t max_run_cycles(const ControllerOptions& o,
-                                           std::uint64_t samples) noexcept;
+//! The most cycles a run of a table of `samples` samples can take with these options and
+//! control period [µs]: every phase to its timeout, the final hold's heartbeat wait included
+//! (the callers' loop bound, e.g. `ilcan-rt`'s).
+[[nodiscard]] std::uint64_t max_run_cycles(const ControllerOptions& o, std::uint64_t samples,
+                                           std::uint32_t control_period_us) noexcept;
 
 //! Quick stop active with the motor below standstill_rad_s for this many TPDOs in a row is a
 //! finished quick stop (kQuickStop).
