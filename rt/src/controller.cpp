@@ -192,6 +192,9 @@ bool Controller::drives_in(bool (*ok)(co::DriveState)) const noexcept {
 bool Controller::quick_stops_finished() const noexcept {
   for (std::size_t j = 0; j < n_; ++j) {
     if (exchange_.bus_lost(exchange_.joint_bus(j))) continue;  // unreachable: stops itself
+    // Not heard from (its TPDO lost): its state cannot be waited for; it got the quick stop.
+    if (exchange_.joint(j).missing_cycles > options_.supervisor.feedback_timeout_cycles)
+      continue;
     const std::uint16_t sw = exchange_.joint(j).statusword;
     switch (co::decode_statusword(sw)) {
       case co::DriveState::kSwitchOnDisabled:

@@ -392,9 +392,16 @@ void DriveEmulator::after_transition(int transition) noexcept {
               : 0.0;
       brake_start_ns_ = device_.now_ns();
       braking_ = true;
-      if (device_.od().get(quick_stop_option_) == 0) {  // disable drive function: coast
+      const auto opt = device_.od().get(quick_stop_option_);
+      if (opt == 0) {  // disable drive function: coast
         braking_ = false;
         sm_.quick_stop_done();
+      } else if (std::abs(w) <= config_.standstill_rad_s) {
+        // Already at a standstill (e.g. enabled a moment ago): nothing to brake, the quick
+        // stop is over at once. Braking on with τ_b = 0 (sign 0) let gravity spin the motor
+        // up with the brake released until the master's timeout (stop 26's soak).
+        braking_ = false;
+        if (opt >= 1 && opt <= 4) sm_.quick_stop_done();
       }
       break;
     }

@@ -974,6 +974,34 @@ TEST(ControllerFaults, DisableVoltageWaitsForEachDrivesQuickStopRamp) {
   EXPECT_LT(r.cycles_in(Phase::kQuickStop), rt::ControllerOptions{}.quick_stop_timeout_cycles);
 }
 
+// A stop in the first cycles of operation enabled (the soak's enabling phase): the motors are
+// nearly at rest when the quick stop comes, so each drive's quick stop is over within a few
+// cycles and the brakes hold the arm where it stood (the quick stop waits for standstill now,
+// so a drive that never finished its stop would show here as the 1 s timeout). The soak's
+// 2-3 rad falls, from a quick stop arriving in the very SYNC a drive was enabled, were not
+// reproduced here: scripts/soak.sh is their check.
+TEST(ControllerFaults, AStopRightAfterEnablingLeavesTheArmWhereItStood) {
+  FaultRun r(default_config(), default_move(default_config()));
+  const model::JointVector q0 = r.rig.physics()->plant().state().q_l;
+  double moved = 0.0;
+  bool injected = false;
+  r.run([&](std::uint64_t) {
+    moved = std::max(moved, (r.rig.physics()->plant().state().q_l - q0).cwiseAbs().maxCoeff());
+    if (!injected && r.rig.drive(2).state() == co::DriveState::kOperationEnabled) {
+      r.rig.drive(5).raise_emcy(0x4210);  // a warning: while enabling, a quick stop
+      injected = true;
+    }
+  });
+  ASSERT_TRUE(injected);
+  // EMCY (the drive not yet seen enabled) or EMCY (drive still enabled): a quick stop either way.
+  const StopCause cause = r.ctl->reason().cause;
+  EXPECT_TRUE(cause == StopCause::kEmcy || cause == StopCause::kEmcyWarning);
+  expect_safe_stop(r, cause, StopCategory::kImmediate);
+  EXPECT_EQ(r.cycles_in(Phase::kSettling), 0U) << "stopped while enabling";
+  EXPECT_LT(r.cycles_in(Phase::kQuickStop), 100U) << "the timeout is 1000";
+  EXPECT_LT(moved, 0.01) << "[rad] at the link";
+}
+
 TEST(ControllerFaults, ASkippedPeriodDoesNotDoubleTheVelocity) {
   // As the lost-TPDO case, but the loop itself skips a period every 7th cycle: the robot moved
   // for two periods, and the controller is told so.

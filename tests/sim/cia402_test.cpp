@@ -283,6 +283,60 @@ TEST(Cia402Drive, QuickStopOption6HoldsAndReenables) {
   EXPECT_EQ(b.drive.state(), DriveState::kOperationEnabled);
 }
 
+TEST(Cia402Drive, QuickStopAtAStandstillIsOverAtOnce) {
+  // A motor at rest when the quick stop comes (a drive enabled a moment ago): nothing to brake,
+  // the quick stop is over at once. (The defect this spells out, a brake that ran on with
+  // τ_b = 0 when the robot's plant, not the drive, moved the motor between the transition and
+  // the drive's next check, shows only with the robot: scripts/soak.sh found it, 2-3 rad falls
+  // in the enabling phase; this bench moves the motor through the drive and passes either way.)
+  {
+    // A rotor held at rest while its drive is enabled (the robot's PID holds the arm), that
+    // gravity through the link pulls (5000 rad/s^2: past the standstill speed within one
+    // device step) as soon as the drive no longer is.
+    struct Loaded final : MotorModel {
+      FirstOrderMotor m{{1e-4, 0.0, 0.0, 0.0}};
+      const DriveEmulator* drive = nullptr;
+      void apply_torque(double tau, double dt) noexcept override {
+        if (drive == nullptr || drive->state() == DriveState::kOperationEnabled)
+          m.set_state(m.position_rad(), 0.0);
+        else
+          m.apply_torque(tau - 0.5, dt);
+      }
+      double position_rad() const noexcept override { return m.position_rad(); }
+      double velocity_rad_s() const noexcept override { return m.velocity_rad_s(); }
+    } motor;
+    DriveBench b(spinning(0.0, 2), &motor);
+    motor.drive = &b.drive;
+    enable(b);
+    ASSERT_EQ(b.drive.motor().velocity_rad_s(), 0.0);
+    b.cw(0x02);
+    run_fine(b, 100 * kUs, 20);
+    EXPECT_EQ(b.drive.state(), DriveState::kSwitchOnDisabled) << "option 2: done, transition 12";
+    EXPECT_EQ(b.drive.torque_Nm(), 0.0);
+  }
+  {
+    DriveBench b(spinning(0.0, 6));
+    enable(b);
+    b.cw(0x02);
+    EXPECT_EQ(b.drive.state(), DriveState::kQuickStopActive) << "option 6 holds";
+    EXPECT_FALSE(b.drive.quick_stop_braking());
+    b.rig.take();
+    EXPECT_EQ(read_sw(b), sw_read(0x0617)) << "bit 10: the quick stop is over";
+  }
+}
+
+TEST(Cia402Drive, TargetReachedInQuickStopActiveOnceHalted) {
+  DriveBench b(spinning(-50.0, 6));
+  enable(b);
+  b.rig.send("603#2B40600002000000");
+  b.rig.run_for(300 * kUs);
+  b.rig.take();
+  EXPECT_EQ(read_sw(b), sw_read(0x0217)) << "braking: bit 10 clear";
+  run_fine(b, 100 * kUs, 50);
+  b.rig.take();
+  EXPECT_EQ(read_sw(b), sw_read(0x0617)) << "halted: bit 10 set (CiA 402)";
+}
+
 TEST(Cia402Drive, QuickStopOption0CoastsAtOnce) {
   DriveBench b(spinning(100.0, 0));
   enable(b);

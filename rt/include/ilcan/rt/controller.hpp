@@ -35,9 +35,10 @@
 //               switch on disabled (options 1–4 go there after their ramp), fault, or quick
 //               stop active at a standstill — statusword bit 10 (target reached: CiA 402 sets
 //               it when the quick stop is over, options 5–8) or the motor measured below
-//               standstill_rad_s for kStandstillCycles TPDOs. Disable voltage before that would
-//               switch the power stage off mid-ramp. At most quick_stop_timeout_cycles (the
-//               brake stops what is still moving then), then
+//               standstill_rad_s for kStandstillCycles TPDOs; a drive whose TPDO is missing
+//               (> feedback_timeout_cycles) is not waited for. Disable voltage before that
+//               would switch the power stage off mid-ramp. At most quick_stop_timeout_cycles
+//               (the brake stops what is still moving then), then
 //   kDisabling  disable voltage until every drive is switch on disabled (or the timeout), then
 //               NMT stop to every node and
 //   kDone       nothing more is sent. A stop is never silent: reason() says why.
