@@ -201,7 +201,11 @@ bool Controller::quick_stops_finished() const noexcept {
       case co::DriveState::kFault:
         continue;
       case co::DriveState::kQuickStopActive:
-        if ((sw & co::kSwTargetReached) != 0 || still_[j] >= kStandstillCycles) continue;
+        // Halted (bit 10, believed only after it was seen clear in this quick stop: in CST its
+        // meaning is the drive's own), still, or not stopping at all (its brake must take over).
+        if (((sw & co::kSwTargetReached) != 0 && braking_seen_[j]) ||
+            still_[j] >= kStandstillCycles || speeding_[j] >= kStandstillCycles)
+          continue;
         return false;
       default:
         return false;
@@ -212,8 +216,19 @@ bool Controller::quick_stops_finished() const noexcept {
 
 void Controller::track_standstill() noexcept {
   for (std::size_t j = 0; j < n_; ++j) {
-    if (!exchange_.joint(j).fresh) continue;
-    still_[j] = std::abs(qd_[j]) <= options_.standstill_rad_s ? still_[j] + 1 : 0;
+    const JointFeedback& f = exchange_.joint(j);
+    if (!f.fresh) continue;
+    if (co::decode_statusword(f.statusword) != co::DriveState::kQuickStopActive) {
+      still_[j] = speeding_[j] = 0;  // only TPDOs that show the quick stop count
+      continue;
+    }
+    if ((f.statusword & co::kSwTargetReached) == 0) braking_seen_[j] = true;
+    const double speed = std::abs(qd_[j]);
+    still_[j] = speed <= options_.standstill_rad_s ? still_[j] + 1 : 0;
+    // Faster than when the stop began (by half again and 10 standstill speeds): the drive's
+    // quick stop does not hold this joint (a falling link, a ramp that does not brake).
+    const double limit = 1.5 * stop_speed_[j] + 10.0 * options_.standstill_rad_s;
+    speeding_[j] = speed > limit ? speeding_[j] + 1 : 0;
   }
 }
 
@@ -350,6 +365,9 @@ void Controller::enter(Phase next) noexcept {
       supervisor_.set_halting(false);
       enabled_.fill(false);
       still_.fill(0);
+      speeding_.fill(0);
+      braking_seen_.fill(false);
+      for (std::size_t j = 0; j < n_; ++j) stop_speed_[j] = std::abs(qd_[j]);
       for (auto& m : master_) m.quick_stop();
       break;
     case Phase::kDisabling:

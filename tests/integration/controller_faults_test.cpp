@@ -260,6 +260,8 @@ TEST(ControllerFaults, MutedDriveIsFeedbackMissing) {
   expect_safe_stop(r, StopCause::kFeedbackMissing, StopCategory::kImmediate);
   EXPECT_EQ(r.ctl->reason().joint, 2);
   EXPECT_LE(r.ctl->reason().cycle, kFaultCycle + 6);
+  // A drive that cannot be heard is not waited for in the quick stop (it got the command).
+  EXPECT_LT(r.cycles_in(Phase::kQuickStop), 50U) << "the timeout is 1000 cycles";
 }
 
 // The controller NMT-starts the nodes in its cycle 0. A real drive may take a few ms from
@@ -928,13 +930,19 @@ TEST(ControllerFaults, ADriveThatCannotEnableLeavesTheOthersHoldingUntilTheTimeo
 // torque per second) and staying in quick stop active after it (option 5): disable voltage
 // must wait for each drive's standstill — sent 3 cycles after the quick stop as before, it
 // switched the power stage off with the motors still turning (stop 25's review).
-TEST(ControllerFaults, DisableVoltageWaitsForEachDrivesQuickStopRamp) {
+// hide_bit10: the drives' statusword bit 10 is cleared on its way to the controller (a drive
+// that does not report the end of its quick stop): the measured standstill must do instead.
+void quick_stop_ramp_case(bool hide_bit10) {
   auto cfg = default_config();
   for (auto& jc : cfg.joints) {
     jc.quick_stop.option = 5;
     jc.quick_stop.torque_slope_permille_s = 2000;
   }
   FaultRun r(cfg, default_move(cfg));
+  if (hide_bit10)
+    r.bus.mutate = [](drivers::RxFrame& f) {
+      if (f.frame.id > 0x180 && f.frame.id <= 0x186 && !f.tx_echo) f.frame.data[1] &= 0xFB;
+    };
   drivers::SimPort& other = intruder(r);
   std::array<double, 6> speed_at_stop{};   // |θ̇_m| when the quick stop began [rad/s]
   std::array<double, 6> speed_at_leave{};  // |θ̇_m| in its last cycle in quick stop active
@@ -966,12 +974,18 @@ TEST(ControllerFaults, DisableVoltageWaitsForEachDrivesQuickStopRamp) {
     SCOPED_TRACE("joint " + std::to_string(j + 1));
     EXPECT_GT(speed_at_stop[j], 2.0);  // the move was under way: there was something to brake
     ASSERT_TRUE(left[j]);
-    EXPECT_TRUE(halted[j]);
+    EXPECT_EQ(halted[j], !hide_bit10);
     EXPECT_LT(speed_at_leave[j], 0.2);
   }
   // The ramps took more than the 3 cycles the old rule waited, less than the timeout.
   EXPECT_GT(r.cycles_in(Phase::kQuickStop), 10U);
-  EXPECT_LT(r.cycles_in(Phase::kQuickStop), rt::ControllerOptions{}.quick_stop_timeout_cycles);
+  EXPECT_LT(r.cycles_in(Phase::kQuickStop), rt::ControllerOptions{}.quick_stop_timeout_cycles / 2);
+}
+
+TEST(ControllerFaults, DisableVoltageWaitsForEachDrivesQuickStopRamp) { quick_stop_ramp_case(false); }
+
+TEST(ControllerFaults, WithoutBit10TheMeasuredStandstillEndsTheQuickStop) {
+  quick_stop_ramp_case(true);
 }
 
 // A stop in the first cycles of operation enabled (the soak's enabling phase): the motors are
@@ -1000,6 +1014,48 @@ TEST(ControllerFaults, AStopRightAfterEnablingLeavesTheArmWhereItStood) {
   EXPECT_EQ(r.cycles_in(Phase::kSettling), 0U) << "stopped while enabling";
   EXPECT_LT(r.cycles_in(Phase::kQuickStop), 100U) << "the timeout is 1000";
   EXPECT_LT(moved, 0.01) << "[rad] at the link";
+}
+
+// A drive that reports quick stop active but whose motor speeds up (a link falling through a
+// stop that does not hold it; bit 10 never set): it is not waited for, so disable voltage
+// lets its brake take over within a few cycles, not after the 1000-cycle timeout. What the
+// controller sees of joint 3 is rewritten: quick stop active, the motor accelerating at
+// 20 000 rad/s^2 from where it was.
+TEST(ControllerFaults, ADriveWhoseQuickStopDoesNotHoldIsNotWaitedFor) {
+  const auto cfg = default_config();
+  FaultRun r(cfg, default_move(cfg));
+  drivers::SimPort& other = intruder(r);
+  const std::uint32_t tpdo1 = 0x180 + cfg.joints[2].node;
+  const double counts_per_rad = static_cast<double>(cfg.joints[2].encoder_counts) /
+                                (2.0 * std::numbers::pi);
+  bool falling = false;
+  std::int32_t p0 = 0;
+  double t_s = 0.0;
+  r.bus.mutate = [&](drivers::RxFrame& f) {
+    if (f.frame.id != tpdo1 || f.tx_echo) return;
+    co::DriveTpdo1 p;
+    if (co::decode_drive_tpdo1(f.frame, p) != co::PdoStatus::kOk) return;
+    if (!falling) {
+      if (r.ctl->phase() != Phase::kQuickStop) return;
+      falling = true;
+      p0 = p.position;
+    }
+    if (r.ctl->phase() != Phase::kQuickStop) return;  // the brake has it now
+    t_s += 1e-3;
+    p.statusword = 0x0217;  // quick stop active, bit 10 clear
+    p.position = p0 - static_cast<std::int32_t>(0.5 * 20000.0 * t_s * t_s * counts_per_rad);
+    f.frame = co::encode_drive_tpdo1(static_cast<std::uint8_t>(cfg.joints[2].node), p);
+  };
+  r.run([&](std::uint64_t k) {
+    if (k == kFaultCycle) {
+      drivers::CanFrame s;
+      s.id = co::kSyncId;
+      (void)other.send(1, std::span(&s, 1));
+    }
+  });
+  ASSERT_TRUE(falling);
+  expect_safe_stop(r, StopCause::kForeignFrame, StopCategory::kImmediate);
+  EXPECT_LT(r.cycles_in(Phase::kQuickStop), 30U) << "the timeout is 1000 cycles";
 }
 
 TEST(ControllerFaults, ASkippedPeriodDoesNotDoubleTheVelocity) {

@@ -33,12 +33,16 @@
 //               that does not follow within stop_timeout_cycles → immediate stop.
 //   kQuickStop  zero torque + quick stop on every drive until each has finished its own stop:
 //               switch on disabled (options 1–4 go there after their ramp), fault, or quick
-//               stop active at a standstill — statusword bit 10 (target reached: CiA 402 sets
-//               it when the quick stop is over, options 5–8) or the motor measured below
-//               standstill_rad_s for kStandstillCycles TPDOs; a drive whose TPDO is missing
+//               stop active and either at a standstill — statusword bit 10 (target reached:
+//               CiA 402 sets it when the quick stop is over, options 5–8; believed only after
+//               a TPDO in this quick stop showed it clear) or the motor measured below
+//               standstill_rad_s in kStandstillCycles quick-stop TPDOs in a row — or not
+//               stopping: faster than 1.5 × its speed at the stop + 10 × standstill_rad_s in
+//               kStandstillCycles TPDOs in a row (a link falling through a drive whose stop
+//               does not hold it: its brake must take over). A drive whose TPDO is missing
 //               (> feedback_timeout_cycles) is not waited for. Disable voltage before that
 //               would switch the power stage off mid-ramp. At most quick_stop_timeout_cycles
-//               (the brake stops what is still moving then), then
+//               (1000: 1 s at 1 ms; the brake stops what is still moving then), then
 //   kDisabling  disable voltage until every drive is switch on disabled (or the timeout), then
 //               NMT stop to every node and
 //   kDone       nothing more is sent. A stop is never silent: reason() says why.
@@ -119,8 +123,8 @@ struct ControllerOptions {
 [[nodiscard]] std::uint64_t max_run_cycles(const ControllerOptions& o, std::uint64_t samples,
                                            std::uint32_t control_period_us) noexcept;
 
-//! Quick stop active with the motor below standstill_rad_s for this many TPDOs in a row is a
-//! finished quick stop (kQuickStop).
+//! Quick stop active with the motor below standstill_rad_s (or speeding up, see kQuickStop)
+//! for this many TPDOs in a row ends the wait for that drive's quick stop.
 inline constexpr std::uint32_t kStandstillCycles = 3;
 
 //! What one cycle did (for telemetry and the caller's loop).
@@ -220,7 +224,10 @@ class Controller {
   std::array<std::uint64_t, kMaxJoints> seen_period_{};  //!< period of the last TPDO1
   std::array<double, kMaxJoints> ref0_{};             //!< the table's first reference [rad]
   std::array<bool, kMaxJoints> enabled_{};
-  std::array<std::uint32_t, kMaxJoints> still_{};     //!< TPDOs below standstill (kQuickStop)
+  std::array<std::uint32_t, kMaxJoints> still_{};     //!< QSA TPDOs below standstill in a row
+  std::array<std::uint32_t, kMaxJoints> speeding_{};  //!< QSA TPDOs faster than at the stop
+  std::array<double, kMaxJoints> stop_speed_{};       //!< |q̇_m| when the quick stop began
+  std::array<bool, kMaxJoints> braking_seen_{};       //!< a QSA TPDO with bit 10 clear seen
   std::array<double, kMaxJoints> u_{};                //!< command [Nm]
   std::array<double, kMaxJoints> hold_ref_{};         //!< controlled halt reference [rad]
   std::array<double, kMaxJoints> hold_ff_{};          //!< controlled halt feedforward [Nm]
