@@ -1171,6 +1171,38 @@ TEST(ControllerFaults, ADeadMasterIsStoppedByTheDrivesInEveryPhase) {
   }
 }
 
+// ilcan-rt dies while it waits for the drives' quick-stop ramps (option 5, a slow 0x6087, as
+// DisableVoltageWaitsForEachDrivesQuickStopRamp): nobody sends disable voltage any more, and
+// the drives in quick stop active must still stop themselves on the master heartbeat they no
+// longer get (0x1016 → 0x6007 fault), not stay powered.
+TEST(ControllerFaults, ADeadMasterDuringTheQuickStopWaitIsStoppedByTheDrives) {
+  auto cfg = default_config();
+  for (auto& jc : cfg.joints) {
+    jc.quick_stop.option = 5;
+    jc.quick_stop.torque_slope_permille_s = 2000;
+  }
+  FaultRun r(cfg, default_move(cfg));
+  r.run(
+      [&](std::uint64_t k) {
+        if (k == kFaultCycle) r.ctl->request_immediate_stop();
+      },
+      kFaultCycle + 8);
+  ASSERT_EQ(r.ctl->phase(), Phase::kQuickStop) << "still waiting when the master dies";
+  const std::int64_t t_dead = r.t;
+  bool powered = true;
+  for (int k = 1; k <= 2000 && powered; ++k) {  // 200 ms, in 100 µs steps
+    r.rig.run_until(t_dead + k * 100'000);
+    powered = false;
+    for (std::size_t j = 0; j < 6; ++j) {
+      const co::DriveState s = r.rig.drive(j).state();
+      powered = powered || s == co::DriveState::kOperationEnabled ||
+                s == co::DriveState::kQuickStopActive;
+    }
+  }
+  EXPECT_FALSE(powered) << "a drive stayed in quick stop active (power stage on) without master";
+  for (std::size_t j = 0; j < 6; ++j) EXPECT_EQ(r.rig.drive(j).torque_Nm(), 0.0) << j;
+}
+
 TEST(ControllerFaults, WithoutTheMasterHeartbeatADeadMasterLeavesTheDrivesEnabled) {
   // The defect this matrix guards against, kept so that the test above is known to be able to
   // fail: no master heartbeat, nothing for the drives to consume, they stay enabled (and no

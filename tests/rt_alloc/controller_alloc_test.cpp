@@ -1,8 +1,10 @@
 // No allocation in Controller::cycle(): after the SDO boot and the constructor (configure
 // time), 120 000 lockstep cycles against the virtual robot (DeviceRig with the elastic plant,
-// drive emulators and IMU) — enable, settle, play a 100 000-sample table, hold, quick stop,
-// disable, NMT stop. The counter is armed only around controller.cycle(); the simulator's
-// allocations over the same run are counted separately and must be zero as well.
+// drive emulators and IMU) — enable, settle, play a 100 000-sample table, hold, disable
+// operation, disable voltage, NMT stop; and a run cut by an immediate stop whose quick stop
+// ramps for many cycles (the standstill watch of kQuickStop). The counter is armed only around
+// controller.cycle(); the simulator's allocations over the same run are counted separately and
+// must be zero as well.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -98,6 +100,41 @@ TEST(RtAlloc, ControllerCycleAllocatesNothingOverAWholeLockstepRun) {
   EXPECT_GE(ctl.cycles(), 100'000U);
   EXPECT_GE(played, kSamples);
   EXPECT_EQ(rig.physics()->tracker().dropped(), 0U);
+}
+
+TEST(RtAlloc, ControllerCycleAllocatesNothingThroughAQuickStopRamp) {
+  auto cfg = config::load_robot_config(std::string(ILCAN_SOURCE_DIR) + "/config/default.yaml");
+  for (auto& jc : cfg.joints) {  // a slow ramp that stays in quick stop active: many cycles
+    jc.quick_stop.option = 5;
+    jc.quick_stop.torque_slope_permille_s = 2000;
+  }
+  const control::Tables tables = periodic_move(cfg, 3000);
+  sim::RigOptions ro;
+  ro.physics = sim::PhysicsOptions{};
+  ro.physics->initial_q_l = sim::home_posture();
+  ro.physics->tracker.capacity = 20'000;
+  sim::DeviceRig rig(cfg, ro);
+  co::SdoRunner runner(rig.controller(),
+                       co::sim_clock(rig.network(), [&](std::int64_t) { rig.step_devices(); }));
+  rt::boot_devices(runner, cfg);
+  rt::Controller ctl(cfg, tables, rig.controller(), {}, {});
+  std::int64_t t = rig.network().now_ns();
+  ctl.activate(t);
+  std::uint64_t allocs = 0, quick_stop = 0;
+  while (!ctl.done() && ctl.cycles() < 10'000) {
+    t += 1'000'000;
+    rig.run_until(t);
+    if (ctl.cycles() == 1500) ctl.request_immediate_stop();  // mid-move
+    const std::uint64_t a0 = test::allocations_so_far();
+    test::count_allocations(true);
+    const rt::CycleInfo info = ctl.cycle(t);
+    test::count_allocations(false);
+    allocs += test::allocations_so_far() - a0;
+    quick_stop += info.phase == rt::Phase::kQuickStop ? 1 : 0;
+  }
+  EXPECT_EQ(allocs, 0U);
+  ASSERT_TRUE(ctl.done());
+  EXPECT_GT(quick_stop, 10U) << "the ramp was waited for";
 }
 
 }  // namespace
